@@ -1,0 +1,160 @@
+r"""Size limits on untrusted input, checked before any work starts.
+
+A model file, a command line or an API call can ask dynsys for unbounded work: a
+``9**9**9`` literal, a million parameters, a grid of :math:`10^{11}` points, a
+time span of :math:`10^{308}`. Every such size is compared with one of the limits
+below *before* the work starts, and exceeding it is one clear :class:`LimitError`
+(a :class:`ValueError`; the CLI prints it as one line and exits with status 2).
+
+The limits are module constants so that a user who needs more can raise them
+deliberately (``dynsys.limits.MAX_STATES = 5000``); they are listed, with what a
+model file can and cannot do, in ``docs/security.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+__all__ = [
+    "LimitError",
+    "DEFAULT_MAX_STEPS",
+    "MAX_CLI_FLOAT",
+    "MAX_CONSTANT_DEPTH",
+    "MAX_EXPONENT",
+    "MAX_EXPRESSION_DEPTH",
+    "MAX_EXPRESSION_LENGTH",
+    "MAX_EXPRESSION_NODES",
+    "MAX_GRID_POINTS",
+    "MAX_ICS",
+    "MAX_INTEGER_DIGITS",
+    "MAX_MINMAX_ARGUMENTS",
+    "MAX_MODEL_FILE_BYTES",
+    "MAX_NAME_LENGTH",
+    "MAX_OBSERVABLES",
+    "MAX_PARAMETERS",
+    "MAX_PARTICLES",
+    "MAX_SPAN",
+    "MAX_STATES",
+    "MAX_STEPS",
+    "MAX_TEXT_LENGTH",
+    "MAX_WORKERS",
+    "SYMBOLIC_SECONDS",
+    "check_count",
+    "check_limit",
+    "check_steps",
+]
+
+#: Bytes in a model file (a real model is a few kB).
+MAX_MODEL_FILE_BYTES = 1 << 20
+#: Characters in one expression string.
+MAX_EXPRESSION_LENGTH = 10_000
+#: AST nodes in one expression.
+MAX_EXPRESSION_NODES = 2_000
+#: Nesting depth of one expression (calls, brackets, operators).
+MAX_EXPRESSION_DEPTH = 60
+#: Decimal digits of an integer literal.
+MAX_INTEGER_DIGITS = 30
+#: Absolute value of a numeric exponent ``a**n`` (SymPy evaluates integer powers exactly).
+MAX_EXPONENT = 64
+#: Arguments of ``min``/``max`` once nested calls of the same function are merged:
+#: SymPy compares every pair of arguments, at a cost that grows with the cube of
+#: nested calls (40 nested ``max`` take seconds).
+MAX_MINMAX_ARGUMENTS = 8
+#: Nesting depth of a constant subexpression (one without symbols, e.g. ``exp(-exp(-pi))``):
+#: SymPy decides signs and integrality of constants numerically, at a cost that grows
+#: exponentially with their nesting (20 nested ``exp(-...)`` take minutes).
+MAX_CONSTANT_DEPTH = 8
+#: States, parameters and observables of one model.
+MAX_STATES = 200
+MAX_PARAMETERS = 1_000
+MAX_OBSERVABLES = 1_000
+#: Characters of a name (state, parameter, observable, model) and of free text
+#: (description, citation).
+MAX_NAME_LENGTH = 64
+MAX_TEXT_LENGTH = 10_000
+#: Wall-clock seconds of symbolic work (Jacobians, simplification) for one model.
+SYMBOLIC_SECONDS = 20.0
+#: Points of a parameter grid, initial conditions of one classification,
+#: particles of one collective run.
+MAX_GRID_POINTS = 1_000_000
+MAX_ICS = 100_000
+MAX_PARTICLES = 10_000_000
+#: Integration steps (or map iterations) that one requested run may cost.
+MAX_STEPS = 10**10
+#: Longest time span one adaptive run may request (``t1 - t0``, or ``T + transient``).
+#: Adaptive steps have no fixed size, so the step count of a span cannot be bounded up
+#: front as for a fixed step (:func:`check_steps`); a span beyond this is refused at once
+#: instead of running into the step limit after minutes.
+MAX_SPAN = 1e9
+#: Default ``max_steps`` of an adaptive (DOPRI5) run: accepted steps of one trajectory,
+#: or of the transient and of each renormalisation interval of a Lyapunov spectrum. A
+#: trajectory heading for a finite-time blow-up whose steps shrink without underflowing
+#: stops here, after seconds, with the status "maximum number of steps reached".
+DEFAULT_MAX_STEPS = 10**7
+#: Worker processes of one sweep: four per CPU.
+MAX_WORKERS = 4 * (os.cpu_count() or 1)
+#: Magnitude of any number given on the command line (times, steps, values).
+MAX_CLI_FLOAT = 1e12
+
+
+class LimitError(ValueError):
+    """A requested size exceeds one of the limits of :mod:`dynsys.limits`."""
+
+
+def check_limit(what: str, size: int, limit: str) -> None:
+    """Raise :class:`~dynsys.limits.LimitError` if ``size`` exceeds ``dynsys.limits.<limit>``.
+
+    The limit is read when called, so raising it (``dynsys.limits.MAX_STATES = 5000``)
+    takes effect at once.
+    """
+    bound = globals()[limit]
+    if size > bound:
+        raise LimitError(f"{what} ({size}) exceeds the limit of {bound} (dynsys.limits.{limit})")
+
+
+def check_count(what: str, value: Any, limit: int, *, minimum: int = 0) -> int:
+    """``value`` as an ``int`` in ``[minimum, limit]``, or :class:`LimitError`/``TypeError``.
+
+    Parameters
+    ----------
+    what
+        Name for the message (``"initial conditions"``, ``"grid points"``).
+    value
+        The requested count (an integer; a float with an integral value is accepted).
+    limit, minimum
+        The inclusive range.
+    """
+    if isinstance(value, bool):
+        raise TypeError(f"{what} must be an integer, got {value!r}")
+    try:
+        as_float = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be an integer, got {value!r}") from None
+    if not math.isfinite(as_float) or as_float != int(as_float):
+        raise TypeError(f"{what} must be an integer, got {value!r}")
+    n = int(value)
+    if n < minimum:
+        raise LimitError(f"{what} must be >= {minimum}, got {n}")
+    if n > limit:
+        raise LimitError(f"{n} {what} exceed the limit of {limit} (dynsys.limits)")
+    return n
+
+
+def check_steps(span: float, step: float, what: str = "integration") -> int:
+    """Number of steps ``span / step`` of a run, or :class:`LimitError` above :data:`MAX_STEPS`.
+
+    ``span`` and ``step`` must be finite and positive (``span`` may be 0).
+    """
+    if not (math.isfinite(span) and span >= 0):
+        raise ValueError(f"{what}: time span must be finite and >= 0, got {span!r}")
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"{what}: step must be finite and > 0, got {step!r}")
+    n = span / step
+    if n > MAX_STEPS:
+        raise LimitError(
+            f"{what}: a span of {span:g} in steps of {step:g} is {n:.3g} steps, over the "
+            f"limit of {MAX_STEPS:.0e} (dynsys.limits.MAX_STEPS)"
+        )
+    return int(math.ceil(n))
