@@ -19,12 +19,19 @@ The generated source (common-subexpression eliminated) is written to
 ``$DYNSYS_CACHE_DIR`` (default ``~/.cache/dynsys/kernels``) under a name keyed by
 a hash of the expressions; numba's own cache beside it means that a second
 process neither regenerates nor recompiles.
+
+No user text reaches the generated code: it is printed from the expressions alone,
+with states, parameters and common subexpressions renamed ``_y0, _p0, _c0, ...``
+(model names and descriptions are not written, not even in comments).  Before a
+module is written, and before a cached one is executed, its source is checked
+against a whitelist of the fixed layout (:func:`verify_kernel_source`); anything
+else — a poisoned cache file, say — raises :class:`UnsafeKernelError` and is not run.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
-import importlib.util
 import os
 import re
 import sys
@@ -41,6 +48,8 @@ import sympy as sp
 from numba import types
 from sympy.printing.pycode import PythonCodePrinter
 
+from dynsys.model import ModelError
+
 if TYPE_CHECKING:
     from dynsys.model import Model
 
@@ -51,14 +60,16 @@ __all__ = [
     "MAT_TYPE",
     "RHS_SIG",
     "RHS_TYPE",
+    "UnsafeKernelError",
     "build_count",
     "cache_dir",
     "compile_model",
     "load_generated_module",
+    "verify_kernel_source",
 ]
 
 #: Bump when the generated code changes, to invalidate disk caches.
-CODEGEN_VERSION = "1"
+CODEGEN_VERSION = "2"
 
 RHS_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
 MAT_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[:, ::1])
@@ -89,15 +100,152 @@ def cache_dir() -> Path:
     return path
 
 
+class UnsafeKernelError(ValueError):
+    """A kernel module's source is not of the fixed generated form; it was not executed."""
+
+
+#: The names a kernel may use besides its arguments: locals ``_c0 _y0 _p0 ...``,
+#: ``math`` functions and constants, and three builtins.
+_LOCAL = re.compile(r"_[cyp][0-9]+")
+_MATH = frozenset({
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp",
+    "log", "sqrt", "copysign", "pi", "e", "inf", "nan",
+})
+_BUILTINS = frozenset({"abs", "min", "max"})
+_KERNELS = ("rhs", "jac", "dfdp", "obs")
+_IMPORTS = "import math\n\nfrom numba import cfunc\n\nfrom dynsys.compile import MAT_SIG, RHS_SIG\n"
+_EXPR_NODES = (
+    ast.BinOp, ast.UnaryOp, ast.IfExp, ast.Compare, ast.Load, ast.Add, ast.Sub, ast.Mult,
+    ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE,
+)
+
+
+def _dumps(source: str) -> list[str]:
+    return [ast.dump(node) for node in ast.parse(source).body]
+
+
+_HEAD = _dumps(_IMPORTS)
+_DECORATORS = {
+    ast.dump(ast.parse(f"cfunc({sig}, cache=True, error_model='numpy')", mode="eval").body)
+    for sig in ("RHS_SIG", "MAT_SIG")
+}
+_ARGS = ast.dump(ast.parse("def f(t, y, p, out): pass").body[0].args)
+
+
+def _verify_value(value: ast.expr) -> None:
+    """Raise ``ValueError`` unless ``value`` is arithmetic on the allowed names."""
+    for node in ast.walk(value):
+        if isinstance(node, _EXPR_NODES):
+            ok = True
+        elif isinstance(node, ast.Constant):
+            ok = type(node.value) in (int, float)
+        elif isinstance(node, ast.Name):
+            ok = isinstance(node.ctx, ast.Load) and (
+                node.id in {"t", "y", "p", "math", *_BUILTINS} or _LOCAL.fullmatch(node.id))
+        elif isinstance(node, ast.Attribute):
+            ok = (isinstance(node.value, ast.Name) and node.value.id == "math"
+                  and node.attr in _MATH and isinstance(node.ctx, ast.Load))
+        elif isinstance(node, ast.Call):
+            ok = not node.keywords and (
+                isinstance(node.func, ast.Attribute)
+                or (isinstance(node.func, ast.Name) and node.func.id in _BUILTINS))
+        elif isinstance(node, ast.Subscript):
+            ok = (isinstance(node.value, ast.Name) and node.value.id in ("y", "p")
+                  and isinstance(node.slice, ast.Constant) and type(node.slice.value) is int)
+        else:
+            ok = False
+        if not ok:
+            raise ValueError(f"{type(node).__name__} {ast.unparse(node)[:80]!r} not allowed")
+
+
+def _verify_target(target: ast.expr) -> None:
+    """Raise ``ValueError`` unless ``target`` is a local ``_c0``... or an element of ``out``."""
+    if isinstance(target, ast.Name) and _LOCAL.fullmatch(target.id):
+        return
+    if isinstance(target, ast.Subscript) and ast.dump(target.value) == ast.dump(
+            ast.Name("out", ast.Load())):
+        index = target.slice.elts if isinstance(target.slice, ast.Tuple) else [target.slice]
+        if all((isinstance(i, ast.Constant) and type(i.value) is int)
+               or ast.dump(i) == ast.dump(ast.Slice()) for i in index):
+            return
+    raise ValueError(f"assignment to {ast.unparse(target)[:80]!r} not allowed")
+
+
+def verify_kernel_source(source: str) -> None:
+    """Check that ``source`` has exactly the layout of a generated kernel module.
+
+    Allowed: a docstring; ``import math``, ``from numba import cfunc``, ``from
+    dynsys.compile import MAT_SIG, RHS_SIG``; then the functions ``rhs, jac, dfdp,
+    obs``, each ``@cfunc(RHS_SIG|MAT_SIG, cache=True, error_model='numpy')`` with the
+    arguments ``(t, y, p, out)``, whose statements are ``pass`` or assignments to
+    ``_c<k>``, ``_y<k>``, ``_p<k>`` or ``out[...]`` of arithmetic (``+ - * / **``,
+    comparisons and conditional expressions) on numbers, ``t``, the locals,
+    ``y[<k>]``, ``p[<k>]``, ``math.<function or constant>`` and ``abs``/``min``/``max``.
+
+    Raises
+    ------
+    UnsafeKernelError
+        Naming the first construct outside this whitelist.
+    """
+    try:
+        tree = ast.parse(source)
+        body = tree.body
+        if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                and isinstance(body[0].value.value, str):
+            body = body[1:]
+        if [ast.dump(node) for node in body[:len(_HEAD)]] != _HEAD:
+            raise ValueError("the module must start with the three fixed imports")
+        kernels = body[len(_HEAD):]
+        if [getattr(f, "name", None) for f in kernels] != list(_KERNELS):
+            raise ValueError(f"the module must define exactly the functions {_KERNELS}")
+        for f in kernels:
+            if not (isinstance(f, ast.FunctionDef) and len(f.decorator_list) == 1
+                    and ast.dump(f.decorator_list[0]) in _DECORATORS
+                    and ast.dump(f.args) == _ARGS and f.returns is None):
+                raise ValueError(f"function {f.name!r} has a wrong signature or decorator")
+            for stmt in f.body:
+                if isinstance(stmt, ast.Pass):
+                    continue
+                if not (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1):
+                    raise ValueError(f"statement {ast.unparse(stmt)[:80]!r} not allowed")
+                _verify_target(stmt.targets[0])
+                _verify_value(stmt.value)
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
+        raise UnsafeKernelError(f"not a dynsys kernel module: {exc}") from None
+
+
 class _KernelPrinter(PythonCodePrinter):
-    """Python printer tuned for numba: small integer powers become products."""
+    """Python printer tuned for numba: small integer powers become products.
+
+    It prints only the renamed symbols ``t, _y0, _p0, _c0, ...`` and raises
+    :class:`~dynsys.model.ModelError` for anything it cannot print (never a comment).
+    """
+
+    def _print_Symbol(self, expr: sp.Symbol) -> str:
+        if expr.name != "t" and not _LOCAL.fullmatch(expr.name):
+            raise ModelError(f"cannot compile the symbol {expr.name[:80]!r} into a kernel")
+        return expr.name
+
+    def _print_not_supported(self, expr: sp.Basic) -> str:
+        raise ModelError(f"cannot compile {type(expr).__name__} ({sp.sstr(expr)[:80]}) into a "
+                         "kernel")
+
+    def _print_Integer(self, expr: sp.Integer) -> str:
+        # Integers beyond 2**53 (up to 10**30 in a model file) would overflow numba's int64
+        # literals; the kernels compute in double precision anyway.
+        return str(expr.p) if abs(expr.p) < 2**53 else repr(float(expr.p))
+
+    def _print_Rational(self, expr: sp.Rational) -> str:
+        if max(abs(expr.p), expr.q) < 2**53:
+            return super()._print_Rational(expr)
+        return repr(float(expr))
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         base, exp = expr.as_base_exp()
         if exp.is_Integer and 2 <= abs(int(exp)) <= 4:
             b = self.parenthesize(base, 100)
             prod = "*".join([b] * abs(int(exp)))
-            return prod if exp > 0 else f"(1.0/({prod}))"
+            return f"({prod})" if exp > 0 else f"(1.0/({prod}))"
         if exp == -1:
             return f"(1.0/{self.parenthesize(base, 100)})"
         if exp == sp.Rational(1, 2):
@@ -109,8 +257,9 @@ class _KernelPrinter(PythonCodePrinter):
 
 def _function_source(name: str, sig: str, outputs: list[sp.Expr], shape: tuple[int, ...],
                      subs: dict[sp.Symbol, sp.Symbol], unpack: list[str]) -> str:
-    printer = _KernelPrinter({"fully_qualified_modules": True, "standard": "python3"})
-    exprs = [sp.sympify(e).xreplace(subs) for e in outputs]
+    printer = _KernelPrinter({"fully_qualified_modules": True, "standard": "python3",
+                              "strict": True})
+    exprs = [e.xreplace(subs) for e in outputs]
     nonzero = [(k, e) for k, e in enumerate(exprs) if e != 0]
     reps, reduced = sp.cse([e for _, e in nonzero], symbols=sp.numbered_symbols("_c"))
     lines = [f"@cfunc({sig}, cache=True, error_model='numpy')", f"def {name}(t, y, p, out):"]
@@ -152,11 +301,8 @@ def _model_source(model: Model, key: str) -> str:
         subs[s] = sp.Symbol(f"_p{k}")
         unpack.append(f"_p{k} = p[{k}]")
     obs = [e for _, e in model.observables]
-    header = (
-        f'"""Kernels generated by dynsys (codegen v{CODEGEN_VERSION}) for model '
-        f'{model.name!r}; key {key}."""\n'
-        "import math\n\nfrom numba import cfunc\n\nfrom dynsys.compile import MAT_SIG, RHS_SIG\n\n"
-    )
+    header = f'"""Kernels generated by dynsys (codegen v{CODEGEN_VERSION}); key {key}."""\n'
+    header += _IMPORTS + "\n"
     funcs = [
         _function_source("rhs", "RHS_SIG", list(model.equations), (n,), subs, unpack),
         _function_source("jac", "MAT_SIG", list(model.jacobian), (n, n), subs, unpack),
@@ -170,24 +316,45 @@ def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleTyp
     """Import the generated module ``key`` from the cache, writing it first if absent.
 
     ``make_source()`` is only called on a cache miss.  Files are written
-    atomically, so concurrent processes may share the cache.  Derived kernels
-    (e.g. a Poincaré map of a flow) use this too.
+    atomically, so concurrent processes may share the cache.  The source is checked
+    with :func:`verify_kernel_source` before it is written and, read back from the
+    cache, before it is executed; what runs is the checked text itself (no bytecode
+    cache is used).
+
+    Raises
+    ------
+    UnsafeKernelError
+        If the source, new or cached, is not of the generated form; the message names
+        the file (delete it to regenerate).
     """
     global _builds
+    if not re.fullmatch(r"[0-9a-f]{8,64}", key):
+        raise ValueError(f"a kernel key is a hexadecimal hash, got {key!r:.80}")
     name = f"dynsys_kernels_{key}"
     if name in sys.modules:
         return sys.modules[name]
     path = cache_dir() / f"{name}.py"
-    if not path.exists():
+    if path.exists():
+        try:
+            source = path.read_text(encoding="utf-8")
+            verify_kernel_source(source)
+        except (UnsafeKernelError, OSError, UnicodeDecodeError) as exc:
+            raise UnsafeKernelError(
+                f"refusing to load the cached kernel module {path}: {exc}; it was not written "
+                "by this version of dynsys or has been modified (delete it to regenerate)"
+            ) from None
+    else:
+        source = make_source()
+        verify_kernel_source(source)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(make_source())
+        tmp.write_text(source, encoding="utf-8")
         os.replace(tmp, path)
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
+    module = ModuleType(name)
+    module.__file__ = str(path)
+    code = compile(source, str(path), "exec", dont_inherit=True)
     sys.modules[name] = module
     try:
-        spec.loader.exec_module(module)
+        exec(code, module.__dict__)  # the very source that passed verify_kernel_source
     except Exception:
         del sys.modules[name]
         raise

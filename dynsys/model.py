@@ -13,32 +13,85 @@ units, citation).  Everything numerical is derived from it:
 
 For a flow the equations are :math:`\dot y = f(t, y; p)`; for a map they are
 :math:`y_{n+1} = f(n, y_n; p)`.
+
+A model is validated when it is built: names are identifiers, free text and counts
+are bounded by :mod:`dynsys.limits`, and every equation is a finite real expression
+made of numbers, ``pi``, ``E``, the model's symbols, ``+ - * / **`` and the functions
+in :data:`ALLOWED_FUNCTIONS` (what the kernel printer compiles). String equations go
+through the restricted parser :func:`dynsys.modelfile.parse_expression`, never ``eval``.
 """
 
 from __future__ import annotations
 
+import keyword
 import math
+import numbers
+from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from time import perf_counter
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import sympy as sp
+
+from dynsys import limits
+from dynsys.limits import LimitError, check_limit
 
 if TYPE_CHECKING:
     from dynsys.compile import CompiledModel
 
 Kind = Literal["ode", "map"]
 
-__all__ = ["Kind", "Model", "ModelError", "ODE", "Map", "Parameter", "State", "TIME"]
+__all__ = [
+    "ALLOWED_FUNCTIONS", "Kind", "Model", "ModelError", "ODE", "Map", "Parameter", "State",
+    "TIME", "check_limit",
+]
 
 #: The default independent variable (time for flows, iteration index for maps).
 TIME = sp.Symbol("t", real=True)
 
+#: The SymPy functions an equation may contain: those a model file can call
+#: (:data:`dynsys.modelfile.FUNCTIONS`) and ``Heaviside``, which the derivatives of
+#: ``Min``/``Max`` contain.  Anything else, e.g. an undefined ``sp.Function("f")``,
+#: is refused when the model is built.
+ALLOWED_FUNCTIONS: frozenset[type] = frozenset({
+    sp.sin, sp.cos, sp.tan, sp.asin, sp.acos, sp.atan, sp.atan2, sp.sinh, sp.cosh, sp.tanh,
+    sp.exp, sp.log, sp.Abs, sp.sign, sp.Min, sp.Max, sp.Heaviside,
+})
+_NOT_FINITE = (sp.I, sp.nan, sp.zoo, sp.oo, -sp.oo)
+
 
 class ModelError(ValueError):
     """Raised for an ill-formed model or invalid parameter/state values."""
+
+
+def _check_name(name: Any, what: str) -> str:
+    """``name`` if it is a valid symbol name: a short identifier that is not a keyword."""
+    if not isinstance(name, str):
+        raise ModelError(f"{what} name must be a string, got {name!r:.80}")
+    check_limit(f"length of {what} name {name[:20]!r}...", len(name), "MAX_NAME_LENGTH")
+    if not name.isidentifier() or keyword.iskeyword(name):
+        raise ModelError(f"{what} name {name!r} is not a valid identifier")
+    return name
+
+
+def _check_text(text: Any, what: str, limit: str = "MAX_TEXT_LENGTH") -> None:
+    """Free text (names of models, descriptions, LaTeX) must be a bounded string."""
+    if not isinstance(text, str):
+        raise ModelError(f"{what} must be a string, got {text!r:.80}")
+    check_limit(f"length of {what}", len(text), limit)
+
+
+def _finite(value: Any, what: str) -> float:
+    """``value`` as a finite float; booleans and non-numbers are refused."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ModelError(f"{what} must be a finite number, got {value!r:.80}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ModelError(f"{what} must be a finite number, got {x}")
+    return x
 
 
 @dataclass(frozen=True)
@@ -54,10 +107,15 @@ class Parameter:
     latex, units, description
         Presentation metadata.
     bounds
-        ``(low, high)``, either may be ``None``; values outside are rejected by
-        :meth:`Model.param_vector` with a clear error.
+        ``(low, high)``, each ``None`` or a finite number, ``low <= high``; values
+        outside are rejected by :meth:`Model.param_vector` with a clear error.
     exclusive
         If true the bounds themselves are excluded (e.g. a rate that must be > 0).
+
+    Raises
+    ------
+    ModelError
+        For an invalid name or bounds, or a default that is not finite or not in range.
     """
 
     symbol: sp.Symbol
@@ -67,6 +125,23 @@ class Parameter:
     description: str = ""
     bounds: tuple[float | None, float | None] = (None, None)
     exclusive: bool = False
+
+    def __post_init__(self) -> None:
+        _check_symbol(self.symbol, "parameter")
+        for key in ("latex", "units", "description"):
+            _check_text(getattr(self, key), f"{key} of parameter {self.name!r}")
+        if isinstance(self.bounds, str) or not (
+            isinstance(self.bounds, Sequence) and len(self.bounds) == 2
+        ):
+            raise ModelError(f"bounds of parameter {self.name!r} must be (low, high), "
+                             f"got {self.bounds!r:.80}")
+        lo, hi = (None if b is None else _finite(b, f"a bound of parameter {self.name!r}")
+                  for b in self.bounds)
+        if lo is not None and hi is not None and (lo > hi or (self.exclusive and lo == hi)):
+            raise ModelError(f"bounds of parameter {self.name!r} must have low <= high "
+                             f"(low < high if exclusive), got ({lo:g}, {hi:g})")
+        object.__setattr__(self, "bounds", (lo, hi))
+        object.__setattr__(self, "default", self.check(self.default))
 
     @property
     def name(self) -> str:
@@ -102,7 +177,8 @@ class Parameter:
 class State:
     """A state variable and its metadata.
 
-    ``period`` marks an angle-like variable defined modulo ``period``.
+    ``period`` (a positive finite number) marks an angle-like variable defined
+    modulo ``period``.
     """
 
     symbol: sp.Symbol
@@ -111,17 +187,31 @@ class State:
     description: str = ""
     period: float | None = None
 
+    def __post_init__(self) -> None:
+        _check_symbol(self.symbol, "state")
+        for key in ("latex", "units", "description"):
+            _check_text(getattr(self, key), f"{key} of state {self.name!r}")
+        if self.period is not None:
+            period = _finite(self.period, f"period of state {self.name!r}")
+            if period <= 0:
+                raise ModelError(f"period of state {self.name!r} must be > 0, got {period:g}")
+            object.__setattr__(self, "period", period)
+
     @property
     def name(self) -> str:
         return self.symbol.name
 
 
+def _check_symbol(symbol: Any, what: str) -> None:
+    if not isinstance(symbol, sp.Symbol):
+        raise ModelError(f"a {what} must be a SymPy Symbol, got {symbol!r:.80}")
+    _check_name(symbol.name, what)
+
+
 def _as_symbol(x: str | sp.Symbol) -> sp.Symbol:
     if isinstance(x, sp.Symbol):
         return x
-    if isinstance(x, str) and x.isidentifier():
-        return sp.Symbol(x, real=True)
-    raise ModelError(f"{x!r} is not a valid symbol name")
+    return sp.Symbol(_check_name(x, "symbol"), real=True)
 
 
 def _as_states(states: Iterable[str | sp.Symbol | State]) -> tuple[State, ...]:
@@ -139,7 +229,7 @@ def _as_parameters(
             if isinstance(val, Parameter):
                 out.append(val)
             else:
-                out.append(Parameter(_as_symbol(key), float(val)))
+                out.append(Parameter(_as_symbol(key), val))
         return tuple(out)
     return tuple(params)
 
@@ -167,6 +257,12 @@ class Model:
         the right-hand side (e.g. a polar form of a Cartesian state).
     citation, description
         Provenance and documentation.
+
+    Raises
+    ------
+    ModelError
+        If the model is ill-formed (see :func:`ODE`); derived models (e.g.
+        :meth:`tangent`) are validated the same way but not size-limited.
     """
 
     name: str
@@ -183,31 +279,48 @@ class Model:
     def __post_init__(self) -> None:
         if self.kind not in ("ode", "map"):
             raise ModelError(f"kind must be 'ode' or 'map', not {self.kind!r}")
+        _check_text(self.name, "model name")
+        _check_text(self.citation, f"citation of model {self.name!r}")
+        _check_text(self.description, f"description of model {self.name!r}")
         if len(self.equations) != len(self.states):
             raise ModelError(
                 f"model {self.name!r}: {len(self.equations)} equations for "
                 f"{len(self.states)} states ({', '.join(self.state_names)})"
             )
-        names = self.state_names + self.param_names + (self.time.name,)
-        dup = sorted({n for n in names if names.count(n) > 1})
+        _check_symbol(self.time, "time")
+        for name, _ in self.observables:
+            _check_name(name, "observable")
+        counts = Counter((*self.state_names, *self.param_names, self.time.name))
+        dup = sorted(n for n, k in counts.items() if k > 1)
         if dup:
             raise ModelError(f"model {self.name!r}: duplicate symbol names {dup}")
         known = set(self.state_symbols) | set(self.param_symbols) | {self.time}
-        exprs = list(self.equations) + [e for _, e in self.observables]
-        for i, expr in enumerate(exprs):
-            free = sp.sympify(expr).free_symbols - known
-            if free:
-                where = (
-                    f"equation for {self.state_names[i]!r}"
-                    if i < self.dim
-                    else f"observable {self.observables[i - self.dim][0]!r}"
-                )
+        where = [f"equation for {n!r}" for n in self.state_names]
+        where += [f"observable {n!r}" for n, _ in self.observables]
+        for expr, w in zip((*self.equations, *(e for _, e in self.observables)), where):
+            self._check_expression(expr, w, known)
+
+    def _check_expression(self, expr: Any, where: str, known: set[sp.Symbol]) -> None:
+        """Refuse anything in ``expr`` that the kernels cannot compute as a finite real number."""
+        ctx = f"model {self.name!r}: {where}"
+        if not isinstance(expr, sp.Expr):
+            raise ModelError(f"{ctx} is not a SymPy expression: {expr!r:.80}")
+        if expr.has(*_NOT_FINITE) or any(a.is_number and a.is_extended_real is False
+                                         for a in expr.atoms(sp.Pow, sp.Function)):
+            raise ModelError(f"{ctx} is not finite and real: {sp.sstr(expr)[:200]}")
+        for node in sp.preorder_traversal(expr):
+            if not (isinstance(node, sp.Symbol | sp.Rational | sp.Float | sp.Add | sp.Mul
+                               | sp.Pow) or node is sp.pi or node is sp.E
+                    or node.func in ALLOWED_FUNCTIONS):
                 raise ModelError(
-                    f"model {self.name!r}: unknown symbol(s) "
-                    f"{sorted(s.name for s in free)} in {where}"
+                    f"{ctx} contains {type(node).__name__} ({sp.sstr(node)[:80]}); allowed are "
+                    "numbers, pi, E, the model's symbols, + - * / ** and the functions "
+                    + ", ".join(sorted(f.__name__ for f in ALLOWED_FUNCTIONS))
                 )
-        for p in self.parameters:
-            p.check(p.default)
+        free = expr.free_symbols - known
+        if free:
+            raise ModelError(f"model {self.name!r}: unknown symbol(s) "
+                             f"{sorted(s.name for s in free)} in {where}")
 
     # ----------------------------------------------------------------- naming
     @property
@@ -250,17 +363,41 @@ class Model:
         """The right-hand side :math:`f` as a column matrix."""
         return sp.Matrix(self.equations)
 
+    def _derivatives(self, wrt: tuple[sp.Symbol, ...], what: str) -> sp.Matrix:
+        r"""The matrix :math:`\partial f_i/\partial w_j`, entry by entry.
+
+        Raises :class:`~dynsys.limits.LimitError` as soon as the entries so far have
+        taken longer than :data:`dynsys.limits.SYMBOLIC_SECONDS`.
+        """
+        start = perf_counter()
+        entries = []
+        for f in self.equations:
+            for w in wrt:
+                entries.append(f.diff(w))
+                if perf_counter() - start > limits.SYMBOLIC_SECONDS:
+                    raise LimitError(
+                        f"model {self.name!r}: the {what} took more than "
+                        f"{limits.SYMBOLIC_SECONDS:g} s ({len(entries)} of "
+                        f"{self.dim * len(wrt)} entries; dynsys.limits.SYMBOLIC_SECONDS)"
+                    )
+        return sp.Matrix(self.dim, len(wrt), entries)
+
     @cached_property
     def jacobian(self) -> sp.Matrix:
-        r"""Symbolic Jacobian :math:`J_{ij} = \partial f_i/\partial y_j`."""
-        return self.rhs.jacobian(sp.Matrix(self.state_symbols))
+        r"""Symbolic Jacobian :math:`J_{ij} = \partial f_i/\partial y_j`.
+
+        Raises
+        ------
+        LimitError
+            If it takes longer than :data:`dynsys.limits.SYMBOLIC_SECONDS`.
+        """
+        return self._derivatives(self.state_symbols, "Jacobian")
 
     @cached_property
     def param_jacobian(self) -> sp.Matrix:
-        r"""Symbolic parameter derivatives :math:`\partial f_i/\partial p_k`."""
-        if not self.parameters:
-            return sp.zeros(self.dim, 0)
-        return self.rhs.jacobian(sp.Matrix(self.param_symbols))
+        r"""Symbolic parameter derivatives :math:`\partial f_i/\partial p_k` (time-limited
+        like :attr:`jacobian`)."""
+        return self._derivatives(self.param_symbols, "parameter Jacobian")
 
     @cached_property
     def divergence(self) -> sp.Expr:
@@ -451,7 +588,20 @@ def _build(
     description: str = "",
     metadata: Mapping[str, Any] | None = None,
 ) -> Model:
+    _check_text(name, "model name", "MAX_NAME_LENGTH")
+    _check_symbol(time, "time")
+    states = tuple(states)
+    if not isinstance(params, Mapping | None):
+        params = tuple(params)
+    observables = dict(observables or {})
+    for what, items, limit in (("states", states, "MAX_STATES"),
+                               ("parameters", params or (), "MAX_PARAMETERS"),
+                               ("observables", observables, "MAX_OBSERVABLES")):
+        check_limit(f"model {name!r}: number of {what}", len(items), limit)
     st = _as_states(states)
+    parameters = _as_parameters(params)
+    symbols = {s.name: s.symbol for s in st} | {p.name: p.symbol for p in parameters}
+    symbols[time.name] = time
     if isinstance(equations, Mapping):
         by_name = {
             (k.name if isinstance(k, sp.Symbol) else str(k)): v for k, v in equations.items()
@@ -465,13 +615,20 @@ def _build(
                 f"missing {missing}, not states {extra}"
             )
         equations = [by_name[n] for n in names]
-    eqs = tuple(sp.sympify(e) for e in equations)
-    obs = tuple((k, sp.sympify(v)) for k, v in (observables or {}).items())
+    equations = list(equations)
+    check_limit(f"model {name!r}: number of equations", len(equations), "MAX_STATES")
+    eqs = tuple(
+        _as_expression(e, symbols, f"equation for {st[i].name!r}" if i < len(st)
+                       else f"equation {i + 1}")
+        for i, e in enumerate(equations)
+    )
+    obs = tuple((k, _as_expression(v, symbols, f"observable {k!r}"))
+                for k, v in observables.items())
     return Model(
         name=name,
         kind=kind,
         states=st,
-        parameters=_as_parameters(params),
+        parameters=parameters,
         equations=eqs,
         time=time,
         observables=obs,
@@ -479,6 +636,22 @@ def _build(
         description=description,
         metadata=dict(metadata or {}),
     )
+
+
+def _as_expression(value: Any, symbols: Mapping[str, sp.Symbol], where: str) -> sp.Expr:
+    """A SymPy expression from an expression, a number or a string (never evaluated as code).
+
+    Strings go through the restricted parser :func:`dynsys.modelfile.parse_expression`;
+    any other type than these three is a ``TypeError``.
+    """
+    if isinstance(value, str):
+        from dynsys.modelfile import parse_expression  # modelfile builds on this module
+
+        return parse_expression(value, symbols, where)
+    if isinstance(value, bool) or not isinstance(value, sp.Basic | numbers.Number):
+        raise TypeError(f"{where}: expected a SymPy expression, a number or a string, "
+                        f"got {type(value).__name__}")
+    return sp.sympify(value, strict=True)
 
 
 def ODE(name: str, states: _StatesArg, equations: _EquationsArg, params: _ParamsArg = None,
@@ -493,12 +666,25 @@ def ODE(name: str, states: _StatesArg, equations: _EquationsArg, params: _Params
         State symbols (or names, or :class:`State` objects), in order.
     equations
         :math:`f`, a sequence in state order or a mapping ``state -> expression``.
+        Each is a SymPy expression, a number, or a string parsed by the restricted
+        parser :func:`dynsys.modelfile.parse_expression` (never evaluated as code).
     params
         ``name -> default`` or :class:`Parameter` objects.
     **options
         Keyword-only: ``time`` (the independent variable symbol, default :data:`TIME`),
         ``observables`` (named derived expressions compiled with the model),
         ``citation``, ``description``, ``metadata``.
+
+    Raises
+    ------
+    ModelError
+        For an ill-formed model: invalid names, unknown symbols, functions outside
+        :data:`ALLOWED_FUNCTIONS`, constant NaN/infinite/complex parts, a rejected string.
+    LimitError
+        For more states, parameters or observables, or a longer name, than
+        :mod:`dynsys.limits` allows.
+    TypeError
+        For an equation that is neither an expression, a number nor a string.
 
     Examples
     --------

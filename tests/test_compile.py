@@ -114,3 +114,21 @@ def test_wrong_shapes_rejected_before_the_kernel():
         c.eval_rhs(0.0, np.zeros(2), p)
     with pytest.raises(ValueError, match=r"parameters must have shape \(3,\)"):
         c.eval_jac(0.0, np.zeros(3), p[:2])
+
+
+def test_negative_integer_powers_in_products_are_parenthesised():
+    """``-2/u**3`` was printed ``-2/u*u*u`` (= -2u); the Jacobian of ``u**-2`` was wrong."""
+    u, w = sp.symbols("u w", real=True)
+    m = ODE("powers", [u, w], [u**-2 + 0.25 * w / u**3, w**4 / (u**2 * w**3) - u / w**2])
+    yv = np.array([0.7, 1.3])
+    p = m.param_vector()
+    np.testing.assert_allclose(m.compiled.eval_jac(0.0, yv, p), m.numpy_jac(p)(0.0, yv),
+                               rtol=1e-14)
+
+
+def test_integers_beyond_int64_compile_as_floats():
+    """A model file may hold integers up to 10**30; numba's int64 literals stop at ~9.2e18."""
+    u = sp.Symbol("u", real=True)
+    m = ODE("big", [u], [u * sp.Integer(10) ** 29 + sp.Rational(1, 3 * 10**20)])
+    out = m.compiled.eval_rhs(0.0, np.array([2.0]), m.param_vector())
+    assert out[0] == pytest.approx(2e29 + 1 / 3e20, rel=1e-15)

@@ -136,3 +136,72 @@ def test_exclusive_bounds():
 
     with pytest.raises(ModelError, match="'kappa'=0 is outside"):
         spinning_particle().param_vector(kappa=0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"bounds": (np.nan, np.nan)}, "a bound of parameter 'a' must be a finite number, got nan"),
+        ({"bounds": (0.0, np.inf)}, "must be a finite number, got inf"),
+        ({"bounds": ("lo", 2.0)}, "must be a finite number, got 'lo'"),
+        ({"bounds": (True, 2.0)}, "must be a finite number, got True"),
+        ({"bounds": (2.0, 1.0)}, r"low <= high .*got \(2, 1\)"),
+        ({"bounds": (1.0, 1.0), "exclusive": True}, "low < high if exclusive"),
+        ({"bounds": (1.0,)}, r"must be \(low, high\)"),
+        ({"bounds": "ab"}, r"must be \(low, high\)"),
+        ({"default": np.nan}, "must be finite, got nan"),
+        ({"default": np.inf}, "must be finite, got inf"),
+        ({"default": 5.0, "bounds": (0.0, 1.0)}, r"outside its range \[0, 1\]"),
+        ({"latex": 5}, "latex of parameter 'a' must be a string"),
+    ],
+)
+def test_parameter_validated_when_created(kwargs, message):
+    args = {"default": 0.5} | kwargs
+    with pytest.raises(ModelError, match=message):
+        Parameter(a, **args)
+
+
+def test_parameter_values_are_normalised():
+    p = Parameter(a, 1, bounds=[0, None])
+    assert p.bounds == (0.0, None) and isinstance(p.default, float)
+
+
+@pytest.mark.parametrize(
+    ("states", "error", "message"),
+    [
+        (["lambda"], ModelError, "symbol name 'lambda' is not a valid identifier"),
+        (["x y"], ModelError, "'x y' is not a valid identifier"),
+        ([5], ModelError, "symbol name must be a string, got 5"),
+        (["x" * 65], dynsys.limits.LimitError, r"\(65\) exceeds the limit of 64 .*MAX_NAME_LENGTH"),
+        ([sp.Symbol("None")], ModelError, "state name 'None' is not a valid identifier"),
+    ],
+)
+def test_names_are_short_identifiers(states, error, message):
+    with pytest.raises(error, match=message):
+        ODE("m", states, ["1"])
+
+
+def test_observable_time_and_text_fields_validated():
+    with pytest.raises(ModelError, match="observable name 'o o' is not a valid identifier"):
+        ODE("m", [x], [x], observables={"o o": x})
+    with pytest.raises(ModelError, match="time name 'class' is not a valid identifier"):
+        ODE("m", [x], [x], time=sp.Symbol("class", real=True))
+    with pytest.raises(ModelError, match="model name must be a string"):
+        ODE(5, [x], [x])
+    with pytest.raises(dynsys.limits.LimitError, match="MAX_NAME_LENGTH"):
+        ODE("m" * 65, [x], [x])
+    with pytest.raises(dynsys.limits.LimitError, match="description of model 'm'.*MAX_TEXT_LENGTH"):
+        ODE("m", [x], [x], description="d" * 10_001)
+    with pytest.raises(ModelError, match="citation of model 'm' must be a string"):
+        ODE("m", [x], [x], citation=None)
+    with pytest.raises(ModelError, match="period of state 'x' must be > 0"):
+        dynsys.State(x, period=0.0)
+    with pytest.raises(ModelError, match="period of state 'x' must be a finite number"):
+        dynsys.State(x, period=float("nan"))
+
+
+def test_tangent_of_a_model_at_the_state_limit_is_not_limited():
+    """Limits bound what users give; derived models (n + n*n states) are bounded by them."""
+    states = sp.symbols("s0:15", real=True)
+    m = ODE("m", states, [-s for s in states])
+    assert m.tangent().dim == 15 + 225 > dynsys.limits.MAX_STATES

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from dynsys.limits import LimitError
 from dynsys.modelfile import ModelFileError, load_model, model_from_dict, parse_expression
 from dynsys.models import lorenz
 
@@ -147,3 +148,121 @@ def test_invalid_toml_and_unknown_suffix(tmp_path):
         load_model(other)
     with pytest.raises(ModelFileError, match="cannot read"):
         load_model(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("sin()", r"sin\(\) takes 1 argument\(s\), got 0"),
+        ("sin(x, y)", r"sin\(\) takes 1 argument\(s\), got 2"),
+        ("atan2(x)", r"atan2\(\) takes 2 argument\(s\), got 1"),
+        ("atan2(x, y, a)", r"atan2\(\) takes 2 argument\(s\), got 3"),
+        ("log(x, 2, 3)", r"log\(\) takes 1 to 2 argument\(s\), got 3"),
+        ("max(x)", r"max\(\) takes 2 to 8 argument\(s\), got 1"),
+        ("sqrt()", r"sqrt\(\) takes 1 argument\(s\), got 0"),
+        ("abs(*y)", r"starred argument"),
+        ("max(x, 0/0)", r"invalid expression .*not comparable"),
+    ],
+)
+def test_function_arities_checked(text, message):
+    with pytest.raises(ModelFileError, match=message):
+        parse_expression(text, SYMS, "equation for 'x'")
+
+
+def test_chains_and_numbers_convert_as_sympy_operators_do():
+    x, y, a = SYMS["x"], SYMS["y"], SYMS["a"]
+    assert parse_expression("x - y + a/x*y - 2/a/x + 1/3 - 0.5*x", SYMS) == (
+        x - y + a / x * y - 2 / a / x + sp.Rational(1, 3) - sp.Float(0.5) * x)
+    assert parse_expression("-(x - y)**2**-1 * 2**-2", SYMS) == -((x - y) ** sp.Rational(1, 2)) / 4
+    assert parse_expression(7, SYMS) == 7 and parse_expression(0.25, SYMS) == sp.Float(0.25)
+    assert parse_expression("log(x, 2) + max(x, y, a)", SYMS) == sp.log(x, 2) + sp.Max(x, y, a)
+
+
+@pytest.mark.parametrize("value", [True, None, [1], 1j, float("nan")])
+def test_non_expression_values_rejected(value):
+    with pytest.raises(ModelFileError):
+        parse_expression(value, SYMS)
+
+
+def test_every_file_function_builds_an_allowed_expression():
+    from dynsys.model import ALLOWED_FUNCTIONS
+    from dynsys.modelfile import _ARITY, FUNCTIONS
+
+    x = SYMS["x"]
+    for name, func in FUNCTIONS.items():
+        expr = func(*[x + k for k in range(_ARITY.get(name, (1, 1))[0])])
+        assert all(f.func in ALLOWED_FUNCTIONS for f in expr.atoms(sp.Function, sp.Min, sp.Max))
+
+
+@pytest.mark.parametrize(
+    ("over", "message"),
+    [
+        ({"name": 5}, "'name' must be a string, got 5"),
+        ({"name": "n" * 65}, "MAX_NAME_LENGTH"),
+        ({"description": ["a"]}, "'description' must be a string"),
+        ({"citation": 1.0}, "'citation' must be a string"),
+        ({"time": 3}, "'time' must be a string"),
+        ({"time": "x y"}, "time name 'x y' is not a valid identifier"),
+        ({"reference": 5}, "'reference' must be a table"),
+        ({"states": []}, "at least one state"),
+        ({"states": [1, 2]}, "state names must be strings, got 1"),
+        ({"states": {"x": 1, "y": {}}}, "state 'x' must be a table of description, latex, period"),
+        ({"states": {"x": {"period": "2pi"}, "y": {}}}, "period of state 'x' must be a finite"),
+        ({"states": {"x": {"period": -1}, "y": {}}}, "period of state 'x' must be > 0"),
+        ({"states": {"x": {"default": 1}, "y": {}}}, r"'x': unknown field\(s\) \['default'\]"),
+        ({"parameters": {1: 2.0}}, "parameter names must be strings, got 1"),
+        ({"parameters": {"a": float("nan")}}, "parameter 'a' must be finite, got nan"),
+        ({"parameters": {"a": {"default": float("inf")}}}, "must be finite, got inf"),
+        ({"parameters": {"a": True}}, "default of parameter 'a' is not a number"),
+        ({"parameters": {"a": 10**400}}, "default of parameter 'a' is not a number"),
+        ({"parameters": {"a": {"default": 1, "bounds": ["lo", 2]}}}, "finite number, got 'lo'"),
+        ({"parameters": {"a": {"default": 1, "bounds": [float("nan")] * 2}}}, "got nan"),
+        ({"parameters": {"a": {"default": 1, "bounds": [2, 0]}}}, "low <= high"),
+        ({"parameters": {"a": {"default": 1, "bounds": 3}}}, r"must be \(low, high\)"),
+        ({"parameters": {"a": {"default": 1, "period": 3}}}, r"unknown field\(s\) \['period'\]"),
+        ({"parameters": [1]}, "'parameters' must be a table"),
+        ({"observables": {"o o": "x"}}, "observable name 'o o' is not a valid identifier"),
+        ({"equations": "x"}, "'equations' must be a list or a table"),
+        ({"equations": {"x": "a*y", "y": "-x", 3: "1"}}, r"non-states \[3\]"),
+        ({"equations": ["x", {"a": 1}]}, "expected an expression string"),
+        ({"kind": ["ode"]}, "kind must be 'ode' or 'map'"),
+        ({"equations": {"x": "sqrt(-1)", "y": "-x"}}, "equation for 'x' is not finite and real"),
+    ],
+)
+def test_malformed_contents_are_one_model_file_error(over, message):
+    with pytest.raises((ModelFileError, LimitError), match=message) as info:
+        model_from_dict(_data(**over), source="m.toml")
+    assert str(info.value).startswith("m.toml: ")
+
+
+def test_yaml_aliases_merge_keys_and_duplicate_keys_refused(tmp_path):
+    pytest.importorskip("yaml")
+    body = "states: [x]\nequations: [x]\n"
+    for text, message in [
+        ("n: &n m\nname: *n\n" + body, r"aliases \(\*name\) are not allowed"),
+        ("name: m\nname: m\n" + body, "duplicate key 'name'"),
+        ("name: m\nreference: {a: 1, a: 2}\n" + body, "duplicate key 'a'"),
+        ("name: m\nreference: {<<: {a: 1}}\n" + body, r"merge keys \(<<\)"),
+        ("name: !!python/name:os.system\n" + body, "could not determine a constructor"),
+        ("name: m\nstates: [x]\nequations: [" + "9" * 5000 + "]\n", "invalid YAML"),
+        ("- 1\n", "top level must be a table"),
+    ]:
+        path = tmp_path / "m.yaml"
+        path.write_text(text)
+        with pytest.raises(ModelFileError, match=message):
+            load_model(path)
+    path.write_text("name: m\nn: &n x\nstates: [x]\nequations: [x]\n")
+    with pytest.raises(ModelFileError, match=r"unknown key\(s\) \['n'\]"):
+        load_model(path)  # an anchor without an alias is harmless
+
+
+def test_model_files_must_be_utf8(tmp_path):
+    for data, message in [
+        ('name = "Hénon"\n'.encode("latin-1"), r"byte 0xe9 at offset 9"),
+        ('name = "m"\n'.encode("utf-16"), r"byte 0xff at offset 0"),
+        (b'name = "\xc3"\n', r"byte 0xc3 at offset 8"),
+    ]:
+        path = tmp_path / "m.toml"
+        path.write_bytes(data)
+        with pytest.raises(ModelFileError, match=rf"not valid UTF-8 \({message}\)"):
+            load_model(path)

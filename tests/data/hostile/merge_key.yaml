@@ -1,0 +1,5 @@
+name: hostile
+states: [x]
+equations: [x]
+reference:
+  <<: {a: 1}

@@ -1,0 +1,3 @@
+name: !!python/object/apply:os.system ['touch pwned']
+states: [x]
+equations: [x]
