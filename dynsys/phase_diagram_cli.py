@@ -1,74 +1,159 @@
 """``dynsys phase-diagram``: classify the spinning particle over a (γ, b₃) grid.
 
 Every finished point is appended to a checkpoint store (``--store``, default
-``OUT.jsonl``), so an interrupted run loses nothing: run the same command again and
-only the missing points are computed. The result is written to ``--out`` as NetCDF
-(xarray) and, with ``--json``, printed as one JSON object.
+``OUT`` with the suffix ``.jsonl``), so an interrupted run loses nothing: run the same
+command again and only the missing points are computed. The result is written to
+``--out`` as NetCDF (xarray) and, with ``--json``, printed as one JSON object.
+
+Nothing is lost or clobbered:
+
+* every value is checked before any work (finite, within
+  :data:`~dynsys.limits.MAX_CLI_FLOAT`, at most :data:`~dynsys.limits.MAX_GRID_POINTS`
+  grid points, :data:`~dynsys.limits.MAX_ICS` initial conditions and a transient of
+  :data:`~dynsys.models.particle.phase_diagram.MAX_TRANSIENT`), and so are the paths:
+  ``--out`` ends in ``.nc``, its folder is writable, ``--store`` is another file;
+* an existing ``--out`` is replaced only with ``--force``, or when it is this very
+  sweep's own result (its ``sweep_checksum`` attribute is the store's: a resumed run);
+* ``--out`` is locked (``OUT.lock``) while the run lasts, so a second run writing it
+  is refused, and the NetCDF is written to a temporary file renamed over ``--out``;
+* the store is never deleted, so the checkpoint outlives any failure to write the
+  result. Delete it yourself once ``--out`` is written (re-running the command then
+  recomputes everything and needs ``--force``);
+* a run that fails removes the folders it created, if they are still empty.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import click
 import numpy as np
 
-from dynsys.cli import assignments
+from dynsys.cli import SEED, Count, Number, assignments, output_path
+from dynsys.limits import MAX_GRID_POINTS, MAX_ICS, MAX_WORKERS
+from dynsys.models.particle.phase_diagram import MAX_TRANSIENT, check_phase_diagram
+from dynsys.models.particle.phase_diagram import phase_diagram as particle_diagram
+from dynsys.outputs import OutputLock, same_file, write_atomic
+from dynsys.sweep import resumes
 
 __all__ = ["phase_diagram"]
 
+_VALUE = Number()
+_NUM = Count(1, MAX_GRID_POINTS)
 
-def _grid(ctx: click.Context, param: click.Parameter, value: str) -> np.ndarray:
-    """``START:STOP:NUM`` (inclusive, like ``numpy.linspace``) or ``V1,V2,...``."""
+
+class _Grid(click.ParamType):
+    """``START:STOP:NUM`` (inclusive, like ``numpy.linspace``) or ``V1,V2,...``.
+
+    Values are finite numbers within :data:`~dynsys.limits.MAX_CLI_FLOAT`, ``NUM`` is an
+    integer in ``1..MAX_GRID_POINTS`` (checked before anything is allocated), and the
+    values are distinct.
+    """
+
+    name = "grid"
+
+    def _part(self, kind: click.ParamType, text: str, what: str, value: str,
+              param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        try:
+            return kind.convert(text, param, ctx)
+        except click.BadParameter as exc:
+            self.fail(f"{value!r}: {what}: {exc.message}", param, ctx)
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> np.ndarray:
+        if isinstance(value, np.ndarray):
+            return value
+        text = str(value).strip()
+        if not text:
+            self.fail("empty; expected START:STOP:NUM or a comma-separated list", param, ctx)
+        if ":" in text:
+            parts = text.split(":")
+            if len(parts) != 3:
+                self.fail(f"{value!r}: expected START:STOP:NUM", param, ctx)
+            start, stop = (self._part(_VALUE, p, w, value, param, ctx)
+                           for p, w in zip(parts[:2], ("START", "STOP")))
+            values = np.linspace(start, stop, self._part(_NUM, parts[2], "NUM", value, param,
+                                                         ctx))
+        else:
+            values = np.array([self._part(_VALUE, v, "value", value, param, ctx)
+                               for v in text.split(",")])
+        if len(np.unique(values)) != values.size:
+            self.fail(f"{value!r} has repeated values", param, ctx)
+        return values
+
+
+_GRID = _Grid()
+
+
+@contextlib.contextmanager
+def _no_new_empty_folders(*paths: str | None) -> Iterator[None]:
+    """If the block fails, remove the folders of ``paths`` it created that are still empty."""
+    new: set[Path] = set()
+    for p in paths:
+        folder = Path(p or ".").absolute().parent
+        while not folder.exists():
+            new.add(folder)
+            folder = folder.parent
     try:
-        if ":" in value:
-            start, stop, num = value.split(":")
-            n = int(num)
-            if n < 1:
-                raise ValueError
-            return np.linspace(float(start), float(stop), n)
-        return np.array([float(v) for v in value.split(",")])
-    except ValueError:
-        raise click.BadParameter(
-            f"{value!r}: expected START:STOP:NUM (NUM >= 1) or a comma-separated list", ctx, param
-        ) from None
+        yield
+    except BaseException:
+        for folder in sorted(new, key=lambda f: len(f.parts), reverse=True):
+            with contextlib.suppress(OSError):  # not empty (e.g. it holds the store): keep
+                folder.rmdir()
+        raise
+
+
+def _paths(out: str, store: str | None, force: bool) -> tuple[Path, Path]:
+    """``--out`` and ``--store``, checked (and their folders made) before any work."""
+    target = output_path(out, force=True, suffixes=(".nc",))
+    checkpoint = output_path(target.with_suffix(".jsonl") if store is None else store,
+                             force=True, what="--store")
+    if same_file(target, checkpoint):
+        raise click.BadParameter("is the same file as --out: the NetCDF result would "
+                                 "overwrite the checkpoint", param_hint="--store")
+    if not force and not resumes(target, checkpoint):
+        output_path(target, force=False, suffixes=(".nc",))  # refuses an existing --out
+    return target, checkpoint
 
 
 @click.command("phase-diagram")
-@click.option("--gamma", required=True, callback=_grid, metavar="START:STOP:NUM|LIST",
+@click.option("--gamma", required=True, type=_GRID, metavar="START:STOP:NUM|LIST",
               help="γ values, e.g. -1:3:9 or 0.5,1,2.")
-@click.option("--b3", required=True, callback=_grid, metavar="START:STOP:NUM|LIST",
+@click.option("--b3", required=True, type=_GRID, metavar="START:STOP:NUM|LIST",
               help="b₃ values.")
 @click.option("--param", "extra", multiple=True, callback=assignments, metavar="NAME=VALUE",
               help="Other fixed parameters (kappa, a1, a2, b1, b2, zeta, c2); repeatable.")
-@click.option("--ics", "n_ics", type=click.IntRange(min=1), default=8, show_default=True,
+@click.option("--ics", "n_ics", type=Count(1, MAX_ICS), default=8, show_default=True,
               help="Initial conditions per point.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Base seed.")
-@click.option("--transient", type=click.FloatRange(min=0, min_open=True), default=1000.0,
-              show_default=True, help="Transient time per classification.")
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="Output NetCDF file.")
-@click.option("--store", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Checkpoint file (default: OUT with suffix .jsonl).")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Base seed.")
+@click.option("--transient", type=Number(min=0, min_open=True, max=MAX_TRANSIENT),
+              default=1000.0, show_default=True,
+              help=f"Transient time per classification (at most {MAX_TRANSIENT:g}).")
+@click.option("--workers", type=Count(1, MAX_WORKERS), default=1, show_default=True,
+              help=f"Worker processes (at most {MAX_WORKERS}, four per CPU).")
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              help="Output NetCDF file (.nc).")
+@click.option("--store", type=click.Path(dir_okay=False), default=None,
+              help="Checkpoint file (default: OUT with suffix .jsonl); kept after the run.")
+@click.option("--force", is_flag=True,
+              help="Replace an existing --out (not needed to resume the same sweep).")
 @click.option("--json", "as_json", is_flag=True, help="Print the diagram as one JSON object.")
 def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_ics: int,
-                  seed: int, transient: float, workers: int, out: Path, store: Path | None,
-                  as_json: bool) -> None:
+                  seed: int, transient: float, workers: int, out: str, store: str | None,
+                  force: bool, as_json: bool) -> None:
     """Dynamical phase diagram of the spinning particle (checkpointed, resumable)."""
-    from dynsys.model import ModelError
-    from dynsys.models.particle.phase_diagram import phase_diagram as run
-    from dynsys.sweep import SweepError
-
-    try:
-        ds = run(gamma, b3, params=extra, n_ics=n_ics, seed=seed, transient=transient,
-                 store=store or out.with_suffix(".jsonl"), workers=workers, progress=True)
-    except (ModelError, SweepError) as exc:
-        raise click.UsageError(str(exc)) from None
-    out.parent.mkdir(parents=True, exist_ok=True)
-    ds.to_netcdf(out, engine="scipy")
+    check_phase_diagram(gamma, b3, params=extra, n_ics=n_ics, transient=transient)
+    with _no_new_empty_folders(out, store):
+        target, checkpoint = _paths(out, store, force)
+        with OutputLock(target):
+            ds = particle_diagram(gamma, b3, params=extra, n_ics=n_ics, seed=seed,
+                                  transient=transient, store=checkpoint, workers=workers,
+                                  progress=True)
+            write_atomic(target, lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
     if as_json:
         click.echo(json.dumps({
             "gamma": ds["gamma"].values.tolist(),

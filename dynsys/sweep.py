@@ -12,57 +12,128 @@ Robustness
   flushed to disk immediately, so an interrupted sweep loses at most the points in
   flight; calling :func:`sweep` again with the same arguments skips what is done.
   The store's header records the grid, the fixed arguments and the seed; resuming
-  with different ones is refused rather than silently mixing results.
+  with different ones is refused rather than silently mixing results. The store is
+  never deleted: it is the checkpoint, remove it yourself once the result is saved.
+* The store is format ``dynsys-sweep-2``: the header and every record carry a
+  checksum (the first 16 hex digits of the SHA-256 of their canonical JSON), and a
+  record is used only if its checksum holds, its index is on the grid and its
+  ``point`` is that grid point. A torn last line (a write cut short by a kill or a
+  full disk) is cut off before new records are appended; any other damaged line is a
+  :class:`SweepError` naming the line. Stores of the older format ``dynsys-sweep-1``
+  are refused (their points are recomputed in a new store).
+* While a sweep writes a store it holds :class:`dynsys.outputs.OutputLock` on it, so
+  a second sweep appending to the same store is refused.
 * An exception at one point is recorded (variable ``error``) and the sweep goes on.
 * With ``seed`` each point receives its own reproducible seed,
   ``SeedSequence([seed, flat_index])``, independent of the order of evaluation and
   of the number of workers.
+* Sizes are checked before any work: at most :data:`dynsys.limits.MAX_GRID_POINTS`
+  grid points, ``1 <= workers <=`` :data:`~dynsys.limits.MAX_WORKERS`.
+
+Result types
+------------
+A variable whose values are all numbers or booleans is numeric: ``int64`` if every
+point returned a Python or NumPy integer that fits, else ``float64`` with NaN where
+a point is missing or failed, as long as every integer is exact as a float
+(:math:`|n| \le 2^{53}`). Integers that would lose precision (beyond ``int64``, or
+beyond :math:`2^{53}` next to floats or missing points) and every other value are
+stored as text (exact decimal digits for integers; ``""`` where missing). A grid
+axis of integers is ``int64`` (its points are Python ints), any other axis is
+``float64``. The names ``completed``, ``error`` and the grid axes are set by the
+sweep; a function that returns one of them is a :class:`SweepError`.
 
 Parallelism
 -----------
-``workers=1`` runs in-process; ``workers=n`` uses a process pool; passing a
+``workers=1`` runs in-process; ``workers=n`` uses a pool of processes started with
+the ``spawn`` method (``fork`` would copy a parent that already runs OpenMP or
+other threads, e.g. Numba's, and crash or deadlock); passing a
 ``dask.distributed.Client`` as ``client`` spreads points over a cluster (the
-``distributed`` extra). The function must then be picklable (defined at module
-level).
+``distributed`` extra). The function must then be picklable and importable by a
+fresh process: defined at module level in a module or script, not in a notebook or
+REPL (refused before any work); in a script, start the sweep under
+``if __name__ == "__main__":``.
+
+Workers never outlive the sweep: an exception or Ctrl-C in the parent cancels the
+pending points and terminates them, and each worker exits by itself within a
+fraction of a second when its parent process dies (even by ``SIGKILL``).
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import itertools
 import json
 import math
+import multiprocessing
+import numbers
 import os
+import pickle
+import signal
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import xarray as xr
 
-__all__ = ["SweepError", "sweep", "plot_categorical"]
+from dynsys import limits
+from dynsys.outputs import OutputLock
 
-_FORMAT = "dynsys-sweep-1"
+__all__ = ["SweepError", "plot_categorical", "read_header", "resumes", "sweep"]
+
+_FORMAT = "dynsys-sweep-2"
+#: Seconds between a worker's checks that its parent process is still alive.
+_PARENT_POLL = 0.2
+_INT64 = (-(2**63), 2**63 - 1)
+#: Integers beyond this magnitude are not all exact as float64.
+_EXACT_FLOAT_INT = 2**53
 
 
 class SweepError(ValueError):
     """Invalid sweep arguments or a store that does not match them."""
 
 
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
+
+
+def _checksum(obj: Any) -> str:
+    """First 16 hex digits of the SHA-256 of the canonical JSON of ``obj``."""
+    return hashlib.sha256(_canonical(obj).encode()).hexdigest()[:16]
+
+
+def _axis(name: str, values: Sequence[float]) -> np.ndarray:
+    raw = np.atleast_1d(np.asarray(values))
+    if raw.ndim != 1 or raw.size == 0:
+        raise SweepError(f"grid axis {name!r} must be a non-empty 1-D sequence of numbers")
+    items = raw.tolist()
+    try:
+        if all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in items):
+            arr = np.array(items, dtype=np.int64)
+        else:
+            arr = raw.astype(float)
+    except OverflowError:
+        raise SweepError(f"grid axis {name!r} has integers beyond int64") from None
+    except (TypeError, ValueError):
+        raise SweepError(f"grid axis {name!r} must hold numbers") from None
+    if not np.all(np.isfinite(arr)):
+        raise SweepError(f"grid axis {name!r} contains NaN or inf")
+    if len(np.unique(arr)) != arr.size:
+        raise SweepError(f"grid axis {name!r} has repeated values")
+    return arr
+
+
 def _axes(grid: Mapping[str, Sequence[float]]) -> dict[str, np.ndarray]:
     if not grid:
         raise SweepError("the grid needs at least one axis")
-    axes = {}
-    for name, values in grid.items():
-        arr = np.atleast_1d(np.asarray(values, dtype=float))
-        if arr.ndim != 1 or arr.size == 0:
-            raise SweepError(f"grid axis {name!r} must be a non-empty 1-D sequence of numbers")
-        if not np.all(np.isfinite(arr)):
-            raise SweepError(f"grid axis {name!r} contains NaN or inf")
-        if len(np.unique(arr)) != arr.size:
-            raise SweepError(f"grid axis {name!r} has repeated values")
-        axes[str(name)] = arr
+    axes = {str(name): _axis(str(name), values) for name, values in grid.items()}
+    limits.check_count("grid points", math.prod(a.size for a in axes.values()),
+                       limits.MAX_GRID_POINTS)
     return axes
 
 
@@ -73,39 +144,160 @@ def _jsonable(value: Any) -> Any:
 
 
 def _header(axes: dict[str, np.ndarray], fixed: Mapping[str, Any], seed: int | None) -> dict:
-    return {
+    """The store header, normalised through JSON (tuples as lists) and with its checksum."""
+    header = json.loads(_canonical({
         "format": _FORMAT,
+        "axes": list(axes),  # the order of the axes: the grid's keys are sorted in the file
         "grid": {k: v.tolist() for k, v in axes.items()},
         "fixed": {k: _jsonable(v) for k, v in fixed.items()},
         "seed": seed,
-    }
+    }))
+    return {**header, "checksum": _checksum(header)}
 
 
-def _read_store(path: Path, header: dict) -> dict[int, dict[str, Any]]:
-    """Completed points from a store; a torn last line (interrupted write) is ignored."""
+def _parse_header(path: Path, first: bytes) -> dict:
+    """The validated header line of a store (format and checksum), or :class:`SweepError`."""
+    try:
+        stored = json.loads(first) if first.endswith(b"\n") else None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        stored = None
+    if not isinstance(stored, dict) or not isinstance(stored.get("format"), str):
+        raise SweepError(f"{path} is not a dynsys sweep store")
+    if stored["format"] != _FORMAT:
+        raise SweepError(
+            f"{path} is a sweep store of format {stored['format']!r}; this version reads "
+            f"{_FORMAT!r} only: delete it or use another store (its points are recomputed)"
+        )
+    body = {k: v for k, v in stored.items() if k != "checksum"}
+    if stored.get("checksum") != _checksum(body):
+        raise SweepError(f"{path}: the header fails its checksum (the store is damaged or edited)")
+    return stored
+
+
+def read_header(path: str | os.PathLike) -> dict | None:
+    """The header of a sweep store, or ``None`` if the file is missing or empty.
+
+    Returns
+    -------
+    dict or None
+        ``format``, ``axes`` (names in order), ``grid``, ``fixed``, ``seed`` and
+        ``checksum`` (the checksum of the rest, also recorded as ``sweep_checksum``
+        in the dataset's ``attrs``).
+
+    Raises
+    ------
+    SweepError
+        The file is not a store of this format, or its header fails its checksum.
+    """
+    p = Path(path)
+    if not p.is_file() or p.stat().st_size == 0:
+        return None
+    with p.open("rb") as fh:
+        return _parse_header(p, fh.readline())
+
+
+def resumes(result: str | os.PathLike, store: str | os.PathLike) -> bool:
+    """Whether the dataset file ``result`` was written from the sweep checkpointed in ``store``.
+
+    Re-running that sweep then resumes and rewrites its own result rather than
+    overwriting someone else's: the file's ``sweep_checksum`` attribute equals the
+    store's header checksum. A missing or unreadable ``result`` is not a resume.
+
+    Raises
+    ------
+    SweepError
+        ``store`` exists but is not a valid store (see :func:`read_header`).
+    """
+    header = read_header(store)
+    if header is None or not Path(result).is_file():
+        return False
+    try:
+        with xr.open_dataset(result) as ds:
+            return ds.attrs.get("sweep_checksum") == header["checksum"]
+    except (OSError, ValueError, TypeError):  # not a dataset file xarray can read
+        return False
+
+
+def _record(path: Path, lineno: int, line: bytes, points: list[dict[str, Any]]
+            ) -> tuple[int, dict[str, Any]]:
+    """Index and result of one store line, verified (checksum, index, point)."""
+    where = f"{path}, line {lineno}"
+    try:
+        rec = json.loads(line)
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise SweepError(f"{where}: not a JSON record (the store is damaged)") from None
+    if (not isinstance(rec, dict) or set(rec) != {"index", "point", "result", "checksum"}
+            or not isinstance(rec["result"], dict)):
+        raise SweepError(f"{where}: not a sweep record")
+    if rec["checksum"] != _checksum({k: rec[k] for k in ("index", "point", "result")}):
+        raise SweepError(f"{where}: the record fails its checksum (the store is damaged)")
+    index = rec["index"]
+    if not (isinstance(index, int) and not isinstance(index, bool)
+            and 0 <= index < len(points)):
+        raise SweepError(f"{where}: index {index!r} is not on the grid "
+                         f"(0..{len(points) - 1})")
+    if rec["point"] != points[index]:
+        raise SweepError(f"{where}: point {rec['point']} is not grid point {index}, "
+                         f"{points[index]}")
+    return index, rec["result"]
+
+
+def _read_store(path: Path, fh: IO[bytes], header: dict, points: list[dict[str, Any]]
+                ) -> tuple[dict[int, dict[str, Any]], int]:
+    """Completed points of an open store and the byte length of its complete lines.
+
+    A last line without its newline is an interrupted write: it is not read, and the
+    caller truncates the file to the returned length before appending.
+    """
+    fh.seek(0)
+    first = fh.readline()
+    if not first.endswith(b"\n") and (_canonical(header) + "\n").encode().startswith(first):
+        return {}, 0  # empty, or only a torn header of this very sweep
+    stored = _parse_header(path, first)
+    if stored != header:
+        diff = [k for k in header if k != "checksum" and stored.get(k) != header[k]]
+        raise SweepError(
+            f"{path} holds a sweep with different {', '.join(diff)}; "
+            "use another store or delete it"
+        )
     done: dict[int, dict[str, Any]] = {}
-    with path.open() as fh:
-        first = fh.readline()
-        try:
-            stored = json.loads(first)
-        except json.JSONDecodeError:
-            raise SweepError(f"{path} is not a dynsys sweep store") from None
-        if stored != header:
-            diff = [k for k in header if stored.get(k) != header[k]]
-            raise SweepError(
-                f"{path} holds a sweep with different {', '.join(diff) or 'format'}; "
-                "use another store or delete it"
-            )
-        for line in fh:
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                break
-            done[int(rec["index"])] = rec["result"]
-    return done
+    end = len(first)
+    for lineno, line in enumerate(fh, start=2):
+        if not line.endswith(b"\n"):
+            break  # torn last line
+        index, result = _record(path, lineno, line, points)
+        if index in done:
+            raise SweepError(f"{path}, line {lineno}: grid point {index} is recorded twice")
+        done[index] = result
+        end += len(line)
+    return done, end
 
 
-def _call(func: Callable[..., Mapping[str, Any]], point: dict[str, float],
+def _open_store(path: Path, header: dict, points: list[dict[str, Any]]
+                ) -> tuple[IO[bytes], dict[int, dict[str, Any]]]:
+    """Open (or create) a store for appending; return it and the points it holds."""
+    fh = path.open("a+b")
+    try:
+        done, end = _read_store(path, fh, header, points)
+        if end == 0:
+            fh.truncate(0)
+            _append(fh, _canonical(header))
+        elif end < fh.seek(0, os.SEEK_END):
+            fh.truncate(end)
+            os.fsync(fh.fileno())
+    except BaseException:
+        fh.close()
+        raise
+    return fh, done
+
+
+def _append(fh: IO[bytes], line: str) -> None:
+    fh.write((line + "\n").encode())
+    fh.flush()
+    os.fsync(fh.fileno())
+
+
+def _call(func: Callable[..., Mapping[str, Any]], point: dict[str, Any],
           fixed: Mapping[str, Any], seed: int | None) -> dict[str, Any]:
     kwargs = dict(fixed)
     if seed is not None:
@@ -116,7 +308,15 @@ def _call(func: Callable[..., Mapping[str, Any]], point: dict[str, float],
         return {"error": f"{type(exc).__name__}: {exc}"}
     if not isinstance(out, Mapping):
         return {"error": f"sweep function returned {type(out).__name__}, not a mapping"}
-    return {str(k): _jsonable(v) for k, v in out.items()}
+    result = {str(k): _jsonable(v) for k, v in out.items()}
+    reserved = sorted({"completed", "error", *point} & set(result))
+    if reserved:
+        raise SweepError(
+            f"the sweep function returned {', '.join(map(repr, reserved))} at {point}: "
+            f"'completed', 'error' and the grid axes ({', '.join(point)}) are set by the "
+            "sweep; rename the returned quantity"
+        )
+    return result
 
 
 def _point_seed(seed: int | None, index: int) -> int | None:
@@ -125,21 +325,55 @@ def _point_seed(seed: int | None, index: int) -> int | None:
     return int(np.random.SeedSequence([seed, index]).generate_state(1, dtype=np.uint32)[0])
 
 
-def _run(func, todo: list[tuple[int, dict[str, float]]], fixed, seed, workers, client
+def _exit_with_parent(parent: int) -> None:
+    """Pool initializer: ignore Ctrl-C (the parent handles it) and exit when ``parent`` dies."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(_PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="dynsys-sweep-parent-watch", daemon=True).start()
+
+
+@contextlib.contextmanager
+def _pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """A spawn process pool that is torn down, workers killed, if the block is left early."""
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_exit_with_parent, initargs=(os.getpid(),))
+    try:
+        yield pool
+    except BaseException:
+        # the executor has no public way to stop running calls (before Python 3.14)
+        processes = list((pool._processes or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            proc.terminate()
+        for proc in processes:
+            proc.join(timeout=5)
+        raise
+    pool.shutdown()
+
+
+def _run(func, todo: list[tuple[int, dict[str, Any]]], fixed, seed, workers, client
          ) -> Iterator[tuple[int, dict[str, Any]]]:
     if client is not None:
         from dask.distributed import as_completed
 
         futures = {client.submit(_call, func, pt, fixed, _point_seed(seed, i), pure=False): i
                    for i, pt in todo}
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+        try:
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        finally:
+            client.cancel(list(futures))
         return
-    if workers <= 1:
+    if workers <= 1 or len(todo) <= 1:
         for i, pt in todo:
             yield i, _call(func, pt, fixed, _point_seed(seed, i))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with _pool(min(workers, len(todo))) as pool:
         pending: dict[Future, int] = {}
         queue = iter(todo)
         for i, pt in itertools.islice(queue, 2 * workers):
@@ -152,25 +386,56 @@ def _run(func, todo: list[tuple[int, dict[str, float]]], fixed, seed, workers, c
                     pending[pool.submit(_call, func, pt, fixed, _point_seed(seed, i))] = i
 
 
+def _column(vals: list[Any]) -> np.ndarray:
+    """One variable's values (``None`` where missing) as an array; see "Result types"."""
+    present = [v for v in vals if v is not None]
+    if all(isinstance(v, int | float) for v in present):  # numbers and booleans
+        ints = [v for v in present if isinstance(v, int) and not isinstance(v, bool)]
+        if len(ints) == len(vals) and all(_INT64[0] <= v <= _INT64[1] for v in ints):
+            return np.array(ints, dtype=np.int64)
+        if all(abs(v) <= _EXACT_FLOAT_INT for v in ints):
+            return np.array([np.nan if v is None else float(v) for v in vals])
+    return np.array(["" if v is None else str(v) for v in vals], dtype=object)
+
+
 def _to_dataset(axes: dict[str, np.ndarray], results: dict[int, dict[str, Any]],
                 attrs: dict[str, Any]) -> xr.Dataset:
     shape = tuple(v.size for v in axes.values())
+    n = math.prod(shape)
     keys: list[str] = []
     for rec in results.values():
         keys += [k for k in rec if k not in keys]
     data_vars = {}
     for key in keys:
-        vals = [results.get(i, {}).get(key) for i in range(math.prod(shape))]
-        present = [v for v in vals if v is not None]
-        if all(isinstance(v, int | float) for v in present):  # numbers and booleans
-            arr = np.array([np.nan if v is None else float(v) for v in vals])
-        else:
-            arr = np.array(["" if v is None else str(v) for v in vals], dtype=object)
-        data_vars[key] = (tuple(axes), arr.reshape(shape))
-    done = np.zeros(math.prod(shape), dtype=bool)
+        column = _column([results.get(i, {}).get(key) for i in range(n)])
+        data_vars[key] = (tuple(axes), column.reshape(shape))
+    done = np.zeros(n, dtype=bool)
     done[list(results)] = True
     data_vars["completed"] = (tuple(axes), done.reshape(shape))
     return xr.Dataset(data_vars, coords=dict(axes), attrs=attrs)
+
+
+def _check_workers(workers: Any, func: Callable[..., Any], fixed: Mapping[str, Any],
+                   client: Any) -> None:
+    if not isinstance(workers, numbers.Integral) or isinstance(workers, bool):
+        raise TypeError(f"workers must be an integer, got {workers!r}")
+    if not 1 <= workers <= limits.MAX_WORKERS:
+        raise SweepError(f"workers must be in 1..{limits.MAX_WORKERS} (four per CPU), "
+                         f"got {workers}")
+    if workers == 1 or client is not None:
+        return
+    main_file = getattr(sys.modules["__main__"], "__file__", None)
+    if (getattr(func, "__module__", None) == "__main__"
+            and not (main_file and os.path.isfile(main_file))):
+        raise SweepError("with workers > 1 the function must be importable by the worker "
+                         "processes: move it from this interactive session into a module")
+    try:
+        pickle.dumps((func, fixed))
+    except (pickle.PicklingError, AttributeError, TypeError) as exc:
+        raise SweepError(
+            "with workers > 1 the function and fixed arguments must be picklable "
+            f"(define the function at module level): {exc}"
+        ) from None
 
 
 def sweep(
@@ -191,18 +456,23 @@ def sweep(
     func
         ``func(point, **fixed[, seed=...]) -> mapping``; ``point`` maps each
         axis name to its value. The mapping's values (numbers, booleans,
-        strings) become the dataset's variables.
+        strings) become the dataset's variables; ``completed``, ``error`` and
+        the axis names are reserved.
     grid
         Axis name -> values, e.g. ``{"gamma": np.linspace(-1, 3, 41),
-        "b3": np.linspace(0, 1.2, 61)}``.
+        "b3": np.linspace(0, 1.2, 61)}``; at most
+        :data:`dynsys.limits.MAX_GRID_POINTS` points in all.
     fixed
         Keyword arguments passed unchanged to every call (recorded in the store).
     store
-        JSON-lines checkpoint file; completed points are skipped on a re-run.
+        JSON-lines checkpoint file; completed points are skipped on a re-run. It is
+        locked while the sweep runs and never deleted.
     seed
-        Base seed; each point gets ``SeedSequence([seed, flat_index])``.
+        Base seed (an integer in ``0..2**63-1``); each point gets
+        ``SeedSequence([seed, flat_index])``.
     workers, client
-        Process-pool size, or a ``dask.distributed.Client``.
+        Process-pool size (an integer in ``1..MAX_WORKERS``), or a
+        ``dask.distributed.Client``.
     progress
         Print ``done/total`` to stderr as points finish.
 
@@ -210,53 +480,67 @@ def sweep(
     -------
     xarray.Dataset
         Dimensions: the grid axes, in order. Variables: the returned quantities
-        (NaN / empty string where a point failed or is missing), ``error`` for
-        failed points, ``completed`` (bool). ``attrs`` carry the grid, fixed
-        arguments, seed and library versions.
+        (NaN / empty string where a point failed or is missing; types as in the
+        module's "Result types"), ``error`` for failed points, ``completed``
+        (bool). ``attrs`` carry the grid, fixed arguments, seed, library
+        versions and ``sweep_checksum``, the checksum of the store header (see
+        :func:`resumes`).
+
+    Raises
+    ------
+    TypeError
+        ``workers`` or ``seed`` is not an integer.
+    SweepError
+        A bad grid or ``workers``, a store that is damaged, of another format or
+        of another sweep, or a returned quantity with a reserved name.
+    dynsys.limits.LimitError
+        More than :data:`dynsys.limits.MAX_GRID_POINTS` grid points, or a seed
+        outside ``0..2**63-1``.
+    dynsys.outputs.OutputError
+        Another sweep is writing the same store.
     """
     axes = _axes(grid)
     fixed = dict(fixed or {})
-    if workers < 1:
-        raise SweepError(f"workers must be >= 1, got {workers}")
+    if seed is not None:
+        seed = limits.check_count("seed", seed, 2**63 - 1)
+    _check_workers(workers, func, fixed, client)
     names = list(axes)
-    points = [dict(zip(names, map(float, vals))) for vals in itertools.product(*axes.values())]
+    points = [dict(zip(names, vals))
+              for vals in itertools.product(*(a.tolist() for a in axes.values()))]
     header = _header(axes, fixed, seed)
     results: dict[int, dict[str, Any]] = {}
-    fh = None
-    if store is not None:
-        path = Path(store)
-        if path.exists() and path.stat().st_size > 0:
-            results = _read_store(path, header)
-            fh = path.open("a")
-        else:
+    with contextlib.ExitStack() as stack:
+        fh = None
+        if store is not None:
+            path = Path(store)
+            if path.is_dir():
+                raise SweepError(f"store {str(path)!r} is a directory")
             path.parent.mkdir(parents=True, exist_ok=True)
-            fh = path.open("w")
-            fh.write(json.dumps(header) + "\n")
-            fh.flush()
-    todo = [(i, pt) for i, pt in enumerate(points) if i not in results]
-    try:
-        for i, res in _run(func, todo, fixed, seed, workers, client):
-            results[i] = res
+            stack.enter_context(OutputLock(path))
+            fh, results = _open_store(path, header, points)
+            stack.enter_context(fh)
+        if progress:
+            stack.callback(print, file=sys.stderr)
+        todo = [(i, pt) for i, pt in enumerate(points) if i not in results]
+        finished = stack.enter_context(contextlib.closing(
+            _run(func, todo, fixed, seed, workers, client)))
+        for i, res in finished:
             if fh is not None:
-                fh.write(json.dumps({"index": i, "point": points[i], "result": res}) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
+                rec = {"index": i, "point": points[i], "result": res}
+                _append(fh, _canonical({**rec, "checksum": _checksum(rec)}))
+            results[i] = res
             if progress:
                 print(f"\rsweep: {len(results)}/{len(points)}", end="", file=sys.stderr)
-    finally:
-        if fh is not None:
-            fh.close()
-        if progress:
-            print(file=sys.stderr)
     import dynsys
 
     attrs = {
         "grid": json.dumps(header["grid"]),
         "fixed": json.dumps(header["fixed"]),
-        "seed": "none" if seed is None else seed,
+        "seed": json.dumps(seed),  # text: NetCDF-3 attributes hold no int64
         "dynsys_version": dynsys.__version__,
         "numpy_version": np.__version__,
         "store": "" if store is None else str(store),
+        "sweep_checksum": header["checksum"],
     }
     return _to_dataset(axes, results, attrs)
 

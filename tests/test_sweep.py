@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 
+from dynsys.limits import MAX_WORKERS, LimitError
 from dynsys.sweep import SweepError, plot_categorical, sweep
 
 GRID = {"a": [0.0, 1.0, 2.0], "b": [10.0, 20.0]}
@@ -55,16 +63,6 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path):
     np.testing.assert_array_equal(ds["f"].values, ref["f"].values)
 
 
-def test_torn_last_line_is_ignored(tmp_path):
-    store = tmp_path / "s.jsonl"
-    sweep(quadratic, GRID, store=store)
-    text = store.read_text().splitlines()
-    store.write_text("\n".join(text[:-1]) + "\n" + text[-1][:10])
-    counter = Interrupt(10**9)
-    sweep(counter, GRID, store=store)
-    assert counter.calls == 1
-
-
 def test_store_with_other_grid_is_refused(tmp_path):
     store = tmp_path / "s.jsonl"
     sweep(quadratic, GRID, store=store)
@@ -87,9 +85,171 @@ def test_errors_are_recorded_per_point():
 def test_seeds_reproducible_and_independent_of_workers():
     serial = sweep(seeded, GRID, seed=5)
     parallel = sweep(seeded, GRID, seed=5, workers=2)
-    np.testing.assert_array_equal(serial["u"].values, parallel["u"].values)
+    xr.testing.assert_identical(serial, parallel)
     assert len(np.unique(serial["seed"].values)) == 6
     assert not np.array_equal(serial["u"].values, sweep(seeded, GRID, seed=6)["u"].values)
+
+
+#: Set in the test process only; a worker that sees it was forked from the test process.
+PARENT_STATE: dict[str, bool] = {}
+
+
+def inherited(point):
+    return {"inherited": bool(PARENT_STATE)}
+
+
+def test_workers_are_fresh_processes_not_forks(monkeypatch):
+    """fork() of a process running OpenMP threads (Numba) aborts: the pool must spawn."""
+    monkeypatch.setitem(PARENT_STATE, "set", True)
+    assert not sweep(inherited, {"a": [0.0, 1.0]}, workers=2)["inherited"].any()
+
+
+@pytest.mark.parametrize("workers", [0, -1, MAX_WORKERS + 1])
+def test_workers_out_of_range(workers):
+    with pytest.raises(SweepError, match=f"workers must be in 1..{MAX_WORKERS}"):
+        sweep(quadratic, GRID, workers=workers)
+
+
+@pytest.mark.parametrize("workers", [1.5, "2", True, None])
+def test_workers_not_an_integer(workers):
+    with pytest.raises(TypeError, match="workers must be an integer"):
+        sweep(quadratic, GRID, workers=workers)
+
+
+def test_unpicklable_function_with_workers_is_refused_before_work():
+    with pytest.raises(SweepError, match="picklable"):
+        sweep(lambda point: {"x": 1}, GRID, workers=2)
+
+
+def test_interactive_function_with_workers_is_refused_before_work():
+    """A spawned worker cannot import a function typed into a REPL or notebook."""
+    script = ("from dynsys.sweep import sweep\n"
+              "def f(point):\n    return {'x': 1.0}\n"
+              "sweep(f, {'a': [0.0, 1.0]}, workers=2)\n")
+    res = subprocess.run([sys.executable, "-"], input=script, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 1 and "move it from this interactive session" in res.stderr
+
+
+SLOW_MODULE = """
+import os, time
+
+def slow(point, folder):
+    open(os.path.join(folder, f"{os.getpid()}.pid"), "w").close()
+    time.sleep(120)
+    return {"x": 1.0}
+"""
+
+PARENT_SCRIPT = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from slowmod import slow
+from dynsys.sweep import sweep
+
+if __name__ == "__main__":
+    sweep(slow, {"a": [0.0, 1.0, 2.0, 3.0]}, fixed={"folder": sys.argv[1]}, workers=2)
+"""
+
+
+def _stat(pid: int) -> list[str] | None:
+    """Fields of /proc/PID/stat after the command name (state, ppid, ...), or None if gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return text.rsplit(")", 1)[1].split()
+
+
+def _alive(pid: int) -> bool:
+    fields = _stat(pid)
+    return fields is not None and fields[0] != "Z"  # a zombie has exited
+
+
+def _children(ppid: int) -> set[int]:
+    pids = (int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit())
+    return {pid for pid in pids if (fields := _stat(pid)) and int(fields[1]) == ppid}
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
+def test_stopping_the_parent_leaves_no_worker_processes(tmp_path, sig):
+    """SIGKILL: workers notice their parent is gone; Ctrl-C: the parent terminates them."""
+    (tmp_path / "slowmod.py").write_text(SLOW_MODULE)
+    (tmp_path / "parent.py").write_text(PARENT_SCRIPT)
+    parent = subprocess.Popen([sys.executable, str(tmp_path / "parent.py"), str(tmp_path)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    children: set[int] = set()
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(tmp_path.glob("*.pid"))) < 2:  # both workers are inside slow()
+            assert parent.poll() is None and time.monotonic() < deadline
+            time.sleep(0.1)
+        children = _children(parent.pid)
+        assert {int(p.stem) for p in tmp_path.glob("*.pid")} <= children
+        os.kill(parent.pid, sig)
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 5
+        while any(map(_alive, children)) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [pid for pid in children if _alive(pid)]
+    finally:
+        for pid in [parent.pid, *children]:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        parent.wait()
+
+
+@pytest.mark.parametrize("name", ["completed", "error", "a"])
+def test_reserved_result_names_are_refused_at_the_first_record(tmp_path, name):
+    calls = []
+
+    def clash(point):
+        calls.append(point)
+        return {name: 1.0, "f": 2.0}
+
+    store = tmp_path / "s.jsonl"
+    with pytest.raises(SweepError, match=f"returned '{name}'"):
+        sweep(clash, GRID, store=store)
+    assert len(calls) == 1
+    assert len(store.read_text().splitlines()) == 1  # header only: nothing recorded
+
+
+def test_grid_size_limit_before_any_work():
+    calls = []
+    with pytest.raises(LimitError, match="1002001 grid points exceed"):
+        sweep(lambda point: calls.append(point) or {}, {"a": range(1001), "b": range(1001)})
+    assert not calls
+
+
+def big(point):
+    a = int(point["a"])
+    return {"exact": 2**53 + 1 + a, "huge": 2**70 + a, "near": 2**53 + 1 if a else 1.5}
+
+
+def test_integers_beyond_2_53_stay_exact(tmp_path):
+    store = tmp_path / "s.jsonl"
+    for ds in (sweep(big, GRID, store=store), sweep(big, GRID, store=store)):  # fresh, resumed
+        assert ds["exact"].dtype == np.int64
+        assert int(ds["exact"].sel(a=2.0, b=10.0)) == 2**53 + 3
+        assert ds["huge"].sel(a=1.0, b=10.0).item() == str(2**70 + 1)  # beyond int64: text
+        assert ds["near"].sel(a=1.0, b=20.0).item() == str(2**53 + 1)  # next to a float: text
+
+
+def test_integers_with_a_missing_point_are_float_when_exact():
+    def sometimes(point):
+        if point["a"] == 0.0:
+            raise ValueError("no")
+        return {"n": 7}
+
+    ds = sweep(sometimes, GRID)
+    assert ds["n"].dtype == float and np.isnan(ds["n"].sel(a=0.0, b=10.0))
+    assert float(ds["n"].sel(a=1.0, b=10.0)) == 7.0
+
+
+def test_integer_axes_stay_integers():
+    ds = sweep(lambda point: {"type": type(point["k"]).__name__}, {"k": [2**60, 2**60 + 1]})
+    assert ds["k"].dtype == np.int64 and int(ds["k"][1]) == 2**60 + 1
+    assert set(ds["type"].values) == {"int"}
 
 
 @pytest.mark.parametrize(

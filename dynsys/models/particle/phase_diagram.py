@@ -22,13 +22,23 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from dynsys import limits
 from dynsys.classify import Classification, classify
+from dynsys.model import ModelError
 from dynsys.sweep import sweep
 
 from .naming import IC_BOX, particle_state
 from .reduced import reduced_particle
 
-__all__ = ["classify_particle", "classify_point", "phase_diagram"]
+__all__ = ["MAX_TRANSIENT", "check_phase_diagram", "classify_particle", "classify_point",
+           "phase_diagram"]
+
+#: Longest transient (time units) of one classification. The adaptive integrator
+#: advances the particle at about 5 µs of CPU per time unit (measured at the paper's
+#: parameters, chaotic b₃ = 0.844), so the cap is about a minute per initial condition
+#: and grid point: a long but deliberate run, while a typo such as ``1e12`` is refused.
+MAX_TRANSIENT = 1e7
+_AXES = ("gamma", "b3")
 
 
 def classify_particle(
@@ -78,6 +88,52 @@ def classify_point(point: Mapping[str, float], *, n_ics: int = 8, transient: flo
     }
 
 
+def check_phase_diagram(
+    gamma: Sequence[float],
+    b3: Sequence[float],
+    *,
+    params: Mapping[str, float] | None = None,
+    n_ics: int = 8,
+    transient: float = 1000.0,
+) -> dict[str, Any]:
+    """Validate the arguments of :func:`phase_diagram` before any work; return its fixed ones.
+
+    Parameters
+    ----------
+    gamma, b3, params, n_ics, transient
+        As for :func:`phase_diagram`.
+
+    Returns
+    -------
+    dict
+        The ``fixed`` arguments of the sweep: ``n_ics``, ``transient`` and ``params``.
+
+    Raises
+    ------
+    ModelError
+        An unknown parameter, a value outside its range (the extremes of both axes
+        are checked), ``gamma`` or ``b3`` in ``params`` (they are the axes), or a
+        transient that is not in ``(0, MAX_TRANSIENT]``.
+    dynsys.limits.LimitError
+        More than :data:`~dynsys.limits.MAX_ICS` initial conditions or
+        :data:`~dynsys.limits.MAX_GRID_POINTS` grid points.
+    """
+    params = dict(params or {})
+    swept = [name for name in _AXES if name in params]
+    if swept:
+        raise ModelError(f"{', '.join(swept)} is swept (a grid axis) and cannot also be a "
+                         "fixed parameter")
+    n_ics = limits.check_count("initial conditions", n_ics, limits.MAX_ICS, minimum=1)
+    if not 0 < float(transient) <= MAX_TRANSIENT:  # NaN fails too
+        raise ModelError(f"transient must be in (0, {MAX_TRANSIENT:g}] time units, "
+                         f"got {transient!r}")
+    limits.check_count("grid points", len(gamma) * len(b3), limits.MAX_GRID_POINTS, minimum=1)
+    model = reduced_particle()
+    for pick in (np.min, np.max):  # parameter ranges are intervals: the extremes suffice
+        model.param_vector({**params, "gamma": pick(gamma), "b3": pick(b3)})
+    return {"n_ics": n_ics, "transient": float(transient), **params}
+
+
 def phase_diagram(
     gamma: Sequence[float],
     b3: Sequence[float],
@@ -98,10 +154,12 @@ def phase_diagram(
     gamma, b3
         Grid values.
     params
-        Other parameters held fixed (defaults: the paper's).
+        Other parameters held fixed (defaults: the paper's); not ``gamma`` or ``b3``.
     n_ics, seed, transient
         As for :func:`classify_particle`; every point gets its own seed derived
-        from ``seed`` (see :func:`dynsys.sweep.sweep`).
+        from ``seed`` (see :func:`dynsys.sweep.sweep`). ``transient`` is at most
+        :data:`MAX_TRANSIENT`. All arguments are checked by
+        :func:`check_phase_diagram` before any point is computed.
     store, workers, client, progress
         Checkpoint file and parallelism, as for :func:`dynsys.sweep.sweep`.
 
@@ -112,11 +170,10 @@ def phase_diagram(
         ``n_attractors``, ``lambda1``, ``completed`` (and ``error`` where a point
         failed). Plot with :func:`dynsys.sweep.plot_categorical`.
     """
-    fixed = {"n_ics": n_ics, "transient": transient, **(params or {})}
-    # fail at once on a bad fixed parameter: inside the sweep it would be recorded as an
-    # error at every grid point instead
-    reduced_particle().param_vector(params or {})
-    ds = sweep(classify_point, {"gamma": gamma, "b3": b3}, fixed=fixed, store=store, seed=seed,
-               workers=workers, client=client, progress=progress)
+    # fail at once on a bad argument: inside the sweep it would be recorded as an error at
+    # every grid point instead
+    fixed = check_phase_diagram(gamma, b3, params=params, n_ics=n_ics, transient=transient)
+    ds = sweep(classify_point, dict(zip(_AXES, (gamma, b3))), fixed=fixed, store=store,
+               seed=seed, workers=workers, client=client, progress=progress)
     ds.attrs["model"] = "spinning particle (regular chart), Tarama et al. (2014)"
     return ds
