@@ -7,7 +7,8 @@ Models (frozen parameter dataclasses with the paper's defaults):
 * :class:`Vicsek` -- the Vicsek model with several species.
 
 Run them with :func:`simulate` (checkpointed, returns an :class:`xarray.Dataset`),
-change the density with :func:`density_ramp`, measure with the functions of
+change the density with :func:`density_ramp`, store either in a file without ever
+losing the run with :func:`run_to_file`, measure with the functions of
 :mod:`dynsys.collective.observables`, and draw with :mod:`dynsys.collective.plotting`.
 See ``docs/collective.md``.
 """
@@ -33,7 +34,7 @@ from .observables import (
     self_intermediate_scattering,
 )
 from .protocols import band_collision, band_speed, density_ramp, find_bands, reverse_band
-from .results import load, save, state_from_dataset
+from .results import load, run_to_file, save, state_from_dataset
 from .state import ParticleState, VicsekState
 from .vicsek import Vicsek
 
@@ -67,6 +68,7 @@ __all__ = [
     "polar_order",
     "profiles",
     "reverse_band",
+    "run_to_file",
     "save",
     "self_intermediate_scattering",
     "simulate",

@@ -6,52 +6,73 @@ Example::
         --out run.nc --json
 
 writes the observables and snapshots (NetCDF, or Zarr for ``*.zarr``), reports
-progress on stderr, keeps a checkpoint ``<out>.checkpoint.npz`` while running (an
-interrupted run started again with the same arguments resumes from it), and with
-``--json`` prints the final order parameters and kinetic energy as one JSON object.
-Invalid input exits with status 2 and a one-line message; a diverging run with status 1.
+progress on stderr, and with ``--json`` prints the final order parameters and kinetic
+energy as one JSON object.  Every value is checked before any work starts (and before
+any file or folder is created); invalid input exits with status 2 and a one-line
+message (through the ``dynsys`` group), a diverging run with status 1.
+
+Outputs are never lost or clobbered (:func:`dynsys.collective.results.run_to_file`):
+an existing ``--out`` is only replaced with ``--force``; a checkpoint
+``<out>.checkpoint.npz`` is kept while running and until the output has been written
+and read back, so the same command run again after an interruption or a failed write
+resumes from it; the same command run again after it finished reports the existing
+result instead of recomputing it; and a second run writing the same ``--out`` at the
+same time is refused.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 import numpy as np
+import xarray as xr
 
+from dynsys.cli import SEED, Count, Number, assignments, merge_params
+from dynsys.limits import MAX_PARTICLES
+
+from . import MODELS
 from .deformable import SimulationDiverged
-from .integrate import simulate
-from .model_i import ModelI
-from .model_ii import ModelII
+from .integrate import MAX_RESULT_BYTES, plan_digest, run_plan, simulate
 from .observables import nematic_order
-from .results import save
+from .results import run_to_file
 from .vicsek import Vicsek
 
-_MODELS = {"model1": ModelI, "model2": ModelII, "vicsek": Vicsek}
+__all__ = ["MAX_FRAMES", "MAX_SPECIES", "collective"]
+
+#: Largest ``--frames`` (the memory of all frames is limited separately, by
+#: :data:`dynsys.collective.integrate.MAX_RESULT_BYTES`).
+MAX_FRAMES = 100_000
+#: Largest ``--species``: every species adds an observable, measured in O(N) per record.
+MAX_SPECIES = 64
+
+#: Parameters whose values are words (``noise=ito``, ``core=wca``), in any model.
+_CHOICE_PARAMS = frozenset(name for cls in MODELS.values() for name in cls.choice_names())
 
 
-def _parse_params(model_cls: type, items: tuple[str, ...], eta: float | None) -> dict:
-    values: dict[str, float | str] = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        if not sep or not name:
-            raise click.BadParameter(f"expected NAME=VALUE, got {item!r}", param_hint="--param")
-        if name not in model_cls.names():
-            raise click.BadParameter(
-                f"unknown parameter {name!r}; known: {', '.join(model_cls.names())}",
-                param_hint="--param")
-        try:
-            values[name] = float(text)
-        except ValueError:
-            values[name] = text
-    if eta is not None:
-        values["eta"] = eta
-    return values
+def _param_values(ctx: click.Context, param: click.Parameter,
+                  values: tuple[str, ...]) -> dict[str, float | str]:
+    """click callback of ``--param NAME=VALUE``: numbers and, for choice parameters, words.
+
+    Numbers pass :func:`dynsys.cli.assignments` (finite, within the CLI limit); a name
+    given twice is refused; unknown names are refused by the model.
+    """
+    words = [item for item in values if item.partition("=")[0].strip() in _CHOICE_PARAMS]
+    out: dict[str, float | str] = dict(
+        assignments(ctx, param, tuple(item for item in values if item not in words)))
+    for item in words:
+        name, _, value = (part.strip() for part in item.partition("="))
+        if name in out:
+            raise click.BadParameter(f"{name} is given twice", ctx, param)
+        out[name] = value
+    return out
 
 
-def _progress_printer():
+def _progress_printer() -> Callable[[int, int], None]:
     """A ``progress(done, total)`` callback printing every 5% on stderr."""
     last = [-1]
 
@@ -64,60 +85,78 @@ def _progress_printer():
     return progress
 
 
+def _final_order(instance: Any, ds: xr.Dataset) -> tuple[float, float]:
+    """Nematic order and kinetic energy of the final frame of a result."""
+    if isinstance(instance, Vicsek):
+        heading = np.exp(2j * ds["theta"].values[-1])
+        return (nematic_order(np.column_stack([heading.real, heading.imag])),
+                0.5 * instance.v0**2)
+    return float(ds["phi"][-1]), float(ds["kinetic_energy"][-1])
+
+
 @click.command("collective")
-@click.argument("model", type=click.Choice(sorted(_MODELS)))
-@click.option("--n", "n", type=int, required=True, help="Number of particles.")
-@click.option("--rho", type=float, required=True, help="Number density N / (Lx Ly).")
-@click.option("--eta", type=float, default=None, help="Noise strength (model default if unset).")
-@click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
+@click.argument("model", type=click.Choice(sorted(MODELS)))
+@click.option("--n", "n", type=Count(1, MAX_PARTICLES), required=True,
+              help="Number of particles.")
+@click.option("--rho", type=Number(min=0, min_open=True), required=True,
+              help="Number density N / (Lx Ly).")
+@click.option("--eta", type=Number(min=0), default=None,
+              help="Noise strength (model default if unset).")
+@click.option("--param", "params", multiple=True, callback=_param_values, metavar="NAME=VALUE",
               help="Set a model parameter (repeatable), e.g. --param Q=50 --param noise=ito.")
-@click.option("--t", "t", type=float, required=True, help="Duration.")
-@click.option("--dt", type=float, default=None, help="Time step (0.01; Vicsek 1).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed (initial state, noise).")
-@click.option("--aspect", type=float, default=1.0, show_default=True, help="Box aspect Lx/Ly.")
-@click.option("--species", type=int, default=1, show_default=True, help="Vicsek species.")
-@click.option("--frames", type=int, default=20, show_default=True, help="Snapshots saved.")
-@click.option("--out", type=click.Path(dir_okay=True), required=True,
-              help="Output file (.nc NetCDF, .zarr Zarr).")
+@click.option("--t", "t", type=Number(min=0, min_open=True), required=True,
+              help="Duration (> 0, a whole number of time steps).")
+@click.option("--dt", type=Number(min=0, min_open=True), default=None,
+              help="Time step (0.01; Vicsek 1).")
+@click.option("--seed", type=SEED, default=0, show_default=True,
+              help="Seed (initial state, noise).")
+@click.option("--aspect", type=Number(min=0, min_open=True), default=1.0, show_default=True,
+              help="Box aspect Lx/Ly.")
+@click.option("--species", type=Count(1, MAX_SPECIES), default=None,
+              help=f"Vicsek species (1; vicsek only; at most {MAX_SPECIES}).")
+@click.option("--frames", type=Count(1, MAX_FRAMES), default=20, show_default=True,
+              help="Snapshots saved (frames and records of a run: at most "
+                   f"{MAX_RESULT_BYTES / 2**30:g} GiB).")
+@click.option("--out", required=True, help="Output file (.nc NetCDF, .zarr Zarr).")
+@click.option("--force", is_flag=True,
+              help="Replace an existing --out (recompute even if it holds this run).")
 @click.option("--json", "as_json", is_flag=True, help="Print final results as JSON on stdout.")
-def collective(model: str, n: int, rho: float, eta: float | None, params: tuple[str, ...],
-               t: float, dt: float | None, seed: int, aspect: float, species: int, frames: int,
-               out: str, as_json: bool) -> None:
-    """Simulate MODEL (model1, model2 or vicsek) and write the trajectory and observables."""
-    model_cls = _MODELS[model]
-    if frames < 1:
-        raise click.BadParameter("must be >= 1", param_hint="--frames")
-    out_path = Path(out)
-    if out_path.suffix not in (".nc", ".zarr"):
-        raise click.BadParameter("must end in .nc or .zarr", param_hint="--out")
+def collective(model: str, n: int, rho: float, eta: float | None, params: dict[str, float | str],
+               t: float, dt: float | None, seed: int, aspect: float, species: int | None,
+               frames: int, out: str, force: bool, as_json: bool) -> None:
+    """Simulate MODEL (model1, model2 or vicsek) and write the trajectory and observables.
+
+    An existing --out is never replaced without --force.  While running,
+    OUT.checkpoint.npz is kept (until OUT is written and read back): the same command
+    run again after an interruption or a failed write resumes from it.  Run again after
+    it finished, the command finds the complete result in OUT, does not recompute it,
+    and reports it (exit 0; --force recomputes).  A second run writing the same OUT at
+    the same time is refused.
+    """
+    model_cls = MODELS[model]
+    instance = model_cls.from_mapping(merge_params({"eta": eta}, params))
+    if model_cls is Vicsek:
+        state = instance.random_state(n, rho, seed, aspect, species or 1)
+    elif species is not None:
+        raise click.BadParameter("applies to the vicsek model only", param_hint="--species")
+    else:
+        state = instance.random_state(n, rho, seed, aspect)
+    options = {"dt": dt, "seed": seed, "frame_every": t / frames}
+    digest = plan_digest(run_plan(instance, state, t, **options))
+
+    def run(checkpoint: Path) -> xr.Dataset:
+        return simulate(instance, state, t, **options, checkpoint=checkpoint,
+                        checkpoint_every=30.0, progress=_progress_printer())
+
     try:
-        instance = model_cls.from_mapping(_parse_params(model_cls, params, eta))
-        if model_cls is Vicsek:
-            state = instance.random_state(n, rho, seed, aspect, species)
-        else:
-            state = instance.random_state(n, rho, seed, aspect)
-        checkpoint = out_path.with_name(out_path.name + ".checkpoint.npz")
-        if checkpoint.exists():
-            click.echo(f"resuming from {checkpoint}", err=True)
-        ds = simulate(instance, state, t, dt=dt, seed=seed, frame_every=t / frames if t > 0
-                      else None, checkpoint=checkpoint, checkpoint_every=30.0,
-                      progress=_progress_printer())
+        ds = run_to_file(out, run, force=force, digest=digest, what="--out",
+                         report=lambda text: click.echo(text, err=True))
     except SimulationDiverged as exc:
         raise click.ClickException(str(exc)) from None
-    except ValueError as exc:
-        raise click.UsageError(str(exc)) from None
-    save(ds, out_path)
-    click.echo(f"wrote {out_path}", err=True)
     if as_json:
-        if model_cls is Vicsek:
-            heading = np.exp(2j * state.theta)
-            phi = nematic_order(np.column_stack([heading.real, heading.imag]))
-            energy = 0.5 * instance.v0**2
-        else:
-            phi = float(ds["phi"][-1])
-            energy = float(ds["kinetic_energy"][-1])
+        phi, energy = _final_order(instance, ds)
         result = {"model": model, "n": n, "rho": rho, "t": t, "seed": seed,
                   "params": instance.to_dict(), "phi": phi, "phi_v": float(ds["phi_v"][-1]),
-                  "kinetic_energy": energy, "out": str(out_path)}
+                  "kinetic_energy": energy, "out": out}
         json.dump(result, sys.stdout)
         sys.stdout.write("\n")

@@ -9,10 +9,20 @@ Checkpoints
 -----------
 With ``checkpoint=path`` the complete run state -- particle arrays, step
 counter, box, records and frames so far -- is written atomically (``.npz``)
-every ``checkpoint_every`` seconds of wall time.  Calling :func:`simulate`
-again with the same arguments and path resumes from it.  Because the noise is
-a function of ``(seed, step, particle)`` only (:mod:`dynsys.collective.rng`),
-a resumed run equals the uninterrupted run bit for bit.
+every ``checkpoint_every`` seconds of wall time and once more when the run is
+finished.  Calling :func:`simulate` again with the same arguments and path
+resumes from it (a finished checkpoint returns the result at once).  Because the
+noise is a function of ``(seed, step, particle)`` only (:mod:`dynsys.collective.rng`),
+a resumed run equals the uninterrupted run bit for bit.  :func:`simulate` never
+deletes the checkpoint: the caller does, once the result is safely stored
+(:func:`dynsys.collective.results.run_to_file` does all of this).
+
+Limits
+------
+:func:`run_plan` validates a run before any work: the duration must be a whole,
+non-zero number of steps within :data:`dynsys.limits.MAX_STEPS`, the box must hold
+the interaction range, and the records and frames kept in memory may not exceed
+:data:`MAX_RESULT_BYTES`.
 """
 
 from __future__ import annotations
@@ -29,6 +39,8 @@ from typing import Any, Protocol
 import numpy as np
 import xarray as xr
 
+from dynsys.limits import LimitError, check_steps
+
 from .box import Box
 from .deformable import check_dt
 from .results import build_dataset, snapshot
@@ -36,6 +48,10 @@ from .rng import check_seed
 from .state import ParticleState, VicsekState
 
 State = ParticleState | VicsekState
+
+#: Bytes of records and frames one run may hold (4 GiB). The result file and the final
+#: checkpoint are of the same size; raise it deliberately for larger runs.
+MAX_RESULT_BYTES = 4 << 30
 
 
 class CollectiveModel(Protocol):
@@ -46,14 +62,52 @@ class CollectiveModel(Protocol):
 
     def advance(self, state: Any, nsteps: int, dt: float, seed: int) -> None: ...
     def measure(self, state: Any) -> dict[str, float]: ...
+    def cell_list(self, state: Any) -> Any: ...
     def to_dict(self) -> dict[str, Any]: ...
 
 
-def _steps(duration: float, dt: float, name: str) -> int:
+def _check_duration(duration: float, name: str) -> float:
     if isinstance(duration, bool) or not isinstance(duration, int | float) or not (
             math.isfinite(duration) and duration >= 0):
         raise ValueError(f"{name!r} must be finite and >= 0; got {duration!r}")
-    return int(round(duration / dt))
+    return float(duration)
+
+
+def steps_of(duration: float, dt: float, name: str = "t") -> int:
+    """Number of steps ``dt`` in ``duration``, refusing a run that would not integrate it.
+
+    Raises
+    ------
+    ValueError
+        ``duration`` not finite or negative; positive but shorter than half a step (zero
+        steps); not a whole number of steps (relative tolerance 1e-9); or
+        :class:`~dynsys.limits.LimitError` for more than :data:`~dynsys.limits.MAX_STEPS`.
+    """
+    check_steps(_check_duration(duration, name), dt, what=repr(name))
+    ratio = duration / dt
+    nsteps = round(ratio)
+    if duration > 0 and nsteps == 0:
+        raise ValueError(f"{name!r} = {duration:g} is shorter than one time step dt = {dt:g}; "
+                         "nothing would be integrated")
+    if not math.isclose(ratio, nsteps, rel_tol=1e-9, abs_tol=1e-9):
+        raise ValueError(f"{name!r} = {duration:g} is not a whole number of time steps "
+                         f"dt = {dt:g} ({ratio:.6g} steps)")
+    return nsteps
+
+
+def _interval_steps(interval: float, dt: float, nsteps: int, name: str) -> int:
+    """Steps between two records of ``interval`` (at least 1, at most the whole run)."""
+    return max(1, round(min(_check_duration(interval, name) / dt, nsteps)))
+
+
+def state_digest(state: State) -> str:
+    """SHA-1 of a state's particle arrays (identifies the initial state of a run)."""
+    return hashlib.sha1(b"".join(a.tobytes() for a in state.arrays().values())).hexdigest()
+
+
+def plan_digest(plan: dict[str, Any]) -> str:
+    """SHA-1 of a :func:`run_plan`; stored as ``attrs["run_digest"]`` of the result."""
+    return hashlib.sha1(json.dumps(plan, sort_keys=True).encode()).hexdigest()
 
 
 def run_attrs(model: CollectiveModel, seed: int, dt: float) -> dict[str, Any]:
@@ -70,6 +124,46 @@ def run_attrs(model: CollectiveModel, seed: int, dt: float) -> dict[str, Any]:
                                     if params.get("noise") == "paper"
                                     else "eta*sqrt(dt)*N(0,1) per step (literal Ito)")
     return attrs
+
+
+def run_plan(model: CollectiveModel, state: State, t: float, dt: float | None = None,
+             seed: int = 0, record_every: float | None = None,
+             frame_every: float | None = None) -> dict[str, Any]:
+    """Validate a run of :func:`simulate` before any work and return its plan.
+
+    The plan (provenance attributes, number of particles, digest of the initial state,
+    first and last step, record and frame intervals in steps) identifies the run: a
+    checkpoint is only resumed by the run of the same plan, and the result carries
+    :func:`plan_digest` of it in ``attrs["run_digest"]``.  Arguments as in :func:`simulate`.
+
+    Raises
+    ------
+    ValueError
+        Invalid ``dt``, ``seed`` or intervals, a duration that is not a whole non-zero
+        number of steps (:func:`steps_of`), a box too small for the interaction range, or
+        :class:`~dynsys.limits.LimitError`: too many steps, or records and frames
+        larger than :data:`MAX_RESULT_BYTES`.
+    """
+    dt = model.default_dt if dt is None else check_dt(dt)
+    seed = check_seed(seed)
+    nsteps = steps_of(t, dt)
+    record_steps = max(1, nsteps // 1000) if record_every is None \
+        else _interval_steps(record_every, dt, nsteps, "record_every")
+    frame_steps = max(nsteps, 1) if frame_every is None \
+        else _interval_steps(frame_every, dt, nsteps, "frame_every")
+    model.cell_list(state)  # raises if the box cannot hold the interaction range
+    frame_bytes = sum(a.nbytes for a in state.arrays().values()) + 16  # + box sides
+    record_bytes = 8 * (1 + len(model.measure(state)))  # time + observables
+    size = ((nsteps // frame_steps + 2) * frame_bytes
+            + (nsteps // record_steps + 2) * record_bytes)
+    if size > MAX_RESULT_BYTES:
+        raise LimitError(f"the records and frames of this run would take {size / 2**30:.3g} "
+                         f"GiB, over the limit of {MAX_RESULT_BYTES / 2**30:g} GiB "
+                         "(dynsys.collective.integrate.MAX_RESULT_BYTES); save fewer frames "
+                         "or records")
+    return {"attrs": {**run_attrs(model, seed, dt), "steps": nsteps}, "n": state.n,
+            "initial": state_digest(state), "start": state.step, "end": state.step + nsteps,
+            "record_steps": record_steps, "frame_steps": frame_steps}
 
 
 def simulate(
@@ -93,7 +187,8 @@ def simulate(
     state : ParticleState or VicsekState
         Initial state; advanced in place.
     t : float
-        Duration (model time units).
+        Duration (model time units): 0 (record the initial state only) or a whole,
+        non-zero number of steps ``dt``.
     dt : float, optional
         Time step; default ``model.default_dt`` (0.01 for models I/II, 1 for Vicsek).
     seed : int
@@ -103,7 +198,9 @@ def simulate(
     frame_every : float, optional
         Interval of snapshots; default: initial and final state only.
     checkpoint : path, optional
-        Checkpoint file (``.npz``); resumed from if it exists, removed on completion.
+        Checkpoint file (``.npz``); resumed from if it exists, written when the run is
+        finished and *not* removed (remove it once the result is stored; see
+        :func:`~dynsys.collective.results.run_to_file`).
     checkpoint_every : float
         Wall-clock seconds between checkpoint writes.
     progress : callable, optional
@@ -112,27 +209,20 @@ def simulate(
     Returns
     -------
     xarray.Dataset
-        Observables over ``time``, snapshots over ``frame``, provenance in ``attrs``.
+        Observables over ``time``, snapshots over ``frame``, provenance in ``attrs``
+        (including ``steps``, the number of steps integrated, and ``run_digest``).
 
     Raises
     ------
     ValueError
-        Invalid arguments, or a checkpoint from a different run.
+        Invalid arguments (:func:`run_plan`), or a checkpoint from a different run.
     SimulationDiverged
         The state became non-finite.
     """
-    dt = model.default_dt if dt is None else check_dt(dt)
-    seed = check_seed(seed)
-    nsteps = _steps(t, dt, "t")
-    record_steps = max(1, _steps(record_every, dt, "record_every")) if record_every is not None \
-        else max(1, nsteps // 1000)
-    frame_steps = max(1, _steps(frame_every, dt, "frame_every")) if frame_every is not None \
-        else max(nsteps, 1)
-    attrs = run_attrs(model, seed, dt)
-    digest = hashlib.sha1(b"".join(a.tobytes() for a in state.arrays().values()))
-    plan = {"attrs": attrs, "n": state.n, "initial": digest.hexdigest(), "start": state.step,
-            "end": state.step + nsteps, "record_steps": record_steps,
-            "frame_steps": frame_steps}
+    plan = run_plan(model, state, t, dt, seed, record_every, frame_every)
+    attrs = {**plan["attrs"], "run_digest": plan_digest(plan)}
+    dt, seed = attrs["dt"], attrs["seed"]
+    nsteps, record_steps, frame_steps = attrs["steps"], plan["record_steps"], plan["frame_steps"]
     records: dict[str, list[float]] = {}
     record_times: list[float] = []
     frames: dict[str, list[Any]] = {}
@@ -165,13 +255,12 @@ def simulate(
             record()
         if (state.step - start) % frame_steps == 0 or state.step == end:
             frame()
-        if path is not None and wallclock.monotonic() - last_write >= checkpoint_every:
+        if path is not None and (state.step == end
+                                 or wallclock.monotonic() - last_write >= checkpoint_every):
             _write_checkpoint(path, plan, state, records, record_times, frames, frame_times)
             last_write = wallclock.monotonic()
         if progress is not None:
             progress(state.step - start, nsteps)
-    if path is not None and path.exists():
-        path.unlink()
     return build_dataset(records, record_times, frames, frame_times, attrs)
 
 

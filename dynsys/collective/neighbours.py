@@ -11,6 +11,10 @@ Liquids*, 2nd ed., sec. 5.3).
 Boxes with fewer than three cells along an axis are handled by visiting every
 cell along that axis once (no double counting); the minimum-image convention
 then requires :math:`r_c \le \min(L_x, L_y)/2`, which :class:`CellList` checks.
+
+A sparse box of huge area (``n = 16`` at :math:`\rho = 10^{-9}`) would need a huge
+grid; the grid is therefore coarsened (cells larger than :math:`r_c`, still correct) to
+at most ``max(n, MAX_CELLS)`` cells, so memory and the per-step cost stay :math:`O(N)`.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ import numpy as np
 from numba import njit
 
 _LOST = 1e12
+#: Cells of a grid beyond ``max(n, MAX_CELLS)`` are merged (16 bytes each; 16 MiB).
+MAX_CELLS = 1 << 20
 
 
 class CellList:
@@ -51,6 +57,11 @@ class CellList:
             )
         self.ncx = max(1, int(lx // r_cut))
         self.ncy = max(1, int(ly // r_cut))
+        while self.ncx * self.ncy > max(n, MAX_CELLS):  # coarsen the grid of a sparse box
+            if self.ncx >= self.ncy:
+                self.ncx //= 2
+            else:
+                self.ncy //= 2
         self.wrapped = np.empty((n, 2))
         self.cell_of = np.empty(n, dtype=np.int64)
         self.order = np.empty(n, dtype=np.int64)

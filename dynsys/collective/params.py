@@ -55,6 +55,11 @@ class Parameters:
         return tuple(f.name for f in dataclasses.fields(cls))
 
     @classmethod
+    def choice_names(cls) -> tuple[str, ...]:
+        """Names of the string-valued parameters (one of a list of choices, e.g. ``noise``)."""
+        return tuple(cls._choices)
+
+    @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> Self:
         """Build from a mapping, rejecting unknown names.
 

@@ -31,9 +31,11 @@ import numpy as np
 import xarray as xr
 
 from .box import Box
-from .integrate import CollectiveModel, State, run_attrs, simulate
+from .deformable import check_dt
+from .integrate import CollectiveModel, State, run_attrs, simulate, state_digest, steps_of
 from .observables import profiles, vicsek_observables
 from .results import versions
+from .rng import check_seed
 from .state import VicsekState
 from .vicsek import Vicsek
 
@@ -80,7 +82,11 @@ def density_ramp(
     dt, seed
         As in :func:`~dynsys.collective.simulate` (the noise continues across stages).
     checkpoint : path, optional
-        Resumable checkpoint (``.npz``); the current stage uses ``<path>.stage.npz``.
+        Resumable checkpoint (``.npz``) of the ramp (written after every stage; stage
+        ``k`` in progress uses ``<path>.stage-<k>.npz``).  It is kept when the ramp is
+        finished: remove it once the result is stored, or run the ramp through
+        :func:`~dynsys.collective.results.run_to_file`, which does so after a verified
+        save.
     progress : callable, optional
         ``progress(stage, n_stages)`` after each stage.
 
@@ -97,21 +103,28 @@ def density_ramp(
     for rho in densities:
         if not (math.isfinite(rho) and rho > 0):
             raise ValueError(f"every density must be finite and > 0; got {rho!r}")
+    step = model.default_dt if dt is None else check_dt(dt)
+    steps_of(relax_time, step, "relax_time")
+    plan = {"densities": densities, "relax_time": relax_time, "n": state.n,
+            "initial": state_digest(state), "attrs": run_attrs(model, check_seed(seed), step)}
     path = Path(checkpoint) if checkpoint is not None else None
     rows: list[dict[str, float]] = []
     if path is not None and path.exists():
         with np.load(path) as data:
             meta = json.loads(str(data["meta"]))
-            if meta["densities"] != densities or meta["relax_time"] != relax_time:
-                raise ValueError(f"checkpoint {str(path)!r} belongs to a different ramp")
+            if meta["plan"] != json.loads(json.dumps(plan)):
+                raise ValueError(f"checkpoint {str(path)!r} belongs to a different ramp "
+                                 "(model, parameters, seed, dt, initial state or densities "
+                                 "differ); remove it or choose another path")
             for name, array in state.arrays().items():
                 array[...] = data[f"state_{name}"]
         rows = meta["rows"]
         state.step, state.time, state.box = meta["step"], meta["time"], Box(*meta["box"])
+        _stage_checkpoint(path, len(rows) - 1).unlink(missing_ok=True)  # stale if killed
     for stage in range(len(rows), len(densities)):
         set_density(state, densities[stage])
-        stage_path = None if path is None else path.with_name(path.name + ".stage.npz")
-        ds = simulate(model, state, relax_time, dt=dt, seed=seed, checkpoint=stage_path)
+        stage_path = None if path is None else _stage_checkpoint(path, stage)
+        ds = simulate(model, state, relax_time, dt=step, seed=seed, checkpoint=stage_path)
         row = {"rho": densities[stage]}
         for name in ds.data_vars:
             if ds[name].dims == ("time",):
@@ -120,23 +133,26 @@ def density_ramp(
                 row[f"{name}_std"] = float(values.std())
         rows.append(row)
         if path is not None:
-            meta = {"densities": densities, "relax_time": relax_time, "rows": rows,
-                    "step": state.step, "time": state.time, "box": [state.box.lx, state.box.ly]}
+            meta = {"plan": plan, "rows": rows, "step": state.step, "time": state.time,
+                    "box": [state.box.lx, state.box.ly]}
             tmp = path.with_name(path.name + ".tmp.npz")
             np.savez(tmp, meta=np.array(json.dumps(meta)),
                      **{f"state_{k}": v for k, v in state.arrays().items()})
             os.replace(tmp, path)
+            _stage_checkpoint(path, stage).unlink(missing_ok=True)  # now in the ramp checkpoint
         if progress is not None:
             progress(stage + 1, len(densities))
-    if path is not None and path.exists():
-        path.unlink()
     rho = np.array(densities)
     direction = np.concatenate([[0.0], np.sign(np.diff(rho))])
     data = {k: ("stage", np.array([row[k] for row in rows])) for k in rows[0] if k != "rho"}
-    attrs = {**run_attrs(model, seed, dt if dt is not None else model.default_dt),
-             "relax_time": relax_time, "n": state.n, **versions()}
+    attrs = {**plan["attrs"], "relax_time": relax_time, "n": state.n, **versions()}
     return xr.Dataset(data, coords={"rho": ("stage", rho), "direction": ("stage", direction)},
                       attrs=attrs)
+
+
+def _stage_checkpoint(path: Path, stage: int) -> Path:
+    """Checkpoint of stage ``stage`` of the ramp checkpointed in ``path``."""
+    return path.with_name(f"{path.name}.stage-{stage}.npz")
 
 
 def find_bands(state: VicsekState, axis: int = 0, bins: int = 128, threshold: float = 1.5,

@@ -10,22 +10,30 @@ Layout of a simulation result ``ds``:
   (xx, xy), or ``theta``/``species`` for Vicsek, and the box sides
   ``box_lx``/``box_ly`` per frame (the box changes under compression);
 * ``attrs``: model name, every parameter as ``param_<name>``, ``seed``, ``dt``,
-  ``noise`` convention, integration scheme and the dynsys/numpy/numba/xarray versions.
+  ``noise`` convention, integration scheme, the number of ``steps`` integrated, the
+  ``run_digest`` of the run's plan and the dynsys/numpy/numba/xarray versions.
 
 Files ending in ``.zarr`` are written with Zarr (if installed), anything else as
-NetCDF through SciPy (``engine="scipy"``, no extra dependency).
+NetCDF through SciPy (``engine="scipy"``, no extra dependency). :func:`save` writes
+atomically and reads the file back before it replaces anything; :func:`run_to_file`
+runs a checkpointed computation into a file so that neither the result nor the
+checkpoint can be lost (see :mod:`dynsys.outputs`).
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import os
+import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numba
 import numpy as np
 import xarray as xr
+
+from dynsys.outputs import OutputError, OutputLock, check_output, write_atomic
 
 from .box import Box
 from .state import ParticleState, VicsekState
@@ -89,27 +97,156 @@ def state_from_dataset(ds: xr.Dataset, frame: int = -1) -> ParticleState | Vicse
     return ParticleState(r, ds["v"][frame].values, ds["S"][frame].values, box, step, time)
 
 
-def save(ds: xr.Dataset, path: str | os.PathLike) -> Path:
-    """Write a result to NetCDF (SciPy engine, atomically) or, for ``*.zarr``, to Zarr."""
-    path = Path(path)
+#: Suffixes :func:`run_to_file` writes.
+SUFFIXES = (".nc", ".zarr")
+_INT32 = range(-2**31, 2**31)
+_INT64 = range(-2**63, 2**63)
+
+
+def _encode_wide_ints(attrs: dict[str, Any]) -> dict[str, Any]:
+    """NetCDF 3 has no 64-bit integers: integer attributes beyond int32 (a seed of up to
+    ``2**63 - 1``, more than ``2**31`` steps) are written as decimal strings."""
+    return {k: str(v) if isinstance(v, int | np.integer) and not isinstance(v, bool)
+            and int(v) not in _INT32 else v for k, v in attrs.items()}
+
+
+def _decode_wide_ints(attrs: dict[str, Any]) -> dict[str, Any]:
+    """Inverse of :func:`_encode_wide_ints`."""
+    return {k: int(v) if isinstance(v, str) and re.fullmatch(r"-?[0-9]+", v)
+            and int(v) in _INT64 and int(v) not in _INT32 else v for k, v in attrs.items()}
+
+
+def _open(path: Path) -> xr.Dataset:
+    """Open a result lazily (Zarr for ``*.zarr``, NetCDF otherwise)."""
     if path.suffix == ".zarr":
-        try:
-            import zarr  # noqa: F401
-        except ImportError as exc:
-            raise ValueError("writing '.zarr' needs the optional 'zarr' package; "
-                             "use a '.nc' path") from exc
-        ds.to_zarr(path, mode="w")
-        return path
-    tmp = path.with_name(path.name + ".tmp")
-    ds.to_netcdf(tmp, engine="scipy")
-    os.replace(tmp, path)
-    return path
+        return xr.open_zarr(path)
+    ds = xr.open_dataset(path, engine="scipy")
+    ds.attrs = _decode_wide_ints(ds.attrs)
+    return ds
+
+
+def _same_last(a: xr.DataArray, b: xr.DataArray) -> bool:
+    """Whether two variables agree in their last entry along the first dimension (or value)."""
+    x, y = (v.values if v.ndim == 0 else v[-1].values for v in (a, b))
+    return np.array_equal(x, y, equal_nan=y.dtype.kind in "fc")
+
+
+def _verify(path: Path, ds: xr.Dataset) -> None:
+    """Raise :class:`OutputError` unless ``path`` reads back with ``ds``'s sizes and last rows."""
+    with _open(path) as back:
+        same = (dict(back.sizes) == dict(ds.sizes) and set(back.data_vars) == set(ds.data_vars)
+                and all(_same_last(back[name], var) for name, var in ds.data_vars.items()))
+    if not same:
+        raise OutputError(f"{str(path)!r} does not read back as written (sizes or final "
+                          "values differ)")
+
+
+def save(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write a result to ``path`` atomically and verified; an existing ``path`` is replaced.
+
+    NetCDF (SciPy engine) or, for ``*.zarr``, Zarr.  The result is written to a temporary
+    sibling, read back (sizes of all dimensions and the last entry of every variable
+    compared), and only then renamed over ``path``, so a failed or short write (disk
+    full, read-only folder) leaves the previous content untouched.
+
+    Raises
+    ------
+    OutputError
+        The folder cannot be written, ``path`` is a directory (other than a Zarr store),
+        Zarr is not installed, or the file does not read back.
+    OSError
+        The write itself failed.
+    """
+    path = check_output(path, force=True, what="output")
+
+    def write(tmp: Path) -> None:
+        if tmp.suffix == ".zarr":
+            ds.to_zarr(tmp, mode="w-")
+        else:
+            ds.assign_attrs(_encode_wide_ints(ds.attrs)).to_netcdf(tmp, engine="scipy")
+        _verify(tmp, ds)
+
+    return write_atomic(path, write)
 
 
 def load(path: str | os.PathLike) -> xr.Dataset:
     """Read a result written by :func:`save` (fully loaded into memory)."""
-    path = Path(path)
-    if path.suffix == ".zarr":
-        return xr.open_zarr(path).load()
-    with xr.open_dataset(path, engine="scipy") as ds:
+    with _open(Path(path)) as ds:
         return ds.load()
+
+
+def checkpoint_for(out: str | os.PathLike) -> Path:
+    """The checkpoint :func:`run_to_file` keeps next to ``out``: ``<out>.checkpoint.npz``."""
+    out = Path(out)
+    return out.with_name(out.name + ".checkpoint.npz")
+
+
+def _completed(out: Path, digest: str) -> xr.Dataset | None:
+    """The result in ``out`` if it is the complete run ``digest``; ``None`` otherwise."""
+    try:
+        with _open(out) as ds:
+            return ds.load() if ds.attrs.get("run_digest") == digest else None
+    except Exception:  # missing, unreadable or foreign: not this run's result
+        return None
+
+
+def run_to_file(out: str | os.PathLike, run: Callable[[Path], xr.Dataset], *,
+                force: bool = False, digest: str | None = None, what: str = "out",
+                report: Callable[[str], None] | None = None) -> xr.Dataset:
+    """Compute ``run(checkpoint)`` and store its result in ``out`` so that nothing is lost.
+
+    1. With ``digest`` (``attrs["run_digest"]`` of the expected result, see
+       :func:`~dynsys.collective.integrate.plan_digest`) and without ``force``: if ``out``
+       already holds that complete result, it is loaded and returned, nothing is run.
+    2. ``out`` is checked before any work (:func:`dynsys.outputs.check_output`: suffix
+       ``.nc`` or ``.zarr``, writable folder, Zarr installed, an existing ``out`` only
+       replaced with ``force``).
+    3. An :class:`~dynsys.outputs.OutputLock` on ``out`` is held while the run and the
+       write last: a second concurrent run writing ``out`` is refused.
+    4. ``run`` gets the checkpoint path :func:`checkpoint_for` (``out``): it resumes from
+       it if it exists and leaves it in place (as :func:`~dynsys.collective.simulate` and
+       :func:`~dynsys.collective.density_ramp` do).
+    5. :func:`save` writes ``out`` atomically and verified; only then is the checkpoint
+       removed.  If the write fails, the checkpoint stays and calling again resumes.
+
+    Parameters
+    ----------
+    out
+        Output file (``.nc``) or Zarr store (``.zarr``).
+    run
+        ``run(checkpoint) -> Dataset``, e.g.
+        ``lambda ck: simulate(model, state, t, checkpoint=ck)``.
+    force
+        Replace an existing ``out`` (and recompute a complete one).
+    digest
+        Run digest identifying a complete ``out`` (step 1); ``None`` skips that step.
+    what
+        Name of the output in messages (``"--out"`` for the CLI).
+    report
+        Called with a one-line message on resuming, skipping and writing.
+
+    Raises
+    ------
+    OutputError
+        ``out`` is not acceptable (step 2), another run holds the lock, or the written
+        file does not read back.
+    OSError
+        The write failed (the checkpoint is kept).
+    """
+    say = report or (lambda text: None)
+    out = Path(out)
+    if digest is not None and not force and out.exists():
+        done = _completed(out, digest)
+        if done is not None:
+            say(f"{out} already holds the complete result of this run; nothing to do")
+            return done
+    out = check_output(out, force=force, what=what, suffixes=SUFFIXES)
+    checkpoint = checkpoint_for(out)
+    with OutputLock(out):
+        if checkpoint.exists():
+            say(f"resuming from {checkpoint}")
+        ds = run(checkpoint)
+        save(ds, out)
+        checkpoint.unlink(missing_ok=True)
+    say(f"wrote {out}")
+    return ds

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.collective import Box, CellList
+from dynsys.collective import Box, CellList, neighbours
 from dynsys.collective.neighbours import adjacent
 
 
@@ -38,13 +38,17 @@ def test_cell_list_rejects_large_cutoff():
         CellList(10, 8.0, 100.0, 5.0)
 
 
-@pytest.mark.parametrize("lx, ly, r_cut", [(30.0, 30.0, 5.0), (10.0, 60.0, 5.0), (12.0, 12.0, 4.0)])
-def test_cells_cover_all_pairs_exactly_once(lx, ly, r_cut):
-    """Every pair within r_cut is visited exactly once per particle (ncx = 1, 2 and >= 3)."""
+@pytest.mark.parametrize("lx, ly, r_cut", [(30.0, 30.0, 5.0), (10.0, 60.0, 5.0), (12.0, 12.0, 4.0),
+                                           (300.0, 300.0, 5.0), (3000.0, 30.0, 5.0)])
+def test_cells_cover_all_pairs_exactly_once(lx, ly, r_cut, monkeypatch):
+    """Every pair within r_cut is visited exactly once per particle (ncx = 1, 2 and >= 3), also
+    when the grid of a sparse box is coarsened to at most n cells (the last two boxes)."""
+    monkeypatch.setattr(neighbours, "MAX_CELLS", 0)  # at most n cells
     rng = np.random.default_rng(0)
     n = 200
     r = rng.random((n, 2)) * [lx, ly] + rng.integers(-3, 3, (n, 2)) * [lx, ly]  # unwrapped
     cells = CellList(n, lx, ly, r_cut)
+    assert cells.ncx * cells.ncy <= n
     cells.build(r, lx, ly)
     members = [set(cells.order[cells.cell_start[c]:cells.cell_start[c + 1]])
                for c in range(cells.ncx * cells.ncy)]

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from dynsys.cli import main
 from dynsys.collective import ModelI, ModelII, Vicsek, band_collision, density_ramp, load, simulate
-from dynsys.collective.cli import collective
 from dynsys.collective.protocols import ramp, set_density
 from dynsys.collective.results import save, state_from_dataset
 
@@ -18,7 +18,8 @@ matplotlib.use("Agg")
 
 
 def run_cli(*args):
-    return CliRunner().invoke(collective, list(args))
+    """``dynsys collective ARGS`` (through the group, which reports bad input: exit 2)."""
+    return CliRunner().invoke(main, ["collective", *map(str, args)])
 
 
 def test_cli_json_and_output(tmp_path):
@@ -36,11 +37,11 @@ def test_cli_json_and_output(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["model1", "--n", "0", "--rho", "0.1", "--t", "1"], "'n'"),
-    (["model1", "--n", "10", "--rho", "-0.1", "--t", "1"], "'rho'"),
+    (["model1", "--n", "0", "--rho", "0.1", "--t", "1"], "'--n'"),
+    (["model1", "--n", "10", "--rho", "-0.1", "--t", "1"], "'--rho'"),
     (["model2", "--n", "10", "--rho", "0.1", "--t", "1", "--param", "nope=1"], "'nope'"),
     (["model2", "--n", "10", "--rho", "0.1", "--t", "1", "--param", "mu"], "NAME=VALUE"),
-    (["model1", "--n", "10", "--rho", "0.1", "--t", "1", "--eta", "nan"], "'eta'"),
+    (["model1", "--n", "10", "--rho", "0.1", "--t", "1", "--eta", "nan"], "'--eta'"),
     (["model1", "--n", "10", "--rho", "0.1", "--t", "1", "--param", "noise=x"], "'noise'"),
     (["model3", "--n", "10", "--rho", "0.1", "--t", "1"], "model3"),
 ])
@@ -53,9 +54,9 @@ def test_cli_bad_input_exits_2(tmp_path, args, message):
 def test_cli_resumes_from_checkpoint(tmp_path):
     """A checkpoint left by an interrupted run is picked up (and removed on completion)."""
     out = tmp_path / "v.nc"
-    args = ["vicsek", "--n", "200", "--rho", "1", "--t", "20", "--seed", "2", "--out", str(out)]
-    assert run_cli(*args).exit_code == 0
-    reference = load(out)
+    args = ["vicsek", "--n", "200", "--rho", "1", "--t", "20", "--seed", "2"]
+    assert run_cli(*args, "--out", tmp_path / "reference.nc").exit_code == 0
+    reference = load(tmp_path / "reference.nc")
     model = Vicsek()
     state = model.random_state(200, 1.0, 2)
 
@@ -67,9 +68,10 @@ def test_cli_resumes_from_checkpoint(tmp_path):
         simulate(model, state, 20.0, seed=2, frame_every=1.0,
                  checkpoint=tmp_path / "v.nc.checkpoint.npz", checkpoint_every=0.0,
                  progress=stop)
-    result = run_cli(*args)
+    result = run_cli(*args, "--out", out)
     assert result.exit_code == 0 and "resuming" in result.output
     assert np.array_equal(load(out)["theta"].values, reference["theta"].values)
+    assert not (tmp_path / "v.nc.checkpoint.npz").exists()
 
 
 def test_density_ramp_and_resume(tmp_path):
@@ -90,9 +92,15 @@ def test_density_ramp_and_resume(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         density_ramp(model, model.random_state(64, 0.1, 1), densities, 0.5, seed=4,
                      checkpoint=ckpt, progress=stop)
+    with pytest.raises(ValueError, match="different ramp"):
+        density_ramp(model, model.random_state(64, 0.1, 1), densities, 0.5, seed=5,
+                     checkpoint=ckpt)
+    stale = tmp_path / "ramp.npz.stage-1.npz"  # as if killed before removing it
+    stale.write_bytes(b"")
     resumed = density_ramp(model, model.random_state(64, 0.1, 1), densities, 0.5, seed=4,
                            checkpoint=ckpt)
     assert np.array_equal(resumed["phi_mean"].values, full["phi_mean"].values)
+    assert [p.name for p in tmp_path.iterdir()] == ["ramp.npz"]  # kept until stored
 
 
 def test_set_density_rescales_positions():

@@ -167,12 +167,13 @@ def test_resumed_run_equals_uninterrupted(tmp_path):
     assert ckpt.exists()
     resumed = simulate(model, model.random_state(100, 0.1, 2), 3.0, seed=9, record_every=0.5,
                        checkpoint=ckpt)
-    assert not ckpt.exists()
+    assert ckpt.exists()  # finished, and kept until the caller has stored the result
     for name in ("phi", "phi_v", "kinetic_energy", "r", "v", "S"):
         assert np.array_equal(resumed[name].values, reference[name].values), name
-    with pytest.raises(Interrupt):
-        simulate(model, model.random_state(100, 0.1, 2), 3.0, seed=9, record_every=0.5,
-                 checkpoint=ckpt, checkpoint_every=0.0, progress=stop_midway)
+    state = model.random_state(100, 0.1, 2)
+    again = simulate(model, state, 3.0, seed=9, record_every=0.5, checkpoint=ckpt,
+                     progress=stop_midway)  # finished checkpoint: no step, no progress call
+    assert np.array_equal(state.r, reference["r"].values[-1]) and again.identical(resumed)
     with pytest.raises(ValueError, match="different run"):
         simulate(model, model.random_state(100, 0.1, 2), 3.0, seed=10, record_every=0.5,
                  checkpoint=ckpt)
