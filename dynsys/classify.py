@@ -36,8 +36,9 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dynsys.detect import Attractor, DetectOptions, detect
-from dynsys.integrate import integrate, iterate
+from dynsys import limits
+from dynsys.detect import Attractor, DetectOptions, detect, failed_trajectory
+from dynsys.integrate import _positive, check_iterations, check_span, integrate, iterate
 from dynsys.model import Model, ModelError
 from dynsys.results import Result, jsonable, make_meta, new_axis
 
@@ -164,6 +165,8 @@ class Classification(Result):
             if orb is not None and a.kind == "periodic":
                 mu = ", ".join(f"{m:.4g}" for m in orb.multipliers)
                 line += f"\n{'':24s}period {orb.period:.6g}, multipliers ({mu})"
+            if a.kind in ("divergent", "unresolved"):
+                line += f"\n{'':24s}{a.attractor.message}"
             lines.append(line)
         return "\n".join(lines)
 
@@ -187,7 +190,7 @@ class Classification(Result):
 def _same(a: Attractor, b: Attractor, tol: float) -> bool:
     if a.kind != b.kind or a.period_k != b.period_k:
         return False
-    if a.kind == "divergent":
+    if a.kind in ("divergent", "unresolved"):
         return True
     if a.kind == "equilibrium":
         assert a.equilibrium is not None and b.equilibrium is not None
@@ -230,7 +233,9 @@ def classify(
     ic_box
         ``[(low, high)] * dim``; default :math:`[-1, 1]^{\dim}`.
     transient
-        Time (flows) or iterations (maps) discarded before detection.
+        Time (flows, at most :data:`~dynsys.limits.MAX_SPAN`) or iterations (maps)
+        discarded before detection.  A trajectory that reaches the step limit
+        ``options.max_steps`` on the way is ``unresolved``, never ``divergent``.
     namer
         Naming hook ``namer(attractor, model, params) -> str``
         (default :func:`generic_name`).
@@ -247,31 +252,52 @@ def classify(
 
     Raises
     ------
-    ModelError
-        For invalid parameters, ``n_ics < 1`` or a badly shaped ``ic_box``/``ics``.
+    ValueError, TypeError
+        For invalid parameters, counts, seeds, spans or tolerances, or a badly shaped
+        ``ic_box``/``ics`` (:class:`~dynsys.model.ModelError` and
+        :class:`~dynsys.limits.LimitError` are ``ValueError``\ s), before any work starts.
     """
+    if not isinstance(model, Model):
+        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     p = model.param_vector(params)
-    opts = options or DetectOptions()
+    opts = DetectOptions() if options is None else options
+    if not isinstance(opts, DetectOptions):
+        raise TypeError(f"options must be DetectOptions, got {type(opts).__name__}")
     namer = namer or generic_name
+    if not callable(namer):
+        raise TypeError(f"namer must be callable, got {type(namer).__name__}")
+    same_tol = _positive("same_tol", same_tol)
+    seed = limits.check_count("seed", seed, 2**63 - 1)
+    if model.kind == "map":
+        _, transient = check_iterations(1, transient)
+    else:
+        transient = check_span(transient, None, "classify transient")
     if ics is None:
-        if int(n_ics) < 1:
-            raise ModelError(f"n_ics must be at least 1, got {n_ics}")
+        n = limits.check_count("initial conditions (n_ics)", n_ics, limits.MAX_ICS, minimum=1)
         box = np.array(ic_box if ic_box is not None else [(-1.0, 1.0)] * model.dim, dtype=float)
         if box.shape != (model.dim, 2):
             raise ModelError(f"ic_box must have {model.dim} (low, high) pairs")
-        ics = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1], size=(int(n_ics),
-                                                                             model.dim))
-    ics = np.array(ics, dtype=float, ndmin=2)
+        if not (np.all(np.isfinite(box)) and np.all(box[:, 0] <= box[:, 1])):
+            raise ModelError(f"ic_box must be finite (low, high) pairs with low <= high, "
+                             f"got {box.tolist()}")
+        ics = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1], size=(n, model.dim))
+    ics = model.state_vector(np.array(ics, dtype=float, ndmin=2))
+    if ics.ndim != 2:
+        raise ModelError(f"ics must have shape (k, {model.dim}), got {ics.shape}")
+    limits.check_count("initial conditions (ics)", ics.shape[0], limits.MAX_ICS, minimum=1)
     if model.kind == "map":
-        tr = iterate(model, ics, 1, p, transient=int(transient), bound=opts.bound)
+        tr = iterate(model, ics, 1, p, transient=transient, bound=opts.bound)
+        y_start, status, messages = tr.y_final, tr.status, tr.message
+    elif transient > 0:
+        tr = integrate(model, ics, (0.0, transient), p, t_eval=np.empty(0), rtol=opts.rtol,
+                       atol=opts.atol, bound=opts.bound, max_steps=opts.max_steps)
+        y_start, status, messages = tr.y_final, tr.status, tr.message
     else:
-        tr = integrate(model, ics, (0.0, float(transient)), p, t_eval=np.empty(0),
-                       rtol=opts.rtol, atol=opts.atol, bound=opts.bound)
-    found = detect(model, tr.y_final, p, options=opts, spectrum=spectrum)
+        y_start, status, messages = ics, np.zeros(len(ics), dtype=int), ("",) * len(ics)
+    found = detect(model, y_start, p, options=opts, spectrum=spectrum)
     groups: list[tuple[Attractor, list[int]]] = []
     for i, a in enumerate(found):
-        if tr.status[i] < 0:
-            a = Attractor("divergent", ics[i], message=tr.message[i])
+        a = failed_trajectory(ics[i], int(status[i]), messages[i]) or a
         for rep, members in groups:
             if _same(rep, a, same_tol):
                 members.append(i)

@@ -5,6 +5,10 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
 ``divergent``
     the integrator stopped the trajectory (non-finite state, step-size
     underflow or the ``bound`` exceeded) — never numbers that look valid;
+``unresolved``
+    the integrator reached its step limit (``max_steps``) before the end of the
+    transient or of the sampled window: the trajectory is bounded as far as it got, and
+    nothing is known about its fate (raise ``max_steps`` or shorten the span);
 ``equilibrium``
     the samples have collapsed to a point; the point is refined by Newton's
     method (:func:`dynsys.equilibria.newton_batch`) and linearised;
@@ -48,20 +52,30 @@ from typing import Any
 
 import numpy as np
 
+from dynsys import limits
 from dynsys.equilibria import Equilibrium, equilibrium_at, newton_batch
 from dynsys.events import Hyperplane
-from dynsys.integrate import integrate, iterate
+from dynsys.integrate import (
+    MAX_STEPS,
+    SUCCESS,
+    _non_negative,
+    _positive,
+    check_span,
+    integrate,
+    iterate,
+)
 from dynsys.model import Model
 from dynsys.periodic import PeriodicOrbit, find_periodic_orbit
 from dynsys.poincare import PoincareMap, principal_section
 from dynsys.results import jsonable
 
 __all__ = [
-    "ATTRACTOR_KINDS", "Attractor", "DetectOptions", "detect", "repetition_period",
-    "torus_analysis",
+    "ATTRACTOR_KINDS", "Attractor", "DetectOptions", "detect", "failed_trajectory",
+    "repetition_period", "torus_analysis",
 ]
 
-ATTRACTOR_KINDS = ("equilibrium", "periodic", "quasi_periodic", "chaotic", "divergent", "unknown")
+ATTRACTOR_KINDS = ("equilibrium", "periodic", "quasi_periodic", "chaotic", "divergent",
+                   "unresolved", "unknown")
 
 
 @dataclass(frozen=True)
@@ -95,6 +109,11 @@ class DetectOptions:
         An exponent counts as zero when :math:`|\lambda| \le \max(z\sigma, \text{zero\_tol})`.
     rtol, atol, bound
         Integrator tolerances and divergence bound.
+    max_steps
+        Step limit of each integration (per trajectory); reaching it makes the
+        trajectory ``unresolved``, not ``divergent``.
+
+    All values are checked on construction (``ValueError``/``TypeError``).
     """
 
     window: float = 200.0
@@ -112,6 +131,21 @@ class DetectOptions:
     rtol: float = 1e-9
     atol: float = 1e-11
     bound: float = 1e6
+    max_steps: int = limits.DEFAULT_MAX_STEPS
+
+    def __post_init__(self) -> None:
+        for name in ("window", "sample_dt", "collapse_tol", "repeat_tol", "gap_tol",
+                     "lyap_time", "rtol", "bound"):
+            _positive(name, getattr(self, name))
+        for name in ("lyap_z", "lyap_min", "zero_tol", "atol"):
+            _non_negative(name, getattr(self, name))
+        for name in ("n_section", "max_period", "n_torus", "max_steps"):
+            limits.check_count(name, getattr(self, name), limits.MAX_STEPS, minimum=1)
+        check_span(self.window + self.lyap_time, None, "detection window")
+        if self.window / self.sample_dt > limits.MAX_GRID_POINTS:
+            raise limits.LimitError(
+                f"window / sample_dt = {self.window / self.sample_dt:.3g} samples exceed the "
+                f"limit of {limits.MAX_GRID_POINTS} (dynsys.limits.MAX_GRID_POINTS)")
 
 
 @dataclass(frozen=True)
@@ -237,15 +271,28 @@ def torus_analysis(points: np.ndarray, times: np.ndarray | None = None,
     return closed, rho, (f1, rho * f1)
 
 
+def failed_trajectory(y: np.ndarray, status: int, message: str) -> Attractor | None:
+    """The attractor of a trajectory the integrator stopped with ``status < 0``, else ``None``.
+
+    Step-limit exhaustion (:data:`~dynsys.integrate.MAX_STEPS`) is ``unresolved``: the
+    trajectory was bounded as far as it got. Anything else (non-finite state, step-size
+    underflow, bound exceeded) is ``divergent``.
+    """
+    if status >= SUCCESS:
+        return None
+    kind = "unresolved" if status == MAX_STEPS else "divergent"
+    return Attractor(kind, y, message=message)
+
+
 def _samples(model: Model, y: np.ndarray, p: np.ndarray, opts: DetectOptions) -> tuple:
-    """Post-transient samples ``(k, m, dim)``, sample spacing, final states, status."""
+    """Post-transient samples ``(k, m, dim)``, sample spacing, final states, status, messages."""
     if model.kind == "map":
         tr = iterate(model, y, int(opts.window), p, bound=opts.bound)
-        return tr.y, 1.0, tr.y_final, tr.status
+        return tr.y, 1.0, tr.y_final, tr.status, tr.message
     t_eval = np.arange(0.0, opts.window + 0.5 * opts.sample_dt, opts.sample_dt)
     tr = integrate(model, y, (0.0, t_eval[-1]), p, t_eval=t_eval, rtol=opts.rtol, atol=opts.atol,
-                   bound=opts.bound)
-    return tr.y, opts.sample_dt, tr.y_final, tr.status
+                   bound=opts.bound, max_steps=opts.max_steps)
+    return tr.y, opts.sample_dt, tr.y_final, tr.status, tr.message
 
 
 def _equilibrium(model: Model, y: np.ndarray, p: np.ndarray, samples: np.ndarray,
@@ -317,12 +364,15 @@ def detect(
     opts = options or DetectOptions()
     spectrum = spectrum or _default_spectrum
     y = np.atleast_2d(np.asarray(y, dtype=float))
-    samples, dt, y_end, status = _samples(model, y, params, opts)
+    samples, dt, y_end, status, messages = _samples(model, y, params, opts)
     out: list[Attractor | None] = [None] * y.shape[0]
     irregular: list[tuple[int, np.ndarray]] = []
     for i in range(y.shape[0]):
         s = samples[i]
-        if status[i] < 0 or not np.all(np.isfinite(s)):
+        out[i] = failed_trajectory(y[i], int(status[i]), messages[i])
+        if out[i] is not None:
+            continue
+        if not np.all(np.isfinite(s)):
             out[i] = Attractor("divergent", y[i], message="trajectory diverged")
             continue
         scale = 1.0 + np.max(np.abs(s))
@@ -337,8 +387,8 @@ def detect(
         else:
             sec = section or principal_section(s, direction=1)
             ret = PoincareMap(model, sec, params, max_return_time=opts.window,
-                              rtol=opts.rtol, atol=opts.atol).crossings(y_end[i:i + 1],
-                                                                        opts.n_section)
+                              rtol=opts.rtol, atol=opts.atol,
+                              max_steps=opts.max_steps).crossings(y_end[i:i + 1], opts.n_section)
             pts = ret.y[0, :int(ret.count[0])]
             times = ret.t[0, :int(ret.count[0])]
         k = repetition_period(pts, opts.repeat_tol * extent, opts.max_period)
@@ -417,7 +467,8 @@ def _torus_points(model: Model, a: Attractor, params: np.ndarray, opts: DetectOp
         return iterate(model, a.point, opts.n_torus, params).y[0], None
     sec = section or principal_section(a.samples, direction=1)
     ret = PoincareMap(model, sec, params, max_return_time=opts.window, rtol=opts.rtol,
-                      atol=opts.atol).crossings(a.point[None, :], opts.n_torus)
+                      atol=opts.atol, max_steps=opts.max_steps).crossings(a.point[None, :],
+                                                                          opts.n_torus)
     c = int(ret.count[0])
     return ret.y[0, :c], ret.t[0, :c]
 

@@ -39,6 +39,7 @@ References
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -48,7 +49,9 @@ import numba
 import numpy as np
 from numba import types
 
+from dynsys import limits
 from dynsys.compile import MAT_TYPE, RHS_TYPE
+from dynsys.integrate import _non_negative, _positive
 from dynsys.model import Model, ModelError
 from dynsys.results import Result, make_meta, new_axis
 
@@ -211,9 +214,10 @@ def newton_batch(
     model
         The model; its compiled ``rhs`` and ``jac`` kernels are used.
     seeds
-        Starting points, shape ``(k, dim)``.
+        Starting points, shape ``(k, dim)``, finite.
     params
-        Parameter vector (:meth:`~dynsys.model.Model.param_vector`).
+        Parameter vector (:meth:`~dynsys.model.Model.param_vector`); shapes and
+        tolerances are checked before the compiled Newton iterations run.
     tol, xtol
         Convergence: :math:`\lVert F\rVert_\infty \le` ``tol`` and relative step
         :math:`\max_i |\alpha\delta_i|/(1+|y_i|) \le` ``xtol``.
@@ -226,16 +230,35 @@ def newton_batch(
         ``roots`` has shape ``(k, dim)``; ``status`` codes are in
         :data:`NEWTON_MESSAGES` (0 = converged).
     """
-    x = np.array(seeds, dtype=np.float64, order="C", ndmin=2)
+    x = np.array(model.state_vector(np.array(seeds, dtype=np.float64, ndmin=2)), order="C")
+    if x.ndim != 2:
+        raise ModelError(f"seeds must have shape (k, {model.dim}), got {x.shape}")
+    limits.check_count("seeds", x.shape[0], limits.MAX_ICS)
+    params = np.ascontiguousarray(params, dtype=np.float64)
+    if params.shape != (len(model.parameters),) or not np.all(np.isfinite(params)):
+        raise ModelError(f"params must be a finite vector of {len(model.parameters)} values "
+                         f"(Model.param_vector), got shape {params.shape}")
+    tol, xtol = _positive("tol", tol), _positive("xtol", xtol)
+    max_iter = limits.check_count("max_iter", max_iter, 10**6, minimum=1)
+    t = _finite_time(t)
     k = x.shape[0]
     status = np.zeros(k, dtype=np.int64)
     n_iter = np.zeros(k, dtype=np.int64)
     resid = np.zeros(k)
     cm = model.compiled
-    _newton_batch(cm.rhs, cm.jac, float(t), x, np.ascontiguousarray(params, dtype=np.float64),
-                  model.kind == "map", float(tol), float(xtol), int(max_iter),
+    _newton_batch(cm.rhs, cm.jac, t, x, params, model.kind == "map", tol, xtol, max_iter,
                   status, n_iter, resid)
     return x, status, n_iter, resid
+
+
+def _finite_time(t: Any) -> float:
+    try:
+        t = float(t)
+    except (TypeError, ValueError):
+        raise ValueError(f"t must be a number, got {t!r}") from None
+    if not math.isfinite(t):
+        raise ValueError(f"t must be finite, got {t!r}")
+    return t
 
 
 # ------------------------------------------------------------ linearisation
@@ -470,15 +493,21 @@ def find_equilibria(
     reached.  Increase ``n_seeds`` or widen ``box`` for confidence.  Polynomial
     systems can be cross-checked against a closed form (see the Hénon map test).
     """
+    if not isinstance(model, Model):
+        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     p = model.param_vector(params)
+    dedup_tol = _positive("dedup_tol", dedup_tol)
+    type_tol = _non_negative("type_tol", type_tol)
+    seed = limits.check_count("seed", seed, 2**63 - 1)
     if seeds is None:
-        if n_seeds < 1:
-            raise ModelError("n_seeds must be at least 1")
-        lo, hi = np.array(box if box is not None else [(-2.0, 2.0)] * model.dim, dtype=float).T
-        seeds = np.random.default_rng(seed).uniform(lo, hi, size=(n_seeds, model.dim))
-    seeds = np.array(seeds, dtype=np.float64, ndmin=2)
-    if seeds.shape[1] != model.dim:
-        raise ModelError(f"seeds must have {model.dim} columns, got shape {seeds.shape}")
+        n_seeds = limits.check_count("n_seeds", n_seeds, limits.MAX_ICS, minimum=1)
+        box = np.array(box if box is not None else [(-2.0, 2.0)] * model.dim, dtype=float)
+        if box.shape != (model.dim, 2) or not np.all(np.isfinite(box)) or np.any(
+                box[:, 0] > box[:, 1]):
+            raise ModelError(f"box must be {model.dim} finite (low, high) pairs with "
+                             f"low <= high, got {box.tolist()}")
+        seeds = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1],
+                                                    size=(n_seeds, model.dim))
     roots, status, _, resid = newton_batch(model, seeds, p, tol=tol, xtol=xtol,
                                            max_iter=max_iter, t=t)
     ok = status == 0
@@ -492,12 +521,12 @@ def find_equilibria(
     eqs.sort(key=lambda e: (not e.stable, -e.n_hits))
     n_ok = int(ok.sum())
     word = "fixed point" if model.kind == "map" else "equilibrium"
-    message = (f"{len(eqs)} distinct {word}(s) from {n_ok} of {len(seeds)} converged seeds"
+    message = (f"{len(eqs)} distinct {word}(s) from {n_ok} of {len(roots)} converged seeds"
                + (f"; failures: {failures}" if failures else ""))
     return EquilibriaResult(
         meta=make_meta("damped Newton from random seeds", model.param_dict(p), tol=tol, xtol=xtol,
                        max_iter=max_iter, dedup_tol=dedup_tol, seed=seed,
                        state_names=list(model.state_names)),
-        equilibria=tuple(eqs), n_seeds=len(seeds), n_converged=n_ok, failures=failures,
+        equilibria=tuple(eqs), n_seeds=len(roots), n_converged=n_ok, failures=failures,
         status=0 if eqs else 1, message=message,
     )

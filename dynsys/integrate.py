@@ -34,16 +34,25 @@ Divergence is never silent: a trajectory whose state becomes non-finite, leaves
 ``max|y_i| <= bound``, or whose adaptive step size underflows (finite-time blow
 up) stops; its ``status`` says why and all later samples are NaN.
 
-Low-level compiled API (stable, for use inside other numba code)
------------------------------------------------------------------
+Low-level API for numba code (stable)
+-------------------------------------
 :func:`rk4_step`, :func:`dopri5_step`, :func:`dopri5_dense`, :func:`hermite_dense`,
-:func:`interpolate`, :func:`error_norm`, :func:`initial_step`,
-:func:`accept_step` (one accepted step of either method, with step-size
-control), :func:`advance` (integrate to a time), :func:`integrate_core` (one
-trajectory with output times and events: integrate to a time or until the
-``n``-th occurrence of an event), :func:`integrate_batch`, :func:`iterate_core`,
-:func:`iterate_batch`.  Work arrays are passed in so nothing is allocated per step.
-The method codes are :data:`RK4` and :data:`DOPRI5`.
+:func:`interpolate`, :func:`error_norm`, :func:`initial_step`, :func:`accept_step` (one
+accepted step of either method, with step-size control) and :func:`advance` (integrate to a
+time) are the building blocks of the integrators, for use inside other numba code, where each
+compiles to the kernel itself.  Called from Python they first check the shapes of their
+arguments (the kernels do no bounds checks, so a short work array would be written past its
+end) and take the :class:`~dynsys.model.Model` (or its
+:class:`~dynsys.compile.CompiledModel`) in place of the kernel ``f``, whose sizes the check
+needs.  Work arrays are passed in so nothing is allocated per step.  :func:`check_state` is
+compiled and safe for any shape.  The method codes are :data:`RK4` and :data:`DOPRI5`.  The
+trajectory drivers (events, output times, batches) are private: :func:`integrate` and
+:func:`iterate` are their checked entry points.
+
+Requested work is bounded before it starts: a fixed-step run costs at most
+:data:`dynsys.limits.MAX_STEPS` steps, an adaptive one spans at most :data:`~.limits.MAX_SPAN` time
+units and takes at most ``max_steps`` steps (default :data:`~.limits.DEFAULT_MAX_STEPS`), and a map
+run at most :data:`~dynsys.limits.MAX_STEPS` iterations (:func:`check_span`).
 
 References
 ----------
@@ -55,16 +64,19 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
 from numba import prange, types
+from numba.extending import overload
 
-from dynsys.compile import RHS_TYPE
+from dynsys import limits
+from dynsys.compile import RHS_TYPE, CompiledModel
 from dynsys.events import Event, EventArrays, event_arrays
 from dynsys.model import Model, ModelError
 
@@ -83,26 +95,19 @@ __all__ = [
     "Trajectory",
     "accept_step",
     "advance",
-    "advance_rk4",
     "batch_inputs",
+    "check_iterations",
+    "check_span",
     "check_state",
     "dopri5_dense",
     "dopri5_step",
     "error_norm",
-    "event_root",
-    "event_value",
     "hermite_dense",
     "initial_step",
     "integrate",
-    "integrate_batch",
-    "integrate_core",
     "interpolate",
     "iterate",
-    "iterate_batch",
-    "iterate_core",
-    "locate_events",
     "provenance",
-    "rk4_stages",
     "rk4_step",
 ]
 
@@ -125,6 +130,7 @@ STATUS_MESSAGES = {
     LEFT_BOUND: "diverged: the state left the bound max|y_i| <= bound",
     MAX_STEPS: "failed: maximum number of steps reached",
 }
+
 
 _EPS = np.finfo(np.float64).eps
 
@@ -169,10 +175,10 @@ _NOALLOC = {**_JIT, "_nrt": False}
 
 # ------------------------------------------------------------ single steps
 @numba.njit(types.void(RHS_TYPE, _f8, _A1, _f8, _A1, _A2, _A1), **_NOALLOC)
-def rk4_stages(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
+def _rk4_stages(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
     """Stages 2-4 of a classical RK4 step: rows 1-3 of ``k`` from row 0 = :math:`f(t, y)`.
 
-    ``y_out`` is used as scratch.  Shared by :func:`rk4_step` and :func:`advance_rk4`.
+    ``y_out`` is used as scratch.  Shared by :func:`rk4_step` and :func:`_advance_rk4`.
     """
     h2 = 0.5 * h
     for i in range(y.size):
@@ -187,14 +193,14 @@ def rk4_stages(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
 
 
 @numba.njit(types.void(RHS_TYPE, _f8, _A1, _f8, _A1, _A2, _A1), **_NOALLOC)
-def rk4_step(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
+def _rk4_step(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
     r"""One classical RK4 step from ``(t, y)`` with step ``h``.
 
     ``k`` is a ``(5, n)`` work array whose row 0 must hold :math:`f(t, y)` on
     entry; on exit rows 1-3 hold the stages and row 4 holds
     :math:`f(t+h, y_{out})` (the next step's row 0).  4 evaluations of ``f``.
     """
-    rk4_stages(f, t, y, h, p, k, y_out)
+    _rk4_stages(f, t, y, h, p, k, y_out)
     h6 = h / 6.0
     for i in range(y.size):
         y_out[i] = y[i] + h6 * (k[0, i] + 2.0 * (k[1, i] + k[2, i]) + k[3, i])
@@ -202,7 +208,7 @@ def rk4_step(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
 
 
 @numba.njit(types.void(RHS_TYPE, _f8, _A1, _f8, _A1, _A2, _A1, _A1), **_NOALLOC)
-def dopri5_step(f, t, y, h, p, k, y_out, y_err):  # pragma: no cover - compiled
+def _dopri5_step(f, t, y, h, p, k, y_out, y_err):  # pragma: no cover - compiled
     r"""One Dormand–Prince 5(4) step (not yet accepted or rejected).
 
     ``k`` is a ``(7, n)`` work array whose row 0 must hold :math:`f(t, y)`;
@@ -238,7 +244,7 @@ def dopri5_step(f, t, y, h, p, k, y_out, y_err):  # pragma: no cover - compiled
 
 
 @numba.njit(types.void(_f8, _f8, _A1, _A1, _A2, _A1), **_NOALLOC)
-def dopri5_dense(theta, h, y, y_out, k, out):  # pragma: no cover - compiled
+def _dopri5_dense(theta, h, y, y_out, k, out):  # pragma: no cover - compiled
     r"""Dense output of an accepted :func:`dopri5_step` at :math:`t + \theta h`.
 
     The free fourth-order interpolant [HNW, II.6] (``contd5`` of Hairer's
@@ -261,7 +267,7 @@ def dopri5_dense(theta, h, y, y_out, k, out):  # pragma: no cover - compiled
 
 
 @numba.njit(types.void(_f8, _f8, _A1, _A1, _A1, _A1, _A1), **_NOALLOC)
-def hermite_dense(theta, h, y, y_out, f0, f1, out):  # pragma: no cover - compiled
+def _hermite_dense(theta, h, y, y_out, f0, f1, out):  # pragma: no cover - compiled
     r"""Cubic Hermite interpolant through :math:`(y, f_0)` at θ=0 and :math:`(y_{out}, f_1)` at θ=1.
 
     .. math:: u(\theta) = (1+2\theta)(1-\theta)^2 y + \theta(1-\theta)^2 h f_0
@@ -277,16 +283,16 @@ def hermite_dense(theta, h, y, y_out, f0, f1, out):  # pragma: no cover - compil
 
 
 @numba.njit(types.void(_i8, _f8, _f8, _A1, _A1, _A2, _A1), **_NOALLOC)
-def interpolate(method, theta, h, y, y_out, k, out):  # pragma: no cover - compiled
+def _interpolate(method, theta, h, y, y_out, k, out):  # pragma: no cover - compiled
     """The interpolant of the last accepted step of ``method`` (:data:`RK4` or :data:`DOPRI5`)."""
     if method == DOPRI5:
-        dopri5_dense(theta, h, y, y_out, k, out)
+        _dopri5_dense(theta, h, y, y_out, k, out)
     else:
-        hermite_dense(theta, h, y, y_out, k[0], k[4], out)
+        _hermite_dense(theta, h, y, y_out, k[0], k[4], out)
 
 
 @numba.njit(_f8(_A1, _A1, _A1, _f8, _f8), **_NOALLOC)
-def error_norm(y, y_out, y_err, rtol, atol):  # pragma: no cover - compiled
+def _error_norm(y, y_out, y_err, rtol, atol):  # pragma: no cover - compiled
     """RMS norm of ``y_err`` scaled by ``atol + rtol * max(|y|, |y_out|)`` (NaN stays NaN)."""
     s = 0.0
     for i in range(y.size):
@@ -296,7 +302,7 @@ def error_norm(y, y_out, y_err, rtol, atol):  # pragma: no cover - compiled
 
 
 @numba.njit(_f8(RHS_TYPE, _f8, _A1, _A1, _A1, _f8, _f8, _f8, _A1, _A1), **_NOALLOC)
-def initial_step(f, t, y, f0, p, rtol, atol, hmax, y1, f1):  # pragma: no cover - compiled
+def _initial_step(f, t, y, f0, p, rtol, atol, hmax, y1, f1):  # pragma: no cover - compiled
     """Starting step size for a 5th-order method (``hinit`` of [HNW, II.4]); one ``f`` call.
 
     ``y1``, ``f1`` are work vectors.
@@ -345,8 +351,8 @@ def check_state(y, bound):  # pragma: no cover - compiled
 
 @numba.njit(_i8(RHS_TYPE, _i8, _f8, _f8, _A1, _A1, _A2, _A1, _A1, _f8, _f8, _f8, _f8, _A1),
             **_NOALLOC)
-def accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
-                ctl):  # pragma: no cover - compiled
+def _accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
+                 ctl):  # pragma: no cover - compiled
     r"""Take one accepted step from ``(t, y)`` towards ``t_end`` (never beyond it).
 
     Parameters
@@ -381,7 +387,7 @@ def accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax
         if t_end - t <= dt * (1.0 + 1e-9):
             h = t_end - t
             t_new = t_end
-        rk4_step(f, t, y, h, p, k, y_out)
+        _rk4_step(f, t, y, h, p, k, y_out)
         ctl[2] += 4.0
         ctl[4] = t_new
         ctl[5] = h
@@ -394,9 +400,9 @@ def accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax
             h = t_end - t
         if not h > 10.0 * _EPS * abs(t) or h <= 0.0:
             return DIVERGED
-        dopri5_step(f, t, y, h, p, k, y_out, y_err)
+        _dopri5_step(f, t, y, h, p, k, y_out, y_err)
         ctl[2] += 6.0
-        err = error_norm(y, y_out, y_err, rtol, atol)
+        err = _error_norm(y, y_out, y_err, rtol, atol)
         if err <= 1.0:
             fac11 = err ** _EXPO1
             fac = fac11 / ctl[1] ** _BETA
@@ -418,8 +424,8 @@ def accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax
 
 
 @numba.njit(_i8(RHS_TYPE, _f8, _f8, _A1, _A1, _A2, _A1, _f8, _f8, _A1, _i8), **_NOALLOC)
-def advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl,
-                max_steps):  # pragma: no cover - compiled
+def _advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl,
+                 max_steps):  # pragma: no cover - compiled
     r"""RK4 from ``t`` to ``t_end``, with the state checks fused into the final stage sum.
 
     The same steps and results as :func:`advance` with ``method=RK4`` (to the
@@ -442,7 +448,7 @@ def advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl,
         if t_end - t <= dt * (1.0 + 1e-9):
             h = t_end - t
             t_new = t_end
-        rk4_stages(f, t, y, h, p, k, y_out)
+        _rk4_stages(f, t, y, h, p, k, y_out)
         h6 = h / 6.0
         nan_probe = 0.0
         largest = 0.0
@@ -469,8 +475,8 @@ def advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl,
 
 @numba.njit(_i8(RHS_TYPE, _i8, _f8, _f8, _A1, _A1, _A2, _A1, _A1, _f8, _f8, _f8, _f8, _f8, _A1,
                 _i8), **_NOALLOC)
-def advance(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax, bound, ctl,
-            max_steps):  # pragma: no cover - compiled
+def _advance(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax, bound, ctl,
+             max_steps):  # pragma: no cover - compiled
     """Integrate ``y`` in place from ``t`` to ``t_end`` by :func:`accept_step`.
 
     ``k[0]`` must hold :math:`f(t, y)` on entry and holds :math:`f(t_{end}, y)`
@@ -478,15 +484,15 @@ def advance(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax, bo
     good time on failure, with ``y`` the last good state).
     """
     if method == RK4:
-        return advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl, max_steps)
+        return _advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl, max_steps)
     last_row = 6
     ctl[4] = t
     steps = 0
     while t < t_end:
         if steps >= max_steps:
             return MAX_STEPS
-        status = accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
-                             ctl)
+        status = _accept_step(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
+                              ctl)
         if status == SUCCESS:
             status = check_state(y_out, bound)
         if status != SUCCESS:
@@ -502,7 +508,7 @@ def advance(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax, bo
 
 # ----------------------------------------------------------------- events
 @numba.njit(_f8(RHS_TYPE, _i8, _f8, _A1, _A1, _A2, _I1, _A1, _A1), **_NOALLOC)
-def event_value(obs, e, t, y, p, ev_n, ev_obs, ev_c, obs_buf):  # pragma: no cover - compiled
+def _event_value(obs, e, t, y, p, ev_n, ev_obs, ev_c, obs_buf):  # pragma: no cover - compiled
     r"""Value :math:`g_e(t, y) = n_e\cdot y + [\mathrm{obs}_{k_e}(t, y)] - c_e` of event ``e``.
 
     The observable term is present when ``ev_obs[e] >= 0``; ``obs_buf`` is a
@@ -519,8 +525,8 @@ def event_value(obs, e, t, y, p, ev_n, ev_obs, ev_c, obs_buf):  # pragma: no cov
 
 @numba.njit(_f8(RHS_TYPE, _i8, _i8, _f8, _f8, _f8, _f8, _f8, _f8, _A1, _A1, _A2, _A1, _A2, _I1,
                 _A1, _A1, _A1), **_NOALLOC)
-def event_root(obs, method, e, t, h, a, b, ga, gb, y, y_out, k, p, ev_n, ev_obs, ev_c, obs_buf,
-               y_work):  # pragma: no cover - compiled
+def _event_root(obs, method, e, t, h, a, b, ga, gb, y, y_out, k, p, ev_n, ev_obs, ev_c, obs_buf,
+                y_work):  # pragma: no cover - compiled
     r"""Root in θ ∈ [a, b] of event ``e`` on the step's interpolant (Illinois method).
 
     ``ga`` and ``gb`` bracket a sign change.  Returns the bracket end on the
@@ -536,8 +542,8 @@ def event_root(obs, method, e, t, h, a, b, ga, gb, y, y_out, k, p, ev_n, ev_obs,
         c = (a * gb - b * ga) / (gb - ga)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        interpolate(method, c, h, y, y_out, k, y_work)
-        gc = event_value(obs, e, t + c * h, y_work, p, ev_n, ev_obs, ev_c, obs_buf)
+        _interpolate(method, c, h, y, y_out, k, y_work)
+        gc = _event_value(obs, e, t + c * h, y_work, p, ev_n, ev_obs, ev_c, obs_buf)
         if gc == 0.0:
             return c
         if (gc > 0.0) == (gb > 0.0):
@@ -555,15 +561,15 @@ def event_root(obs, method, e, t, h, a, b, ga, gb, y, y_out, k, p, ev_n, ev_obs,
 
 @numba.njit(_f8(RHS_TYPE, _i8, _f8, _f8, _A1, _A1, _A2, _A1, _A2, _I1, _A1, _I1, _I1, _i8,
                 _A1, _A2, _A3, _I1, _A2, _A1, _A1, _A1, _I1), **_NOALLOC)
-def locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c, ev_dir, ev_term,
-                  n_sub, g_prev, ev_t, ev_y, ev_cnt, g_work, y_work, obs_buf, roots,
-                  which):  # pragma: no cover - compiled
+def _locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c, ev_dir, ev_term,
+                   n_sub, g_prev, ev_t, ev_y, ev_cnt, g_work, y_work, obs_buf, roots,
+                   which):  # pragma: no cover - compiled
     r"""Find, record and count all event crossings in the accepted step ``(t, t+h]``.
 
     The interpolant is sampled at θ = j/``n_sub``, j = 1..``n_sub`` (θ = 1 is
     ``y_out`` itself), and each sub-interval with a sign change in the
     requested direction (+1: g increasing through 0, -1: decreasing, 0: both)
-    is refined by :func:`event_root`, so several crossings per step are found.
+    is refined by :func:`_event_root`, so several crossings per step are found.
     Crossings are processed in time order: each is stored (while storage
     ``ev_t.shape[1]`` lasts) and counted in ``ev_cnt``; event ``e`` with
     ``ev_term[e] > 0`` terminates at its ``ev_term[e]``-th occurrence and later
@@ -582,10 +588,10 @@ def locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c, ev_dir,
             for i in range(y.size):
                 y_work[i] = y_out[i]
         else:
-            interpolate(method, theta, h, y, y_out, k, y_work)
+            _interpolate(method, theta, h, y, y_out, k, y_work)
         for e in range(m):
-            g_work[j, e] = event_value(obs, e, t + theta * h, y_work, p, ev_n, ev_obs, ev_c,
-                                       obs_buf)
+            g_work[j, e] = _event_value(obs, e, t + theta * h, y_work, p, ev_n, ev_obs, ev_c,
+                                        obs_buf)
     for e in range(m):
         g_prev[e] = g_work[n_sub, e]
     # roots (theta, event) of the step, at most one per event and sub-interval
@@ -600,9 +606,9 @@ def locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c, ev_dir,
                 if gb == 0.0:
                     roots[nr] = (j + 1) / n_sub
                 else:
-                    roots[nr] = event_root(obs, method, e, t, h, j / n_sub, (j + 1) / n_sub,
-                                           ga, gb, y, y_out, k, p, ev_n, ev_obs, ev_c, obs_buf,
-                                           y_work)
+                    roots[nr] = _event_root(obs, method, e, t, h, j / n_sub, (j + 1) / n_sub,
+                                            ga, gb, y, y_out, k, p, ev_n, ev_obs, ev_c, obs_buf,
+                                            y_work)
                 which[nr] = e
                 nr += 1
     cap = ev_t.shape[1]
@@ -617,7 +623,7 @@ def locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c, ev_dir,
         c = ev_cnt[e]
         if c < cap:
             ev_t[e, c] = t + theta * h
-            interpolate(method, theta, h, y, y_out, k, y_work)
+            _interpolate(method, theta, h, y, y_out, k, y_work)
             for i in range(y.size):
                 ev_y[e, c, i] = y_work[i]
         ev_cnt[e] = c + 1
@@ -634,9 +640,9 @@ _CORE_SIG = types.void(
 
 
 @numba.njit(_CORE_SIG, **_JIT)
-def integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0, hmax,
-                   max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y, ev_t, ev_y,
-                   ev_cnt, y_end, info_i, info_f):  # pragma: no cover - compiled
+def _integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0, hmax,
+                    max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y, ev_t, ev_y,
+                    ev_cnt, y_end, info_i, info_f):  # pragma: no cover - compiled
     """Integrate one trajectory from ``t0`` to ``t1`` (or to a terminal event).
 
     Parameters
@@ -652,7 +658,7 @@ def integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol,
         Maximum number of accepted steps, bound on ``max|y_i|`` (``inf``: none).
     ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub
         Event description (see :func:`dynsys.events.event_arrays`) and the
-        number of sub-intervals sampled per step (:func:`locate_events`).
+        number of sub-intervals sampled per step (:func:`_locate_events`).
     out_y
         ``(len(t_eval), n)``, pre-filled with NaN by the caller; rows whose time
         is reached are written, the others (after a failure or a terminal
@@ -685,10 +691,10 @@ def integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol,
         if h0 > 0.0:
             ctl[0] = min(h0, hmax)
         else:
-            ctl[0] = initial_step(f, t0, y, k[0], p, rtol, atol, hmax, y_out, y_err)
+            ctl[0] = _initial_step(f, t0, y, k[0], p, rtol, atol, hmax, y_out, y_err)
             ctl[2] += 1.0
     for e in range(m):
-        g_prev[e] = event_value(obs, e, t0, y, p, ev_n, ev_obs, ev_c, obs_buf)
+        g_prev[e] = _event_value(obs, e, t0, y, p, ev_n, ev_obs, ev_c, obs_buf)
     ie = 0
     while ie < nt and t_eval[ie] <= t0:
         out_y[ie, :] = y
@@ -705,8 +711,8 @@ def integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol,
             t_target = min(t1, t0 + (steps + 1) * dt)
             if t1 - t_target <= 1e-9 * dt:
                 t_target = t1
-        status = accept_step(f, method, t, t_target, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
-                             ctl)
+        status = _accept_step(f, method, t, t_target, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
+                              ctl)
         if status == SUCCESS:
             status = check_state(y_out, bound)
         if status != SUCCESS:
@@ -716,18 +722,18 @@ def integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol,
         h = ctl[5]
         theta_stop = 2.0
         if m > 0:
-            theta_stop = locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c,
-                                       ev_dir, ev_term, n_sub, g_prev, ev_t, ev_y, ev_cnt,
-                                       g_work, y_work, obs_buf, roots, which)
+            theta_stop = _locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c,
+                                        ev_dir, ev_term, n_sub, g_prev, ev_t, ev_y, ev_cnt,
+                                        g_work, y_work, obs_buf, roots, which)
         t_stop = t_new if theta_stop > 1.0 else t + theta_stop * h
         while ie < nt and t_eval[ie] <= t_stop:
             if t_eval[ie] >= t_new:
                 out_y[ie, :] = y_out
             else:
-                interpolate(method, (t_eval[ie] - t) / h, h, y, y_out, k, out_y[ie])
+                _interpolate(method, (t_eval[ie] - t) / h, h, y, y_out, k, out_y[ie])
             ie += 1
         if theta_stop <= 1.0:
-            interpolate(method, theta_stop, h, y, y_out, k, y_work)
+            _interpolate(method, theta_stop, h, y, y_out, k, y_work)
             y[:] = y_work
             t = t_stop
             status = TERMINAL_EVENT
@@ -748,22 +754,22 @@ def integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol,
     RHS_TYPE, RHS_TYPE, _i8, _i8, _f8, _f8, _A2, _A2, _A1, _f8, _f8, _f8, _f8, _f8, _i8, _f8,
     _A2, _I1, _A1, _I1, _I1, _i8, _A3, _A3, _A4, _I2, _A2, _I2, _A2,
 ), cache=True, error_model="numpy", parallel=True)
-def integrate_batch(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0, hmax,
-                    max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y, ev_t, ev_y,
-                    ev_cnt, y_end, info_i, info_f):  # pragma: no cover - compiled
-    """:func:`integrate_core` for each row of ``y0`` and ``p`` (both ``(k, ·)``), in parallel.
+def _integrate_batch(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0, hmax,
+                     max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y, ev_t,
+                     ev_y, ev_cnt, y_end, info_i, info_f):  # pragma: no cover - compiled
+    """:func:`_integrate_core` for each row of ``y0`` and ``p`` (both ``(k, ·)``), in parallel.
 
     Output arrays gain a leading batch axis of length ``k``.
     """
     for i in prange(y0.shape[0]):
-        integrate_core(f, obs, n_obs, method, t0, t1, y0[i], p[i], t_eval, dt, rtol, atol, h0, hmax,
-                       max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y[i],
-                       ev_t[i], ev_y[i], ev_cnt[i], y_end[i], info_i[i], info_f[i])
+        _integrate_core(f, obs, n_obs, method, t0, t1, y0[i], p[i], t_eval, dt, rtol, atol, h0,
+                        hmax, max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub,
+                        out_y[i], ev_t[i], ev_y[i], ev_cnt[i], y_end[i], info_i[i], info_f[i])
 
 
 @numba.njit(types.void(RHS_TYPE, _i8, _i8, _i8, _A1, _A1, _f8, _A2, _A1, _I1), **_JIT)
-def iterate_core(f, n_iter, transient, every, y0, p, bound, out, y_end,
-                 info_i):  # pragma: no cover - compiled
+def _iterate_core(f, n_iter, transient, every, y0, p, bound, out, y_end,
+                  info_i):  # pragma: no cover - compiled
     r"""Iterate a map :math:`y_{j+1} = f(j, y_j; p)` ``transient + n_iter`` times.
 
     ``out`` (pre-filled NaN, ``(n_iter // every + 1, n)``) receives
@@ -794,12 +800,155 @@ def iterate_core(f, n_iter, transient, every, y0, p, bound, out, y_end,
 
 @numba.njit(types.void(RHS_TYPE, _i8, _i8, _i8, _A2, _A2, _f8, _A3, _A2, _I2),
             cache=True, error_model="numpy", parallel=True)
-def iterate_batch(f, n_iter, transient, every, y0, p, bound, out, y_end,
-                  info_i):  # pragma: no cover - compiled
-    """:func:`iterate_core` for each row of ``y0`` and ``p``, in parallel."""
+def _iterate_batch(f, n_iter, transient, every, y0, p, bound, out, y_end,
+                   info_i):  # pragma: no cover - compiled
+    """:func:`_iterate_core` for each row of ``y0`` and ``p``, in parallel."""
     for i in prange(y0.shape[0]):
-        iterate_core(f, n_iter, transient, every, y0[i], p[i], bound, out[i], y_end[i],
-                     info_i[i])
+        _iterate_core(f, n_iter, transient, every, y0[i], p[i], bound, out[i], y_end[i],
+                      info_i[i])
+
+
+# ------------------------------------------------ checked Python entry points
+def _model_kernel(f: Any) -> tuple[Any, int, int]:
+    """``(rhs kernel, dim, n_params)`` of the model given as ``f`` to a low-level function."""
+    cm = f.compiled if isinstance(f, Model) else f
+    if not isinstance(cm, CompiledModel):
+        raise TypeError(
+            f"from Python, pass the Model (or its CompiledModel) as f, not {type(f).__name__}: "
+            "the sizes of the arrays its kernel writes must be checked first"
+        )
+    return cm.rhs, cm.dim, cm.n_params
+
+
+def _array(name: str, a: Any, shape: tuple[int, ...], *, min_rows: bool = False) -> None:
+    """``a`` must be a C-contiguous float64 array of ``shape`` (``min_rows``: at least
+    ``shape[0]`` rows), as the compiled kernels index it without bounds checks."""
+    if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
+        raise TypeError(f"{name} must be a C-contiguous float64 array, got "
+                        f"{getattr(a, 'dtype', type(a).__name__)}")
+    if min_rows:
+        ok = a.ndim == len(shape) and a.shape[0] >= shape[0] and a.shape[1:] == shape[1:]
+        want = f"({', '.join([f'>= {shape[0]}', *map(str, shape[1:])])})"
+    else:
+        ok = a.shape == shape
+        want = str(shape)
+    if not ok:
+        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
+
+
+def _vectors(n: int, **arrays: Any) -> None:
+    for name, a in arrays.items():
+        _array(name, a, (n,))
+
+
+def _size(y: Any) -> int:
+    """Length of the state ``y``, which sets the sizes of the other arrays."""
+    if np.ndim(y) != 1:
+        raise ValueError(f"y must be one state (1-D), got shape {np.shape(y)}")
+    _array("y", y, np.shape(y))
+    return len(y)
+
+
+def _stage_rows(method: Any) -> int:
+    """Rows of the work array ``k`` that ``method`` writes."""
+    if method not in (RK4, DOPRI5) or isinstance(method, bool):
+        raise ValueError(f"method must be RK4 ({RK4}) or DOPRI5 ({DOPRI5}), got {method!r}")
+    return 5 if method == RK4 else 7
+
+
+def _rk4_step_args(f, t, y, h, p, k, y_out) -> tuple:
+    rhs, n, n_p = _model_kernel(f)
+    _vectors(n, y=y, y_out=y_out)
+    _vectors(n_p, p=p)
+    _array("k", k, (5, n), min_rows=True)
+    return rhs, t, y, h, p, k, y_out
+
+
+def _dopri5_step_args(f, t, y, h, p, k, y_out, y_err) -> tuple:
+    rhs, n, n_p = _model_kernel(f)
+    _vectors(n, y=y, y_out=y_out, y_err=y_err)
+    _vectors(n_p, p=p)
+    _array("k", k, (7, n), min_rows=True)
+    return rhs, t, y, h, p, k, y_out, y_err
+
+
+def _dopri5_dense_args(theta, h, y, y_out, k, out) -> tuple:
+    n = _size(y)
+    _vectors(n, y_out=y_out, out=out)
+    _array("k", k, (7, n), min_rows=True)
+    return theta, h, y, y_out, k, out
+
+
+def _hermite_dense_args(theta, h, y, y_out, f0, f1, out) -> tuple:
+    _vectors(_size(y), y_out=y_out, f0=f0, f1=f1, out=out)
+    return theta, h, y, y_out, f0, f1, out
+
+
+def _interpolate_args(method, theta, h, y, y_out, k, out) -> tuple:
+    n = _size(y)
+    _vectors(n, y_out=y_out, out=out)
+    _array("k", k, (_stage_rows(method), n), min_rows=True)
+    return method, theta, h, y, y_out, k, out
+
+
+def _error_norm_args(y, y_out, y_err, rtol, atol) -> tuple:
+    _vectors(_size(y), y_out=y_out, y_err=y_err)
+    return y, y_out, y_err, rtol, atol
+
+
+def _initial_step_args(f, t, y, f0, p, rtol, atol, hmax, y1, f1) -> tuple:
+    rhs, n, n_p = _model_kernel(f)
+    _vectors(n, y=y, f0=f0, y1=y1, f1=f1)
+    _vectors(n_p, p=p)
+    return rhs, t, y, f0, p, rtol, atol, hmax, y1, f1
+
+
+def _accept_step_args(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
+                      ctl) -> tuple:
+    rhs, n, n_p = _model_kernel(f)
+    _vectors(n, y=y, y_out=y_out, y_err=y_err)
+    _vectors(n_p, p=p)
+    _vectors(6, ctl=ctl)
+    _array("k", k, (_stage_rows(method), n), min_rows=True)
+    return rhs, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax, ctl
+
+
+def _advance_args(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax, bound, ctl,
+                  max_steps) -> tuple:
+    args = _accept_step_args(f, method, t, t_end, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
+                             ctl)
+    return (*args[:-1], bound, ctl, max_steps)
+
+
+def _python_entry(kernel: Any, check: Callable[..., tuple]) -> Callable[..., Any]:
+    """The public face of a compiled ``kernel``: from Python, ``check`` the arguments (and
+    unwrap the model) before the call; in numba code, an overload that calls the kernel."""
+
+    def entry(*args: Any, **kwargs: Any) -> Any:
+        return kernel(*check(*args, **kwargs))
+
+    functools.update_wrapper(entry, kernel.py_func)
+    entry.__name__ = entry.__qualname__ = kernel.__name__.lstrip("_")
+
+    def resolve(*args: Any) -> Callable[..., Any]:
+        def impl(*args: Any) -> Any:  # pragma: no cover - compiled
+            return kernel(*args)
+
+        return impl
+
+    overload(entry, jit_options={"_nrt": False})(resolve)
+    return entry
+
+
+rk4_step = _python_entry(_rk4_step, _rk4_step_args)
+dopri5_step = _python_entry(_dopri5_step, _dopri5_step_args)
+dopri5_dense = _python_entry(_dopri5_dense, _dopri5_dense_args)
+hermite_dense = _python_entry(_hermite_dense, _hermite_dense_args)
+interpolate = _python_entry(_interpolate, _interpolate_args)
+error_norm = _python_entry(_error_norm, _error_norm_args)
+initial_step = _python_entry(_initial_step, _initial_step_args)
+accept_step = _python_entry(_accept_step, _accept_step_args)
+advance = _python_entry(_advance, _advance_args)
 
 
 # -------------------------------------------------------------- Python API
@@ -1005,18 +1154,87 @@ def _messages(status: np.ndarray, t_final: np.ndarray) -> tuple[str, ...]:
                  for s, tf in zip(status, t_final))
 
 
-def _positive(name: str, value: Any) -> float:
+def _finite(name: str, value: Any, *, positive: bool) -> float:
+    """``value`` as a finite float, ``> 0`` if ``positive`` else ``>= 0``, or ``ValueError``."""
+    word = "positive" if positive else "non-negative"
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+        raise ValueError(f"{name} must be a {word} number, got {value!r}") from None
+    if not (math.isfinite(x) and (x > 0 if positive else x >= 0)):
+        raise ValueError(f"{name} must be {word} and finite, got {value!r}")
     return x
+
+
+def _positive(name: str, value: Any) -> float:
+    return _finite(name, value, positive=True)
+
+
+def _non_negative(name: str, value: Any) -> float:
+    return _finite(name, value, positive=False)
 
 
 def _bound(bound: float | None) -> float:
     return math.inf if bound is None else _positive("bound", bound)
+
+
+def check_span(span: float, dt: float | None = None, what: str = "integration") -> float:
+    """A requested time span, checked before any work starts.
+
+    Parameters
+    ----------
+    span
+        Length of the run (``t1 - t0``; ``T + transient`` for a Lyapunov spectrum).
+    dt
+        The fixed step of the run (positive), or ``None`` for an adaptive one.
+    what
+        Name of the run for the messages.
+
+    Returns
+    -------
+    float
+        ``span``.
+
+    Raises
+    ------
+    ValueError
+        A span that is not finite and ``>= 0``; a :class:`~dynsys.limits.LimitError`
+        when a fixed step would cost more than :data:`~dynsys.limits.MAX_STEPS` steps
+        (:func:`~dynsys.limits.check_steps`) or an adaptive span exceeds :data:`~.limits.MAX_SPAN`.
+    """
+    x = _non_negative(f"{what}: time span", span)
+    if dt is not None:
+        limits.check_steps(x, dt, what)
+    elif x > limits.MAX_SPAN:
+        raise limits.LimitError(
+            f"{what}: a time span of {x:.10g} exceeds the limit of {limits.MAX_SPAN:g} time units "
+            "of an adaptive run (dynsys.limits.MAX_SPAN)"
+        )
+    return x
+
+
+def check_iterations(n: Any, transient: Any = 0, *, minimum: int = 1) -> tuple[int, int]:
+    """``(n, transient)`` iteration counts of a map run: integers (``n >= minimum``,
+    ``transient >= 0``) costing at most :data:`~dynsys.limits.MAX_STEPS` iterations together.
+
+    Raises ``TypeError`` for a non-integer, :class:`~dynsys.limits.LimitError` otherwise.
+    """
+    n = limits.check_count("iterations", n, limits.MAX_STEPS, minimum=minimum)
+    transient = limits.check_count("transient iterations", transient, limits.MAX_STEPS)
+    limits.check_count("iterations including the transient", n + transient, limits.MAX_STEPS)
+    return n, transient
+
+
+#: Output samples (or stored events) one call may allocate, in float64 values (2 GiB).
+_MAX_OUTPUT = 2**28
+#: Interior samples per step for event detection.
+_MAX_SUBDIVISIONS = 1000
+
+
+def _check_output(what: str, *shape: int) -> None:
+    if math.prod(shape) > _MAX_OUTPUT:
+        raise limits.LimitError(f"{what} of {'x'.join(map(str, shape))} values exceed the "
+                                f"limit of {_MAX_OUTPUT} (2 GiB)")
 
 
 def integrate(
@@ -1047,7 +1265,8 @@ def integrate(
     y0
         Initial state ``(dim,)`` or batch ``(k, dim)``.
     t_span
-        ``(t0, t1)`` with ``t1 > t0``.
+        ``(t0, t1)`` with ``t1 > t0``, checked by :func:`check_span`: at most
+        :data:`~dynsys.limits.MAX_STEPS` RK4 steps, or :data:`~.limits.MAX_SPAN` for DOPRI5.
     params
         Defaults if ``None``; a mapping (values may be 1-D arrays: a sweep),
         a vector, or an array ``(k, n_params)``; broadcast against ``y0``
@@ -1065,9 +1284,12 @@ def integrate(
         :class:`~dynsys.events.Hyperplane` / :class:`~dynsys.events.ObservableCrossing`
         objects; up to ``max_events`` occurrences of each are stored.
     event_subdivisions
-        Interior samples per step used to detect several crossings inside one step.
+        Interior samples per step used to detect several crossings inside one step
+        (at most 1000).
     max_steps
-        Maximum accepted steps (default: unlimited for RK4, :math:`10^7` for DOPRI5).
+        Maximum accepted steps (default: unlimited for RK4, whose count the span fixes;
+        :data:`~.limits.DEFAULT_MAX_STEPS` for DOPRI5); a trajectory that reaches it stops with
+        status :data:`MAX_STEPS`, which is neither success nor divergence.
     bound
         Stop a trajectory with status :data:`LEFT_BOUND` when ``max|y_i| > bound``.
     first_step, max_step
@@ -1080,8 +1302,10 @@ def integrate(
 
     Raises
     ------
-    ValueError, ModelError
-        For invalid input, before any compiled code runs.
+    ValueError, TypeError
+        For invalid input (:class:`~dynsys.model.ModelError`) or a span, step count or
+        output over the limits (:class:`~dynsys.limits.LimitError`), before any compiled
+        code runs.
     """
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
@@ -1095,7 +1319,6 @@ def integrate(
         raise ValueError(f"t_span must be a pair (t0, t1) of numbers, got {t_span!r}") from None
     if not (math.isfinite(t0) and math.isfinite(t1)) or t1 <= t0:
         raise ValueError(f"t_span must be finite with t1 > t0, got {t_span!r}")
-    Y0, P, _ = batch_inputs(model, y0, params)
     code = _METHODS[method]
     if code == RK4:
         if dt is None:
@@ -1103,11 +1326,11 @@ def integrate(
         dt = _positive("dt", dt)
     elif dt is not None:
         raise ValueError("dt applies to method='rk4'; DOPRI5 uses rtol/atol, first_step, max_step")
-    else:
-        dt = 0.0
+    check_span(t1 - t0, dt, "integrate")
+    Y0, P, _ = batch_inputs(model, y0, params)
+    dt = dt or 0.0
     rtol = _positive("rtol", rtol)
-    if not (math.isfinite(float(atol)) and float(atol) >= 0):
-        raise ValueError(f"atol must be non-negative and finite, got {atol!r}")
+    atol = _non_negative("atol", atol)
     if rtol < 10 * _EPS:
         raise ValueError(f"rtol={rtol:g} is below 10 machine epsilons")
     h0 = 0.0 if first_step is None else _positive("first_step", first_step)
@@ -1116,6 +1339,7 @@ def integrate(
     if t_eval is None:
         if code == RK4:
             n = max(1, math.ceil((t1 - t0) / dt * (1 - 1e-12)))
+            _check_output("output of every RK4 step", Y0.shape[0], n + 1, model.dim)
             te = t0 + np.arange(n + 1) * dt
             te[-1] = t1
         else:
@@ -1127,31 +1351,27 @@ def integrate(
         if te.size and (te[0] < t0 or te[-1] > t1):
             raise ValueError(f"t_eval must lie within t_span = ({t0:g}, {t1:g})")
     if max_steps is None:
-        max_steps = 2**62 if code == RK4 else 10**7
-    elif int(max_steps) <= 0:
-        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
-    if int(event_subdivisions) < 1:
-        raise ValueError("event_subdivisions must be >= 1")
-    if int(max_events) < 1:
-        raise ValueError("max_events must be >= 1")
+        max_steps = 2**62 if code == RK4 else limits.DEFAULT_MAX_STEPS
+    max_steps = limits.check_count("max_steps", max_steps, 2**62, minimum=1)
+    n_sub = limits.check_count("event_subdivisions", event_subdivisions, _MAX_SUBDIVISIONS,
+                               minimum=1)
+    max_events = limits.check_count("max_events", max_events, _MAX_OUTPUT, minimum=1)
     ev: EventArrays = event_arrays(model, events)
     k, n, m = Y0.shape[0], model.dim, ev.c.size
-    if k * te.size * n > 2**28:
-        raise ValueError(
-            f"output of {k}x{te.size}x{n} samples is too large; pass a coarser t_eval"
-        )
+    _check_output("output samples (pass a coarser t_eval)", k, te.size, n)
+    _check_output("stored events (lower max_events)", k, m, max_events, n + 1)
     cm = model.compiled
     out = np.full((k, te.size, n), np.nan)
-    ev_t = np.full((k, m, int(max_events)), np.nan)
-    ev_y = np.full((k, m, int(max_events), n), np.nan)
+    ev_t = np.full((k, m, max_events), np.nan)
+    ev_y = np.full((k, m, max_events, n), np.nan)
     ev_cnt = np.zeros((k, m), dtype=np.int64)
     y_end = np.empty((k, n))
     info_i = np.zeros((k, 4), dtype=np.int64)
     info_f = np.zeros((k, 2))
     args = (cm.rhs, cm.obs, cm.n_obs, code, t0, t1, Y0, P, te, float(dt), rtol, float(atol), h0,
-            hmax, int(max_steps), bnd, ev.normal, ev.obs, ev.c, ev.direction, ev.terminal,
-            int(event_subdivisions), out, ev_t, ev_y, ev_cnt, y_end, info_i, info_f)
-    _run(integrate_batch, integrate_core, args, batched=(6, 7, 22, 23, 24, 25, 26, 27, 28))
+            hmax, max_steps, bnd, ev.normal, ev.obs, ev.c, ev.direction, ev.terminal, n_sub, out,
+            ev_t, ev_y, ev_cnt, y_end, info_i, info_f)
+    _run(_integrate_batch, _integrate_core, args, batched=(6, 7, 22, 23, 24, 25, 26, 27, 28))
     status = info_i[:, 0].copy()
     return Trajectory(
         t=te, y=out, status=status, message=_messages(status, info_f[:, 0]),
@@ -1190,7 +1410,8 @@ def iterate(
     n
         Number of iterations recorded after the transient.
     transient
-        Iterations discarded first.
+        Iterations discarded first; ``n + transient`` is at most
+        :data:`~dynsys.limits.MAX_STEPS` (:func:`check_iterations`).
     every
         Record every ``every``-th iterate.
     bound
@@ -1206,20 +1427,18 @@ def iterate(
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     if model.kind != "map":
         raise ValueError(f"model {model.name!r} is a flow; use dynsys.integrate.integrate")
-    for name, v, lo in (("n", n, 1), ("transient", transient, 0), ("every", every, 1)):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    n, transient = check_iterations(n, transient)
+    every = limits.check_count("every", every, limits.MAX_STEPS, minimum=1)
     Y0, P, _ = batch_inputs(model, y0, params)
     bnd = _bound(bound)
     k, dim = Y0.shape
     n_out = n // every + 1
-    if k * n_out * dim > 2**28:
-        raise ValueError(f"output of {k}x{n_out}x{dim} samples is too large; use every=")
+    _check_output("output samples (use every=)", k, n_out, dim)
     out = np.full((k, n_out, dim), np.nan)
     y_end = np.empty((k, dim))
     info_i = np.zeros((k, 3), dtype=np.int64)
-    args = (model.compiled.rhs, int(n), int(transient), int(every), Y0, P, bnd, out, y_end, info_i)
-    _run(iterate_batch, iterate_core, args, batched=(4, 5, 7, 8, 9))
+    args = (model.compiled.rhs, n, transient, every, Y0, P, bnd, out, y_end, info_i)
+    _run(_iterate_batch, _iterate_core, args, batched=(4, 5, 7, 8, 9))
     status = info_i[:, 0].copy()
     t_final = (info_i[:, 2] - transient).astype(float)
     return Trajectory(

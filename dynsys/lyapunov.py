@@ -53,25 +53,31 @@ import math
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 import sympy as sp
 from numba import prange, types
 
+from dynsys import limits
 from dynsys.compile import RHS_TYPE, CompiledModel
 from dynsys.integrate import (
     DOPRI5,
     RK4,
     STATUS_MESSAGES,
     SUCCESS,
+    _advance,
+    _array,
+    _initial_step,
+    _non_negative,
     _positive,
+    _python_entry,
     _run,
-    advance,
     batch_inputs,
+    check_iterations,
+    check_span,
     check_state,
-    initial_step,
     provenance,
 )
 from dynsys.model import Model, State
@@ -82,8 +88,6 @@ __all__ = [
     "gram_schmidt",
     "kaplan_yorke",
     "largest_lyapunov_from_series",
-    "lyapunov_batch",
-    "lyapunov_core",
     "lyapunov_spectrum",
     "tangent_system",
 ]
@@ -100,7 +104,7 @@ _MAX_DET_DIM = 4
 
 # ------------------------------------------------------------------ compiled
 @numba.njit(types.void(_A1, _i8, _A1), **_NOALLOC)
-def gram_schmidt(Y, n, log_r):  # pragma: no cover - compiled
+def _gram_schmidt(Y, n, log_r):  # pragma: no cover - compiled
     r"""Orthonormalise in place the ``n × n`` matrix stored row-major in ``Y[n:n+n*n]``.
 
     Modified Gram–Schmidt on the columns, :math:`Q = \tilde Q R`; writes
@@ -130,9 +134,9 @@ _CORE_SIG = types.void(
 
 
 @numba.njit(_CORE_SIG, **_JIT)
-def lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transient, n_int,
-                  renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum, total, y_end,
-                  info_i, info_f):  # pragma: no cover - compiled
+def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transient, n_int,
+                   renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum, total, y_end,
+                   info_i, info_f):  # pragma: no cover - compiled
     r"""Benettin/QR spectrum of one trajectory.
 
     Parameters
@@ -194,9 +198,9 @@ def lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transien
         ctl[1] = 1e-4
         ctl[2] = 1.0
         if method == DOPRI5:
-            ctl[0] = initial_step(f_base, t, yb, kb[0], p, rtol, atol, hmax, yb_out, yb_err)
-        status = advance(f_base, method, t, t + transient, yb, p, kb, yb_out, yb_err, dt, rtol,
-                         atol, hmax, bound, ctl, max_steps)
+            ctl[0] = _initial_step(f_base, t, yb, kb[0], p, rtol, atol, hmax, yb_out, yb_err)
+        status = _advance(f_base, method, t, t + transient, yb, p, kb, yb_out, yb_err, dt, rtol,
+                          atol, hmax, bound, ctl, max_steps)
         t = ctl[4]
         nfev += ctl[2]
     # ---- tangent dynamics
@@ -210,7 +214,7 @@ def lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transien
         ctl[1] = 1e-4
         nfev += 1.0
         if method == DOPRI5:
-            ctl[0] = initial_step(f_var, t, Y, kv[0], p, rtol, atol, hmax, Y_out, Y_err)
+            ctl[0] = _initial_step(f_var, t, Y, kv[0], p, rtol, atol, hmax, Y_out, Y_err)
     j = 0
     while status == SUCCESS and j < n_int:
         if is_map:
@@ -220,8 +224,8 @@ def lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transien
             nfev += int(renorm)
             t_new = t + int(renorm)
         else:
-            status = advance(f_var, method, t, t_start + (j + 1) * renorm, Y, p, kv, Y_out,
-                             Y_err, dt, rtol, atol, hmax, math.inf, ctl, max_steps)
+            status = _advance(f_var, method, t, t_start + (j + 1) * renorm, Y, p, kv, Y_out,
+                              Y_err, dt, rtol, atol, hmax, math.inf, ctl, max_steps)
             t_new = ctl[4]
         if status == SUCCESS:
             status = check_state(Y, math.inf)
@@ -230,7 +234,7 @@ def lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transien
         if status != SUCCESS:
             break
         t = t_new
-        gram_schmidt(Y, n, log_r)
+        _gram_schmidt(Y, n, log_r)
         for i in range(n):
             total[i] += log_r[i]
         if has_acc:
@@ -255,14 +259,24 @@ def lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transien
     RHS_TYPE, RHS_TYPE, _i8, _i8, _i8, _i8, _f8, _A2, _A2, _f8, _i8, _f8, _f8, _f8, _f8, _f8,
     _i8, _f8, _i8, types.float64[:, :, ::1], _A2, _A2, _I2, _A2,
 ), cache=True, error_model="numpy", parallel=True)
-def lyapunov_batch(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transient, n_int,
-                   renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum, total, y_end,
-                   info_i, info_f):  # pragma: no cover - compiled
-    """:func:`lyapunov_core` for each row of ``y0`` and ``p``, in parallel."""
+def _lyapunov_batch(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transient, n_int,
+                    renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum, total, y_end,
+                    info_i, info_f):  # pragma: no cover - compiled
+    """:func:`_lyapunov_core` for each row of ``y0`` and ``p``, in parallel."""
     for i in prange(y0.shape[0]):
-        lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0[i], p[i], transient,
-                      n_int, renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum[i],
-                      total[i], y_end[i], info_i[i], info_f[i])
+        _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0[i], p[i], transient,
+                       n_int, renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum[i],
+                       total[i], y_end[i], info_i[i], info_f[i])
+
+
+def _gram_schmidt_args(Y, n, log_r) -> tuple:
+    n = limits.check_count("n", n, limits.MAX_STATES)
+    _array("Y", Y, (n + n * n,), min_rows=True)
+    _array("log_r", log_r, (n,), min_rows=True)
+    return Y, n, log_r
+
+
+gram_schmidt = _python_entry(_gram_schmidt, _gram_schmidt_args)
 
 
 # ----------------------------------------------------------------- results
@@ -405,76 +419,31 @@ class TangentSystem:
         self,
         y0: Any,
         params: Mapping[str, Any] | Sequence[float] | np.ndarray | None = None,
-        *,
-        T: float,
-        transient: float = 0.0,
-        method: str | None = None,
-        dt: float | None = None,
-        renorm: float | None = None,
-        k: int | None = None,
-        rtol: float = 1e-9,
-        atol: float = 1e-12,
-        max_step: float = math.inf,
-        bound: float | None = None,
-        blocks: int = 10,
-        max_records: int = 2000,
-        t0: float = 0.0,
+        **options: Any,
     ) -> LyapunovResult:
         """Lyapunov spectrum; arguments as for :func:`lyapunov_spectrum`."""
+        return self._measure(*_prepare(self.model, y0, params, **options))
+
+    def _measure(self, run: _Run, Y0: np.ndarray, P: np.ndarray) -> LyapunovResult:
+        """The spectra of the validated batch ``Y0``, ``P`` with the settings ``run``."""
         model = self.model
-        Y0, P, _ = batch_inputs(model, y0, params)
         n = model.dim
         is_map = model.kind == "map"
-        kk = n if k is None else int(k)
-        if not 1 <= kk <= n:
-            raise ValueError(f"k must be between 1 and dim={n}, got {k!r}")
-        if int(blocks) < 2:
-            raise ValueError("blocks must be >= 2")
-        T = _positive("T", T)
-        transient = float(transient)
-        if not (math.isfinite(transient) and transient >= 0):
-            raise ValueError(f"transient must be non-negative, got {transient!r}")
-        if is_map:
-            if method is not None or dt is not None:
-                raise ValueError("method and dt do not apply to maps")
-            renorm_v = 1.0 if renorm is None else float(int(renorm))
-            if renorm_v < 1 or renorm_v != renorm_v:
-                raise ValueError("renorm must be a positive number of iterations")
-            code, dt_v = RK4, 0.0
-        else:
-            method = method or ("rk4" if dt is not None else "dopri5")
-            if method not in ("rk4", "dopri5"):
-                raise ValueError(f"unknown method {method!r}; choose 'rk4' or 'dopri5'")
-            code = RK4 if method == "rk4" else DOPRI5
-            if code == RK4:
-                if dt is None:
-                    raise ValueError("method='rk4' needs a step size dt")
-                dt_v = _positive("dt", dt)
-                renorm_v = 10 * dt_v if renorm is None else _positive("renorm", renorm)
-            else:
-                if dt is not None:
-                    raise ValueError("dt applies to method='rk4'")
-                dt_v = 0.0
-                renorm_v = 0.1 if renorm is None else _positive("renorm", renorm)
-        n_int = max(1, int(round(T / renorm_v)))
-        T_eff = n_int * renorm_v
-        stride = max(1, math.ceil(n_int / int(max_records)))
-        n_rec = n_int // stride
         b = Y0.shape[0]
-        cum = np.full((b, n_rec, n), np.nan)
+        cum = np.full((b, run.n_rec, n), np.nan)
         total = np.zeros((b, n))
         y_end = np.empty((b, n))
         info_i = np.zeros((b, 2), dtype=np.int64)
         info_f = np.zeros((b, 2))
-        bnd = math.inf if bound is None else _positive("bound", bound)
-        hmax = math.inf if max_step == math.inf else _positive("max_step", max_step)
-        args = (self.base.rhs, self.kernels.rhs, n, int(self.has_accumulator), int(is_map), code,
-                float(t0), Y0, P, transient, n_int, renorm_v, dt_v, _positive("rtol", rtol),
-                float(atol), hmax, 10**8, bnd, stride, cum, total, y_end, info_i, info_f)
-        _run(lyapunov_batch, lyapunov_core, args, batched=(7, 8, 19, 20, 21, 22, 23))
+        args = (self.base.rhs, self.kernels.rhs, n, int(self.has_accumulator), int(is_map),
+                run.code, run.t0, Y0, P, run.transient, run.n_int, run.renorm, run.dt, run.rtol,
+                run.atol, run.hmax, run.max_steps, run.bound, run.stride, cum, total, y_end,
+                info_i, info_f)
+        _run(_lyapunov_batch, _lyapunov_core, args, batched=(7, 8, 19, 20, 21, 22, 23))
         status = info_i[:, 0].copy()
         ok = status == SUCCESS
         t_meas = info_f[:, 1]
+        n_rec, stride, kk = run.n_rec, run.stride, run.k
         with np.errstate(invalid="ignore", divide="ignore"):
             exps = np.where(ok[:, None], total / np.where(t_meas > 0, t_meas, np.nan)[:, None],
                             np.nan)
@@ -484,26 +453,134 @@ class TangentSystem:
             order = np.argsort(-np.nan_to_num(exps, nan=-np.inf), axis=1, kind="stable")[:, :kk]
             exps = np.take_along_axis(exps, order, axis=1)
             cum = np.take_along_axis(cum, order[:, None, :], axis=2)
-            t_run = np.arange(1, n_rec + 1) * stride * renorm_v
+            t_run = np.arange(1, n_rec + 1) * stride * run.renorm
             running = cum / t_run[None, :, None]
             running[~ok] = np.nan
             trace = np.where(ok & self.has_accumulator, info_f[:, 0] / t_meas, np.nan)
-            error = _block_error(cum, t_run, int(blocks))
+            error = _block_error(cum, t_run, run.blocks)
             half = running[:, n_rec // 2:, :]
             spread = half.std(axis=1) if half.shape[1] > 1 else np.full((b, kk), np.nan)
         messages = tuple(STATUS_MESSAGES[int(s)] for s in status)
+        adaptive = run.code == DOPRI5 and not is_map
         return LyapunovResult(
             exponents=exps, error=error, spread=spread, t_running=t_run, running=running,
             kaplan_yorke=np.array([kaplan_yorke(e) for e in exps]), trace_average=trace,
             status=status, message=messages, y_final=y_end, params=P,
             state_names=model.state_names, param_names=model.param_names,
-            meta={"model": model.name, "kind": model.kind,
-                  "method": "map" if is_map else method, "dt": dt_v if code == RK4 else None,
-                  "rtol": rtol if (code == DOPRI5 and not is_map) else None,
-                  "atol": atol if (code == DOPRI5 and not is_map) else None,
-                  "T": T_eff, "transient": transient, "renorm": renorm_v, "k": kk,
-                  "blocks": int(blocks), "nfev": info_i[:, 1].tolist(), **provenance()},
+            meta={"model": model.name, "kind": model.kind, "method": run.method,
+                  "dt": run.dt if run.code == RK4 and not is_map else None,
+                  "rtol": run.rtol if adaptive else None, "atol": run.atol if adaptive else None,
+                  "T": run.T, "transient": run.transient, "renorm": run.renorm,
+                  "k": kk, "blocks": run.blocks, "max_steps": run.max_steps if adaptive else None,
+                  "nfev": info_i[:, 1].tolist(), **provenance()},
         )
+
+
+class _Run(NamedTuple):
+    """Validated settings of one :func:`lyapunov_spectrum` call (see :func:`_prepare`)."""
+
+    method: str
+    code: int
+    t0: float
+    T: float
+    transient: float
+    dt: float
+    renorm: float
+    n_int: int
+    k: int
+    blocks: int
+    stride: int
+    n_rec: int
+    rtol: float
+    atol: float
+    hmax: float
+    bound: float
+    max_steps: int
+
+
+def _prepare(
+    model: Model,
+    y0: Any,
+    params: Mapping[str, Any] | Sequence[float] | np.ndarray | None = None,
+    *,
+    T: float,
+    transient: float = 0.0,
+    method: str | None = None,
+    dt: float | None = None,
+    renorm: float | None = None,
+    k: int | None = None,
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+    max_step: float = math.inf,
+    bound: float | None = None,
+    blocks: int = 10,
+    max_records: int = 2000,
+    t0: float = 0.0,
+    max_steps: int | None = None,
+) -> tuple[_Run, np.ndarray, np.ndarray]:
+    """Check every argument of :func:`lyapunov_spectrum` before any work (and before the
+    tangent system is built); the settings and the batch ``(Y0, P)``."""
+    if not isinstance(model, Model):
+        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
+    n = model.dim
+    is_map = model.kind == "map"
+    kk = n if k is None else limits.check_count("k", k, limits.MAX_STATES, minimum=1)
+    if kk > n:
+        raise ValueError(f"k must be between 1 and dim={n}, got {k!r}")
+    blocks = limits.check_count("blocks", blocks, 10**6, minimum=2)
+    max_records = limits.check_count("max_records", max_records, 10**6, minimum=1)
+    t0 = float(t0)
+    if not math.isfinite(t0):
+        raise ValueError(f"t0 must be finite, got {t0!r}")
+    if is_map:
+        if method is not None or dt is not None:
+            raise ValueError("method and dt do not apply to maps")
+        iterations, transient = check_iterations(T, transient)
+        every = 1 if renorm is None else limits.check_count("renorm (iterations)", renorm,
+                                                            iterations, minimum=1)
+        if iterations % every:
+            raise ValueError(f"T = {iterations} iterations is not a multiple of renorm = {every}")
+        method, code, dt_v, T, renorm_v = "map", RK4, 0.0, float(iterations), float(every)
+        n_int = iterations // every
+    else:
+        method = method or ("rk4" if dt is not None else "dopri5")
+        if method not in ("rk4", "dopri5"):
+            raise ValueError(f"unknown method {method!r}; choose 'rk4' or 'dopri5'")
+        code = RK4 if method == "rk4" else DOPRI5
+        if code == RK4:
+            if dt is None:
+                raise ValueError("method='rk4' needs a step size dt")
+            dt_v = _positive("dt", dt)
+        elif dt is not None:
+            raise ValueError("dt applies to method='rk4'")
+        else:
+            dt_v = 0.0
+        T = _positive("T", T)
+        transient = _non_negative("transient", transient)
+        check_span(T + transient, dt_v if code == RK4 else None, "lyapunov_spectrum")
+        renorm_v = (10 * dt_v if code == RK4 else 0.1) if renorm is None else _positive(
+            "renorm", renorm)
+        intervals = T / renorm_v  # each costs at least one step
+        if intervals > limits.MAX_STEPS:
+            raise limits.LimitError(
+                f"T / renorm = {intervals:.3g} renormalisation intervals exceed the limit of "
+                f"{limits.MAX_STEPS:.0e} (dynsys.limits.MAX_STEPS)")
+        # measure exactly T: the interval is adjusted to divide it
+        n_int = max(1, round(intervals))
+        renorm_v = T / n_int
+    if max_steps is None:
+        max_steps = limits.DEFAULT_MAX_STEPS if code == DOPRI5 else 2**62
+    stride = max(1, math.ceil(n_int / max_records))
+    run = _Run(
+        method=method, code=code, t0=t0, T=T, transient=float(transient), dt=dt_v,
+        renorm=renorm_v, n_int=n_int, k=kk, blocks=blocks, stride=stride, n_rec=n_int // stride,
+        rtol=_positive("rtol", rtol), atol=_non_negative("atol", atol),
+        hmax=math.inf if max_step == math.inf else _positive("max_step", max_step),
+        bound=math.inf if bound is None else _positive("bound", bound),
+        max_steps=limits.check_count("max_steps", max_steps, 2**62, minimum=1),
+    )
+    Y0, P, _ = batch_inputs(model, y0, params)
+    return run, Y0, P
 
 
 def _block_error(cum: np.ndarray, t_run: np.ndarray, blocks: int) -> np.ndarray:
@@ -556,6 +633,7 @@ def lyapunov_spectrum(
     blocks: int = 10,
     max_records: int = 2000,
     t0: float = 0.0,
+    max_steps: int | None = None,
 ) -> LyapunovResult:
     r"""Lyapunov spectrum of a flow or map by the Benettin/QR method, batched.
 
@@ -567,10 +645,15 @@ def lyapunov_spectrum(
         One or many initial states and parameter points, broadcast against each
         other (see :func:`dynsys.integrate.batch_inputs`).
     T
-        Measurement time (number of iterations for a map), rounded to a whole
-        number of renormalisation intervals (``meta["T"]``).
+        Measurement time, measured exactly: the renormalisation interval is adjusted to
+        ``T / max(1, round(T / renorm))``.  For a map, a number of iterations that is a
+        multiple of ``renorm``.
     transient
-        Time (iterations) discarded first; only the state is integrated.
+        Time (iterations) discarded first; only the state is integrated.  Flows:
+        ``T + transient`` is checked by :func:`dynsys.integrate.check_span` (at most
+        :data:`~dynsys.limits.MAX_STEPS` RK4 steps, or
+        :data:`~dynsys.limits.MAX_SPAN` with DOPRI5); maps: at most
+        :data:`~dynsys.limits.MAX_STEPS` iterations in all.
     method, dt
         ``"rk4"`` with step ``dt`` (the default when ``dt`` is given) or
         ``"dopri5"`` with ``rtol``, ``atol``, ``max_step`` (default otherwise).
@@ -585,15 +668,27 @@ def lyapunov_spectrum(
         Stop a trajectory whose state leaves ``max|y_i| <= bound``.
     blocks, max_records
         Number of blocks for the error bar; maximum number of stored running estimates.
+    max_steps
+        DOPRI5: maximum accepted steps of the transient and of each renormalisation
+        interval (default :data:`~dynsys.limits.DEFAULT_MAX_STEPS`); a trajectory that
+        reaches it (typically one heading for a finite-time blow-up) fails with status
+        :data:`~dynsys.integrate.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient`` and
+        ``dt``.
 
     Returns
     -------
     LyapunovResult
+
+    Raises
+    ------
+    ValueError, TypeError
+        For invalid input, before the tangent system is built or any work starts.
     """
-    return tangent_system(model).spectrum(
-        y0, params, T=T, transient=transient, method=method, dt=dt, renorm=renorm, k=k,
-        rtol=rtol, atol=atol, max_step=max_step, bound=bound, blocks=blocks,
-        max_records=max_records, t0=t0)
+    run, Y0, P = _prepare(model, y0, params, T=T, transient=transient, method=method, dt=dt,
+                          renorm=renorm, k=k, rtol=rtol, atol=atol, max_step=max_step,
+                          bound=bound, blocks=blocks, max_records=max_records, t0=t0,
+                          max_steps=max_steps)
+    return tangent_system(model)._measure(run, Y0, P)
 
 
 def largest_lyapunov_from_series(

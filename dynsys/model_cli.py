@@ -1,8 +1,13 @@
 """``dynsys models``, ``dynsys show`` and ``dynsys lyapunov``: any model from the shell.
 
 ``MODEL`` is a catalogue name (``dynsys models`` lists them) or the path of a TOML/YAML
-model file (see ``docs/models.md``). Malformed files, unknown parameters and bad values
-exit with status 2 and one line naming the problem.
+model file (see ``docs/models.md``). Every value passes the shared parameter types of
+:mod:`dynsys.cli`: unknown models, unreadable or malformed files, unknown parameters, bad
+values and spans over the limits (``--T + --transient`` at most
+:data:`~dynsys.limits.MAX_SPAN`, or :data:`~dynsys.limits.MAX_STEPS` RK4 steps of
+``--dt``) exit with status 2 and one ``Error:`` line, before any work starts. A trajectory
+that diverges or runs out of steps (:data:`~dynsys.limits.DEFAULT_MAX_STEPS`) exits with
+status 1 and one line saying which.
 """
 
 from __future__ import annotations
@@ -12,13 +17,13 @@ from pathlib import Path
 
 import click
 
-from dynsys.cli import assignments
+from dynsys.cli import Number, assignments
+from dynsys.limits import MAX_SPAN
 
 __all__ = ["list_models", "lyapunov", "show"]
 
 
 def _load(name: str):
-    from dynsys.model import ModelError
     from dynsys.modelfile import load_model
     from dynsys.models import CATALOGUE, classic
 
@@ -26,10 +31,7 @@ def _load(name: str):
         return getattr(classic, name)()
     path = Path(name)
     if path.suffix.lower() in (".toml", ".yaml", ".yml") or path.exists():
-        try:
-            return load_model(path)
-        except ModelError as exc:
-            raise click.UsageError(str(exc)) from None
+        return load_model(path)
     raise click.UsageError(
         f"unknown model {name!r}: not in the catalogue ({', '.join(sorted(CATALOGUE))}) "
         "and not a .toml/.yaml file"
@@ -37,13 +39,10 @@ def _load(name: str):
 
 
 def _floats(ctx: click.Context, param: click.Parameter, value: str | None) -> list[float] | None:
+    """``V1,V2,...`` as finite numbers (each one a :class:`~dynsys.cli.Number`)."""
     if value is None:
         return None
-    try:
-        return [float(v) for v in value.split(",")]
-    except ValueError:
-        raise click.BadParameter(f"{value!r}: expected comma-separated numbers", ctx,
-                                 param) from None
+    return [Number().convert(v, param, ctx) for v in value.split(",")]
 
 
 @click.command("models")
@@ -78,32 +77,30 @@ def show(model: str) -> None:
               help="Parameter override; repeatable.")
 @click.option("--y0", callback=_floats, default=None, metavar="V1,V2,...",
               help="Initial state (default: the model's reference state).")
-@click.option("--T", "T", type=click.FloatRange(min=0, min_open=True), default=1000.0,
+@click.option("--T", "T", type=Number(min=0, min_open=True, limit=MAX_SPAN), default=1000.0,
               show_default=True, help="Measurement time (iterations for a map).")
-@click.option("--transient", type=click.FloatRange(min=0), default=100.0, show_default=True,
-              help="Transient discarded first.")
-@click.option("--dt", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--transient", type=Number(min=0, limit=MAX_SPAN), default=100.0,
+              show_default=True, help="Transient discarded first.")
+@click.option("--dt", type=Number(min=0, min_open=True), default=None,
               help="RK4 step (default: adaptive Dormand-Prince).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: float,
              transient: float, dt: float | None, as_json: bool) -> None:
     """Lyapunov spectrum of MODEL (Benettin/QR), with error bars and Kaplan-Yorke dimension."""
     from dynsys.lyapunov import lyapunov_spectrum
-    from dynsys.model import ModelError
 
     m = _load(model)
+    if m.kind == "map" and not (T.is_integer() and transient.is_integer()):
+        raise click.UsageError(f"{m.name!r} is a map: --T and --transient count iterations")
     if y0 is None:
         y0 = m.metadata.get("reference", {}).get("initial_state")
         if y0 is None:
             raise click.UsageError(f"model {m.name!r} has no reference state: give --y0")
-    try:
-        y = m.state_vector(y0)
-        p = m.param_vector(extra)
-    except ModelError as exc:
-        raise click.UsageError(str(exc)) from None
+    y = m.state_vector(y0)
+    p = m.param_vector(extra)
     res = lyapunov_spectrum(m, y, p, T=T, transient=transient, dt=dt)
     if not res.success.all():
-        raise click.ClickException(f"trajectory failed: {res.message[0]}")
+        raise click.ClickException(f"{m.name}: {res.message[0]}")
     out = {"model": m.name, "params": m.param_dict(p), "y0": y.tolist(),
            "exponents": res.exponents[0].tolist(), "error": res.error[0].tolist(),
            "kaplan_yorke": float(res.kaplan_yorke[0]),

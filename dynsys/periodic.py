@@ -43,8 +43,16 @@ from typing import Any
 
 import numpy as np
 
+from dynsys import limits
 from dynsys.events import Hyperplane
-from dynsys.integrate import integrate, iterate
+from dynsys.integrate import (
+    _non_negative,
+    _positive,
+    check_iterations,
+    check_span,
+    integrate,
+    iterate,
+)
 from dynsys.model import Model, ModelError
 from dynsys.poincare import PoincareMap
 from dynsys.results import Result, jsonable, make_meta, new_axis
@@ -235,9 +243,10 @@ def find_periodic_orbit(
     params
         Parameter overrides or vector.
     period
-        Flows: initial guess of :math:`T`; if ``None`` it is measured as the time
-        of ``n_returns`` returns to ``section``.  Maps: the period :math:`k`
-        (default ``n_returns``).
+        Flows: initial guess of :math:`T` (positive, at most
+        :data:`~dynsys.limits.MAX_SPAN`); if ``None`` it is measured as the time
+        of ``n_returns`` returns to ``section``.  Maps: the period :math:`k`, a
+        positive integer (default ``n_returns``).
     section
         Flows: the hyperplane of the phase condition (default: through ``y0``,
         normal to :math:`f(y_0)`).  Its ``direction`` selects the crossings used
@@ -260,21 +269,31 @@ def find_periodic_orbit(
     PeriodicOrbit
         ``status != 0`` when Newton failed; never a silently wrong orbit.
     """
+    if not isinstance(model, Model):
+        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     p = model.param_vector(params)
     x = model.state_vector(np.asarray(y0, dtype=float))
+    if x.shape != (model.dim,):
+        raise ModelError(f"y0 must be one state of shape ({model.dim},), got {x.shape}")
+    tol = _positive("tol", tol)
+    rtol, atol = _positive("rtol", rtol), _non_negative("atol", atol)
+    stability_tol = _non_negative("stability_tol", stability_tol)
+    max_iter = limits.check_count("max_iter", max_iter, 10**4, minimum=1)
+    n_returns = limits.check_count("n_returns", n_returns, 10**6, minimum=1)
     meta = make_meta("shooting with Newton and the variational equations" if model.kind == "ode"
                      else "Newton on f^k(x) - x", model.param_dict(p), tol=tol, rtol=rtol,
                      atol=atol, n_returns=n_returns)
     if model.kind == "map":
-        k = int(period if period is not None else n_returns)
-        if k < 1:
-            raise ModelError(f"period of a map orbit must be a positive integer, got {period!r}")
+        k, _ = check_iterations(period if period is not None else n_returns)
         x, dfk, status, msg, it, res = _map_orbit(model, x, k, p, tol, max_iter)
         mu = _sort_multipliers(np.linalg.eigvals(dfk))
         return PeriodicOrbit(meta=meta, point=x, period=float(k), multipliers=mu, trivial=None,
                              stability=floquet_stability(mu, None, stability_tol), status=status,
                              message=msg, n_iter=it, residual=res, kind="map")
     integ = {"rtol": rtol, "atol": atol}
+    if period is not None:
+        period = _positive("period", period)
+        check_span(period, None, "find_periodic_orbit")
     if section is None:
         f0 = model.compiled.eval_rhs(0.0, x, p)
         section = Hyperplane(tuple(f0), float(f0 @ x), direction=1)

@@ -35,8 +35,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from dynsys import limits
 from dynsys.events import Hyperplane
-from dynsys.integrate import integrate, iterate
+from dynsys.integrate import _positive, check_iterations, check_span, integrate, iterate
 from dynsys.model import Model, ModelError
 from dynsys.results import Result, make_meta, new_axis
 
@@ -135,13 +136,18 @@ class PoincareMap:
 
     def __init__(self, model: Model, section: Hyperplane, params: Params = None, *,
                  max_return_time: float = 1e3, **integrator: Any) -> None:
+        if not isinstance(model, Model):
+            raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
         if model.kind != "ode":
             raise ModelError(f"{model.name!r} is already a map")
+        if not isinstance(section, Hyperplane):
+            raise TypeError(f"section must be a Hyperplane, got {type(section).__name__}")
         section.normal_vector(model)  # validates
         self.model = model
         self.section = replace(section, terminal=0)
         self.params = model.param_vector(params)
-        self.max_return_time = float(max_return_time)
+        self.max_return_time = check_span(_positive("max_return_time", max_return_time), None,
+                                          "max_return_time")
         self.integrator = {"rtol": 1e-10, "atol": 1e-12, **integrator}
         self.dim = model.dim
         self.state_names = model.state_names
@@ -154,7 +160,8 @@ class PoincareMap:
                   transient: int = 0) -> Returns:
         """Crossings ``transient + 1 ... transient + n`` of the orbits from ``y0 (k, dim)``."""
         p = self.params if params is None else params
-        total = int(transient) + int(n)
+        n, transient = check_iterations(n, transient, minimum=0)
+        total = transient + n
         # one spare event: a start on the section (to rounding) may register at t ~ 0
         sec = replace(self.section, terminal=total + 1)
         traj = integrate(self.model, y0, (0.0, (total + 1) * self.max_return_time), p,
@@ -210,6 +217,7 @@ class PoincareMap:
                 transient: int = 0) -> np.ndarray:
         """Orbit ``(k, n + 1, dim)``; row 0 is the ``transient``-th crossing (or ``y0``)."""
         y0 = np.atleast_2d(np.asarray(y0, dtype=float))
+        n, transient = check_iterations(n, transient, minimum=0)
         ret = self.crossings(y0, n if transient == 0 else n + 1, params,
                              transient=max(transient - 1, 0))
         if transient == 0:
@@ -260,6 +268,8 @@ def map_exponents(system: Model | PoincareMap, y0: np.ndarray, n: int, params: P
         Number of blocks for the standard error.
     """
     y = np.atleast_2d(np.asarray(y0, dtype=float))
+    n, transient = check_iterations(n, transient, minimum=2)
+    blocks = limits.check_count("blocks", blocks, n, minimum=2)
     if isinstance(system, Model):
         from dynsys.lyapunov import lyapunov_spectrum
 
@@ -267,9 +277,6 @@ def map_exponents(system: Model | PoincareMap, y0: np.ndarray, n: int, params: P
         return MapExponents(meta=res.meta, exponents=res.exponents, error=res.error)
     if not isinstance(system, PoincareMap):
         raise TypeError(f"expected a map Model or a PoincareMap, got {type(system).__name__}")
-    if n < 2:
-        raise ValueError(f"n must be at least 2 iterates, got {n}")
-    blocks = min(int(blocks), n)
     if transient:
         y = system.iterate(y, 0, params, transient=transient)[:, 0]
     k, d = y.shape
@@ -305,6 +312,9 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     section used by :mod:`dynsys.detect` when none is given.
     """
     x = np.asarray(samples, dtype=float)
+    if x.ndim != 2 or x.shape[0] < 2 or not np.all(np.isfinite(x)):
+        raise ValueError(f"samples must be a finite (m, dim) array with m >= 2, got shape "
+                         f"{x.shape}")
     mean = x.mean(axis=0)
     cov = np.cov((x - mean).T)
     w, v = np.linalg.eigh(np.atleast_2d(cov))
@@ -367,10 +377,20 @@ def orbit_diagram(
     """
     model = system if isinstance(system, Model) else system.model  # type: ignore[attr-defined]
     vals = np.asarray(values, dtype=float).ravel()
+    if vals.size == 0 or not np.all(np.isfinite(vals)):
+        raise ValueError(f"values of {parameter!r} must be finite and not empty")
+    limits.check_count("parameter values", vals.size, limits.MAX_GRID_POINTS)
+    n_keep, n_transient = check_iterations(n_keep, n_transient)
     sweep = {**(params or {}), parameter: vals}
     p = np.array([model.param_vector({k: (v[i] if k == parameter else v)
                                       for k, v in sweep.items()}) for i in range(vals.size)])
-    j = model.state_names.index(coordinate) if isinstance(coordinate, str) else int(coordinate)
+    if isinstance(coordinate, str):
+        if coordinate not in model.state_names:
+            raise ModelError(f"unknown state {coordinate!r}; states of {model.name!r}: "
+                             f"{', '.join(model.state_names)}")
+        j = model.state_names.index(coordinate)
+    else:
+        j = limits.check_count("coordinate", coordinate, model.dim - 1)
     y = np.broadcast_to(np.asarray(y0, dtype=float), (vals.size, model.dim))
     orbit = map_orbit(system, y, n_keep - 1, p, transient=n_transient)
     return OrbitDiagram(

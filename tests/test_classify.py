@@ -9,8 +9,9 @@ import pytest
 import sympy as sp
 
 from dynsys.classify import classify
-from dynsys.detect import Attractor, repetition_period
+from dynsys.detect import Attractor, DetectOptions, detect, failed_trajectory, repetition_period
 from dynsys.equilibria import equilibrium_at
+from dynsys.integrate import DIVERGED, MAX_STEPS, SUCCESS
 from dynsys.model import ODE, Map, ModelError
 from dynsys.models.classic import henon_map, logistic_map, van_der_pol
 from dynsys.models.particle.naming import loop_winding, particle_state
@@ -49,7 +50,7 @@ def test_maps_period_and_chaos() -> None:
 
 
 def test_bad_arguments() -> None:
-    with pytest.raises(ModelError):
+    with pytest.raises(ValueError, match="n_ics"):
         classify(van_der_pol(), n_ics=0)
     with pytest.raises(ModelError):
         classify(van_der_pol(), {"nope": 1.0})
@@ -148,3 +149,25 @@ def test_results_plot() -> None:
                    find_periodic_orbit(van_der_pol(), [2.0, 0.0], period=6.6)):
         assert result.plot() is not None
     plt.close("all")
+
+
+def test_step_limit_is_unresolved_not_divergent() -> None:
+    """Issue "Trust" item 1: a bounded limit cycle whose transient runs out of steps
+    (``max_steps``) is ``unresolved`` with the integrator's message, never ``divergent``."""
+    c = classify(van_der_pol(), n_ics=3, transient=100.0, options=DetectOptions(max_steps=20))
+    assert c.state == "unresolved" and c.states == ("unresolved",)
+    a = c.attractors[0]
+    assert a.kind == "unresolved" and a.basin_fraction == 1.0
+    assert "maximum number of steps" in a.attractor.message
+    assert "maximum number of steps" in c.summary()
+    assert "divergent" not in c.to_json()
+
+
+def test_step_limit_in_the_detection_window_is_unresolved() -> None:
+    """The same verdict when the limit is hit while sampling after the transient (detect)."""
+    found = detect(van_der_pol(), np.array([[2.0, 0.0]]), van_der_pol().param_vector(),
+                   options=DetectOptions(max_steps=50))
+    assert [a.kind for a in found] == ["unresolved"]
+    assert failed_trajectory(np.zeros(2), MAX_STEPS, "m").kind == "unresolved"
+    assert failed_trajectory(np.zeros(2), DIVERGED, "m").kind == "divergent"
+    assert failed_trajectory(np.zeros(2), SUCCESS, "m") is None

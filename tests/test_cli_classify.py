@@ -9,12 +9,12 @@ import sys
 import pytest
 from click.testing import CliRunner
 
-from dynsys.classify_cli import classify
+from dynsys.cli import main
 from dynsys.models.particle.naming import STATE_NAMES
 
 
 def test_json_output() -> None:
-    res = CliRunner().invoke(classify, ["--gamma", "1", "--b3", "0.82", "--json"])
+    res = CliRunner().invoke(main, ["classify", "--gamma", "1", "--b3", "0.82", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     assert d["params"]["gamma"] == 1.0 and d["params"]["b3"] == 0.82
@@ -27,8 +27,8 @@ def test_json_output() -> None:
 
 
 def test_human_report_and_extra_param() -> None:
-    res = CliRunner().invoke(classify, ["--gamma", "-0.5", "--b3", "0.1", "--ics", "2",
-                                        "--param", "kappa=0.5"])
+    res = CliRunner().invoke(main, ["classify", "--gamma", "-0.5", "--b3", "0.1", "--ics", "2",
+                                    "--param", "kappa=0.5"])
     assert res.exit_code == 0, res.output
     assert res.output.startswith("state: motionless")
 
@@ -42,7 +42,7 @@ def test_human_report_and_extra_param() -> None:
     ["--ics", "0"],
 ])
 def test_bad_input_exits_2(args: list[str]) -> None:
-    res = CliRunner().invoke(classify, args)
+    res = CliRunner().invoke(main, ["classify", *args])
     assert res.exit_code == 2
     assert "Traceback" not in res.output
     assert sum(line.startswith("Error:") for line in res.output.splitlines()) == 1

@@ -61,3 +61,22 @@ def test_malformed_model_file_exits_2(tmp_path):
     path.write_text('name = "x"\nstates = ["u"]\n[equations]\nu = "__import__(\'os\').system(1)"\n')
     res = run("show", str(path))
     assert res.exit_code == 2 and "attribute access" in res.output
+
+
+def test_diverging_lorenz_stops_at_the_step_limit_with_one_line():
+    """Issue "Trust" item 3: at sigma = -100 Lorenz heads for a blow-up with ever smaller
+    steps; the run stops at the default step limit (10^7, about a second) with exit 1 and
+    one line, instead of grinding through 10^8 steps (52 s)."""
+    res = run("lyapunov", "lorenz", "--param", "sigma=-100")
+    assert res.exit_code == 1, res.output
+    assert res.output.splitlines() == ["Error: Lorenz: failed: maximum number of steps reached"]
+
+
+@pytest.mark.parametrize("args", [
+    ("lyapunov", "lorenz", "--transient", "1e308"),
+    ("lyapunov", "lorenz", "--T", "9e8", "--transient", "2e8"),
+    ("lyapunov", "henon_map", "--T", "10.5"),
+])
+def test_spans_refused_at_once(args):
+    res = run(*args)
+    assert res.exit_code == 2 and res.output.count("Error:") == 1, res.output

@@ -23,9 +23,9 @@ from dynsys.integrate import (
     MAX_STEPS,
     SUCCESS,
     TERMINAL_EVENT,
+    _integrate_batch,
+    _integrate_core,
     integrate,
-    integrate_batch,
-    integrate_core,
     iterate,
 )
 from dynsys.model import ModelError
@@ -246,7 +246,7 @@ def test_parameter_change_does_not_recompile():
     integrate(model, [[1.0, 1.0, 1.0]] * 2, (0, 0.1))
     integrate(model, [1.0, 1.0, 1.0], (0, 0.1), {"rho": [99.0, 5.0]}, method="rk4", dt=0.01)
     integrate(van_der_pol(), [1.0, 0.0], (0, 0.1), {"mu": 3.0})
-    assert len(integrate_batch.signatures) == len(integrate_core.signatures) == 1
+    assert len(_integrate_batch.signatures) == len(_integrate_core.signatures) == 1
 
 
 # --------------------------------------------------------------- divergence
@@ -350,3 +350,55 @@ def test_result_provenance_and_xarray(oscillator):
     assert ds.attrs["method"] == "rk4"
     ax = traj.plot(["x", "v"])
     assert ax.get_xlabel() == "x"
+
+
+# ------------------------------------------------------- low-level public API
+def test_low_level_steps_checked_from_python_and_compiled_in_numba():
+    """Issue "Trust" item 2: ``rk4_step`` from Python refuses short arrays (it used to write
+    past them) and takes the model; from numba code the same name compiles to the kernel and
+    gives the same step."""
+    import numba
+
+    from dynsys.integrate import rk4_step
+
+    model = lorenz()
+    p = model.param_vector()
+    y = np.array([1.0, 1.0, 1.0])
+    k = np.zeros((5, 3))
+    k[0] = model.compiled.eval_rhs(0.0, y, p)
+    out = np.empty(3)
+    rk4_step(model, 0.0, y, 0.01, p, k, out)
+    ref = integrate(model, y, (0.0, 0.01), method="rk4", dt=0.01).y_final[0]
+    np.testing.assert_array_equal(out, ref)
+    for bad in (np.empty(2), np.empty((1, 3)), np.empty(3, dtype=np.float32)):
+        with pytest.raises((ValueError, TypeError), match="y_out"):
+            rk4_step(model, 0.0, y, 0.01, p, k, bad)
+    with pytest.raises(ValueError, match="k must have shape"):
+        rk4_step(model, 0.0, y, 0.01, p, np.zeros((4, 3)), out)
+    with pytest.raises(TypeError, match="pass the Model"):
+        rk4_step(model.compiled.rhs, 0.0, y, 0.01, p, k, out)
+
+    @numba.njit
+    def step_in_numba(f, y, p, k0):
+        k = np.empty((5, y.size))
+        k[0] = k0
+        y_out = np.empty(y.size)
+        rk4_step(f, 0.0, y, 0.01, p, k, y_out)
+        return y_out
+
+    np.testing.assert_array_equal(step_in_numba(model.compiled.rhs, y, p, k[0]), ref)
+
+
+def test_spans_are_capped_up_front():
+    """Issue "Trust" item 3: work is refused from the requested span before it starts."""
+    from dynsys.integrate import check_span
+    from dynsys.limits import MAX_SPAN, LimitError
+
+    model = lorenz()
+    with pytest.raises(LimitError, match="MAX_SPAN"):
+        integrate(model, [1.0, 1.0, 1.0], (0.0, 2 * MAX_SPAN), t_eval=[0.0])
+    with pytest.raises(LimitError, match="MAX_STEPS"):
+        integrate(model, [1.0, 1.0, 1.0], (0.0, 1.0), method="rk4", dt=1e-300, t_eval=[0.0])
+    with pytest.raises(LimitError, match="transient iterations exceed"):
+        iterate(dynsys.models.classic.henon_map(), [0.1, 0.1], 10, transient=10**15)
+    assert check_span(10.0) == 10.0 and check_span(10.0, 0.01) == 10.0

@@ -16,10 +16,11 @@ import pytest
 import sympy as sp
 
 import dynsys
+from dynsys.integrate import MAX_STEPS
 from dynsys.lyapunov import (
+    _lyapunov_batch,
     kaplan_yorke,
     largest_lyapunov_from_series,
-    lyapunov_batch,
     lyapunov_spectrum,
     tangent_system,
 )
@@ -149,12 +150,12 @@ def test_batch_over_params_equals_single_and_no_recompile():
     model = lorenz()
     rho = np.array([20.0, 28.0, 35.0])
     batch = lyapunov_spectrum(model, [1.0, 1.0, 1.0], {"rho": rho}, T=50, transient=10, dt=0.01)
-    n_sig = len(lyapunov_batch.signatures)
+    n_sig = len(_lyapunov_batch.signatures)
     ts = tangent_system(model)
     for i, r in enumerate(rho):
         one = ts.spectrum([1.0, 1.0, 1.0], {"rho": r}, T=50, transient=10, dt=0.01)
         np.testing.assert_array_equal(batch.exponents[i], one.exponents[0])
-    assert len(lyapunov_batch.signatures) == n_sig == 1
+    assert len(_lyapunov_batch.signatures) == n_sig == 1
     assert tangent_system(model).kernels is ts.kernels
 
 
@@ -174,6 +175,28 @@ def test_divergent_trajectory_reports_status():
     model = dynsys.ODE("blowup", [x], [x**2])
     res = lyapunov_spectrum(model, [1.0], T=2.0, dt=1e-3, bound=1e3)
     assert res.status[0] < 0 and np.isnan(res.exponents[0, 0])
+
+
+def test_measures_exactly_T():
+    """Issue "Trust": T shorter than (or not a multiple of) the renormalisation interval was
+    silently measured over whole intervals (T=0.01 over 0.1); now exactly T is measured."""
+    for T, kwargs in ((0.01, {}), (0.25, {}), (0.005, {"dt": 0.01})):
+        res = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=T, **kwargs)
+        assert res.success[0] and res.meta["T"] == T
+        assert res.t_running[-1] == pytest.approx(T, rel=1e-12)
+    # the exponents of a linear flow over a span shorter than one interval are still exact
+    res = lyapunov_spectrum(_linear(np.diag([0.5, -1.0]), "diag_short"), [1.0, 1.0], T=0.03)
+    np.testing.assert_allclose(res.exponents[0], [0.5, -1.0], atol=1e-8)
+
+
+def test_diverging_flow_stops_at_the_step_limit_quickly():
+    """Issue "Trust" item 3: Lorenz at sigma = -100 heads for a blow-up with ever smaller
+    steps; DOPRI5 used to grind through 10^8 steps per interval.  Now it stops at
+    ``max_steps`` (default 10^7) with status MAX_STEPS; here with a small limit."""
+    res = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], {"sigma": -100.0}, T=10, transient=10,
+                            max_steps=10_000)
+    assert res.status[0] == MAX_STEPS and np.all(np.isnan(res.exponents))
+    assert res.meta["max_steps"] == 10_000
 
 
 def test_kaplan_yorke():
