@@ -1,0 +1,118 @@
+"""Every shell block of the README and the docs, run verbatim (in a fresh folder).
+
+Each ```bash block of ``README.md`` and ``docs/*.md`` is run as one ``bash -euo pipefail``
+script with this environment's ``dynsys`` on ``PATH``; its check below asserts on what it
+printed and wrote. A block without a check fails the test, so a command added to the docs
+is a command tested. The README's first block is CI's own job (``.ci/run`` installs the
+package and runs ``pytest``): its ``dynsys`` command is run here, the rest by CI.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOCK = re.compile(r"^```(?:bash|sh)\n(.*?)^```", re.M | re.S)
+
+
+def _blocks() -> dict[str, str]:
+    out = {}
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for k, m in enumerate(BLOCK.finditer(path.read_text())):
+            out[f"{path.relative_to(ROOT)}#{k}"] = m.group(1)
+    return out
+
+
+def _install_block(script: str) -> str:
+    """The README's first block: ``pip install ... && dynsys ...`` then ``pytest``."""
+    lines = script.splitlines()
+    assert lines[0].startswith('pip install -e ".[dev]" && dynsys '), lines
+    assert lines[1:] == ["pytest"], lines
+    return lines[0].split(" && ", 1)[1]
+
+
+def _json_lines(stdout: str) -> list[dict]:
+    return [json.loads(ln) for ln in stdout.splitlines() if ln.startswith("{") and ln.endswith("}")]
+
+
+def _check_readme_install(stdout: str, cwd: Path) -> None:
+    # Tarama et al. (2014): (γ, b₃) = (1, 0.844) is chaotic; revolution II coexists
+    assert "chaotic" in stdout and "revolution_II" in stdout
+
+
+def _check_readme_tour(stdout: str, cwd: Path) -> None:
+    classified, collective = _json_lines(stdout)
+    names = {a["state"] for a in classified["attractors"]}
+    assert names == {"quasi_periodic_II", "revolution_II"}  # the paper's coexistence at b₃=0.9
+    ds = xr.open_dataset(cwd / "diagram.nc", engine="scipy")
+    assert bool(ds["completed"].all())
+    # γ < 0: no self-propulsion (motionless or spinning); γ = 3: circular motion
+    assert list(ds["state"].sel(gamma=-0.5).values) == ["motionless", "spinning", "spinning"]
+    assert ds["state"].sel(gamma=3.0, b3=0.5).item() == "circular"
+    assert collective["n"] == 512 and 0.0 <= collective["phi"] <= 1.0
+    run = xr.open_dataset(cwd / "order.nc", engine="scipy")
+    assert float(run["time"][-1]) == pytest.approx(collective["t"])
+
+
+def _check_cli_guide(stdout: str, cwd: Path) -> None:
+    assert "chaotic" in stdout
+    # the pretty-printed JSON of b₃ = 0.9: quasi-periodic II coexists with revolution II
+    assert '"state": "quasi_periodic_II"' in stdout and '"state": "revolution_II"' in stdout
+    # Lorenz at rho = 45: the exponents sum to the trace of the Jacobian, -(sigma + 1 + beta)
+    total = float(re.search(r"sum = ([-+.\d]+)", stdout).group(1))
+    assert total == pytest.approx(-(10 + 1 + 8 / 3), abs=1e-3)
+    vdp = next(d for d in _json_lines(stdout) if d.get("model") == "Van der Pol")
+    # a limit cycle: lambda_1 = 0 (the phase), lambda_2 = <tr J> < 0 (the contraction)
+    assert abs(vdp["exponents"][0]) < 5e-3
+    assert vdp["exponents"][1] == pytest.approx(vdp["trace_average"], rel=1e-3)
+    collective = next(d for d in _json_lines(stdout) if d.get("model") == "model1")
+    assert collective["n"] == 512
+    ds = xr.open_dataset(cwd / "diagram.nc", engine="scipy")
+    assert ds["state"].sel(gamma=3.0, b3=0.5).item() == "circular"
+
+
+def _check_collective_paper_runs(stdout: str, cwd: Path) -> None:
+    # model I orders from disorder at eta = 0.6 (Tarama et al. 2014, Fig. 6): Phi_v ~ 0.94
+    (model1,) = _json_lines(stdout)
+    assert model1["phi_v"] > 0.9
+    for name, t in (("order.nc", 3000), ("m2.nc", 12500), ("v.nc", 5000)):
+        run = xr.open_dataset(cwd / name, engine="scipy")
+        assert float(run["time"][-1]) == pytest.approx(t)
+
+
+CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
+    # block id -> (check, slow)
+    "README.md#0": (_check_readme_install, False),
+    "README.md#1": (_check_readme_tour, False),
+    "docs/cli.md#0": (_check_cli_guide, False),
+    "docs/collective.md#0": (_check_collective_paper_runs, True),
+}
+
+
+def test_every_block_has_a_check():
+    assert sorted(_blocks()) == sorted(CHECKS)
+
+
+@pytest.mark.parametrize(
+    "block",
+    [pytest.param(b, marks=[pytest.mark.slow] if slow else []) for b, (_, slow) in CHECKS.items()],
+)
+def test_block_runs_verbatim(block, tmp_path):
+    script = _blocks()[block]
+    if block == "README.md#0":
+        script = _install_block(script)
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    res = subprocess.run(["bash", "-euo", "pipefail", "-c", script], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=1800)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "Traceback" not in res.stderr
+    CHECKS[block][0](res.stdout, tmp_path)
