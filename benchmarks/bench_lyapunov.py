@@ -2,7 +2,8 @@
 
 Run ``python benchmarks/bench_lyapunov.py``; prints a table.  Implementations:
 
-* ``dynsys rk4``      :func:`dynsys.lyapunov.lyapunov_spectrum`, RK4, dt = 0.01, QR every 10 steps;
+* ``dynsys rk4``      :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`, RK4, dt = 0.01, QR every
+10 steps;
 * ``dynsys dopri5``   the same with DOPRI5, rtol = 1e-8, atol = 1e-10, QR every 0.1;
 * ``hand numba``      a minimal hand-written numba RK4 + modified Gram–Schmidt kernel for
   Lorenz with the Jacobian inlined (same dt and renormalisation as ``dynsys rk4``);
@@ -41,7 +42,7 @@ SIGMA, RHO, BETA = 10.0, 28.0, 8.0 / 3.0
 
 # ------------------------------------------------------------ implementations
 def run_dynsys(method: str):
-    from dynsys.lyapunov import lyapunov_spectrum
+    from dynsys.analysis.lyapunov import lyapunov_spectrum
     from dynsys.models.classic import lorenz
 
     model = lorenz()

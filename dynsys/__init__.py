@@ -1,39 +1,40 @@
 """dynsys: symbolic models compiled to fast kernels, and the analyses built on them.
 
-Data flows one way: model (:mod:`dynsys.model`, :mod:`dynsys.modelfile`) → compiled
-kernels (:mod:`dynsys.compile`) → integration (:mod:`dynsys.integrate`,
-:mod:`dynsys.events`) → analyses (:mod:`dynsys.lyapunov`, :mod:`dynsys.equilibria`,
-:mod:`dynsys.periodic`, :mod:`dynsys.poincare`, :mod:`dynsys.detect`,
-:mod:`dynsys.classify`, :mod:`dynsys.sweep`) → results → plots and the CLI.
+Data flows one way: model (:mod:`dynsys.core.model`, :mod:`dynsys.core.modelfile`) → compiled
+kernels (:mod:`dynsys.core.compile`) → integration (:mod:`dynsys.integration.drivers`,
+:mod:`dynsys.integration.events`) → analyses (:mod:`dynsys.analysis.lyapunov`,
+:mod:`dynsys.analysis.equilibria`,
+:mod:`dynsys.analysis.periodic`, :mod:`dynsys.analysis.poincare`, :mod:`dynsys.analysis.detection`,
+:mod:`dynsys.analysis.classification`, :mod:`dynsys.analysis.sweeps`) → results → plots and the CLI.
 
-The functions re-exported here share their names with the modules that define them
-(``dynsys.integrate`` is the function; its module is ``sys.modules["dynsys.integrate"]``).
+Modules are named after the concept they hold (``core``, ``integration``, ``analysis``,
+``cli``); the functions re-exported here do not shadow them.
 """
 
-from dynsys.compile import CompiledModel, compile_model
-from dynsys.model import ODE, TIME, Map, Model, ModelError, Parameter, State
-from dynsys.modelfile import ModelFileError, load_model
+from dynsys.core.compile import CompiledModel, compile_model
+from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
+from dynsys.core.modelfile import ModelFileError, load_model
 
 # isort: split
-from dynsys.events import Hyperplane, ObservableCrossing
-from dynsys.integrate import Trajectory, integrate, iterate
-from dynsys.lyapunov import (
+from dynsys.analysis.lyapunov import (
     LyapunovResult,
     kaplan_yorke,
     largest_lyapunov_from_series,
     lyapunov_spectrum,
     tangent_system,
 )
+from dynsys.integration.drivers import Trajectory, integrate, iterate
+from dynsys.integration.events import Hyperplane, ObservableCrossing
 
 # isort: split
-from dynsys.equilibria import EquilibriaResult, Equilibrium, find_equilibria
-from dynsys.periodic import PeriodicOrbit, find_periodic_orbit
-from dynsys.poincare import PoincareMap, map_exponents, map_orbit, orbit_diagram
+from dynsys.analysis.equilibria import EquilibriaResult, Equilibrium, find_equilibria
+from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.poincare import PoincareMap, map_exponents, map_orbit, orbit_diagram
 
 # isort: split
-from dynsys.classify import Classification, classify
-from dynsys.detect import Attractor, DetectOptions, detect
-from dynsys.sweep import SweepError, sweep
+from dynsys.analysis.classification import Classification, classify
+from dynsys.analysis.detection import Attractor, DetectOptions, detect
+from dynsys.analysis.sweeps import SweepError, sweep
 
 # isort: split
 from dynsys import collective, models

@@ -13,16 +13,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from dynsys.classify import classify
-from dynsys.detect import DetectOptions
-from dynsys.equilibria import find_equilibria, newton_batch
-from dynsys.events import Hyperplane
-from dynsys.integrate import advance, dopri5_step, integrate, iterate, rk4_step
-from dynsys.limits import MAX_SPAN
-from dynsys.lyapunov import gram_schmidt, lyapunov_spectrum
+from dynsys.analysis.classification import classify
+from dynsys.analysis.detection import DetectOptions
+from dynsys.analysis.equilibria import find_equilibria, newton_batch
+from dynsys.analysis.lyapunov import gram_schmidt, lyapunov_spectrum
+from dynsys.analysis.periodic import find_periodic_orbit
+from dynsys.analysis.poincare import PoincareMap, map_exponents, orbit_diagram, principal_section
+from dynsys.core.limits import MAX_SPAN
+from dynsys.integration.drivers import advance, dopri5_step, integrate, iterate, rk4_step
+from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import henon_map, lorenz
-from dynsys.periodic import find_periodic_orbit
-from dynsys.poincare import PoincareMap, map_exponents, orbit_diagram, principal_section
 
 NAN, INF = float("nan"), float("inf")
 Y0 = [1.0, 1.0, 1.0]

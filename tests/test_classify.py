@@ -8,11 +8,17 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.classify import classify
-from dynsys.detect import Attractor, DetectOptions, detect, failed_trajectory, repetition_period
-from dynsys.equilibria import equilibrium_at
-from dynsys.integrate import DIVERGED, MAX_STEPS, SUCCESS
-from dynsys.model import ODE, Map, ModelError
+from dynsys.analysis.classification import classify
+from dynsys.analysis.detection import (
+    Attractor,
+    DetectOptions,
+    detect,
+    failed_trajectory,
+    repetition_period,
+)
+from dynsys.analysis.equilibria import equilibrium_at
+from dynsys.core.model import ODE, Map, ModelError
+from dynsys.integration.drivers import DIVERGED, MAX_STEPS, SUCCESS
 from dynsys.models.classic import henon_map, logistic_map, van_der_pol
 from dynsys.models.particle.naming import loop_winding, particle_state
 from dynsys.models.particle.reduced import reduced_particle
@@ -74,7 +80,7 @@ def test_revolution_rule_is_the_sign_of_omega_Y() -> None:
     # omega Y < 0 (|omega| ~ 1.25, s ~ 0.47), revolution II omega Y > 0 (|omega| ~ 0.71)
     m = reduced_particle()
     p = m.param_vector({"gamma": 1.0, "b3": 0.5})
-    from dynsys.equilibria import find_equilibria
+    from dynsys.analysis.equilibria import find_equilibria
 
     res = find_equilibria(m, p, box=[(-1, 1), (-1, 1), (0.1, 1.5), (-1.5, 1.5)], n_seeds=64)
     names = {}
@@ -141,8 +147,8 @@ def test_results_plot() -> None:
     # smoke test of the plot accessors (Agg backend, set in conftest)
     import matplotlib.pyplot as plt
 
-    from dynsys.equilibria import find_equilibria
-    from dynsys.periodic import find_periodic_orbit
+    from dynsys.analysis.equilibria import find_equilibria
+    from dynsys.analysis.periodic import find_periodic_orbit
 
     c = classify(van_der_pol(), n_ics=2, transient=50.0)
     for result in (c, find_equilibria(henon_map(), n_seeds=4),

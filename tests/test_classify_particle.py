@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.classify import Classification, classify
+from dynsys.analysis.classification import Classification, classify
 from dynsys.models.particle.naming import IC_BOX, particle_state
 from dynsys.models.particle.reduced import reduced_particle
 

@@ -11,7 +11,8 @@ import pytest
 import sympy as sp
 
 import dynsys
-from dynsys import ODE, compile
+from dynsys import ODE
+from dynsys.core import compile
 from dynsys.models import CATALOGUE
 
 

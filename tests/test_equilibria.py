@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.equilibria import find_equilibria, linear_type
-from dynsys.model import ODE, Map
+from dynsys.analysis.equilibria import find_equilibria, linear_type
+from dynsys.core.model import ODE, Map
 from dynsys.models.classic import henon_map, lorenz
 
 

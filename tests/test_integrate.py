@@ -1,4 +1,5 @@
-"""Tests of the compiled integrators (:mod:`dynsys.integrate`) and events (:mod:`dynsys.events`).
+"""Tests of the compiled integrators (:mod:`dynsys.integration.drivers`) and events
+(:mod:`dynsys.integration.events`).
 
 Reference solutions are closed forms where they exist, otherwise
 ``solve_ivp(method="DOP853", rtol=1e-12, atol=1e-12)``, whose own error on these
@@ -16,8 +17,8 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 import dynsys
-from dynsys.events import Hyperplane, ObservableCrossing
-from dynsys.integrate import (
+from dynsys.core.model import ModelError
+from dynsys.integration.drivers import (
     DIVERGED,
     LEFT_BOUND,
     MAX_STEPS,
@@ -28,7 +29,7 @@ from dynsys.integrate import (
     integrate,
     iterate,
 )
-from dynsys.model import ModelError
+from dynsys.integration.events import Hyperplane, ObservableCrossing
 from dynsys.models.classic import lorenz, van_der_pol
 
 X, V, W = sp.symbols("x v omega", real=True)
@@ -359,7 +360,7 @@ def test_low_level_steps_checked_from_python_and_compiled_in_numba():
     gives the same step."""
     import numba
 
-    from dynsys.integrate import rk4_step
+    from dynsys.integration.drivers import rk4_step
 
     model = lorenz()
     p = model.param_vector()
@@ -391,8 +392,8 @@ def test_low_level_steps_checked_from_python_and_compiled_in_numba():
 
 def test_spans_are_capped_up_front():
     """Issue "Trust" item 3: work is refused from the requested span before it starts."""
-    from dynsys.integrate import check_span
-    from dynsys.limits import MAX_SPAN, LimitError
+    from dynsys.core.limits import MAX_SPAN, LimitError
+    from dynsys.integration.drivers import check_span
 
     model = lorenz()
     with pytest.raises(LimitError, match="MAX_SPAN"):

@@ -1,4 +1,4 @@
-"""Tests of :mod:`dynsys.lyapunov`: exact answers first, then the famous numbers.
+"""Tests of :mod:`dynsys.analysis.lyapunov`: exact answers first, then the famous numbers.
 
 Exact cases: linear flows (exponents are the real parts of the eigenvalues),
 equilibria, sum rules (Σλ = ⟨tr J⟩ for flows, = ⟨ln|det J|⟩ for maps, which
@@ -16,14 +16,14 @@ import pytest
 import sympy as sp
 
 import dynsys
-from dynsys.integrate import MAX_STEPS
-from dynsys.lyapunov import (
+from dynsys.analysis.lyapunov import (
     _lyapunov_batch,
     kaplan_yorke,
     largest_lyapunov_from_series,
     lyapunov_spectrum,
     tangent_system,
 )
+from dynsys.integration.drivers import MAX_STEPS
 from dynsys.models.classic import henon_map, logistic_map, lorenz, van_der_pol
 
 
@@ -228,7 +228,7 @@ def test_nolds_cross_check_lorenz():
     phase).  Such estimates scatter by 10-20% with the initial condition and
     the fit range, hence the loose tolerance.
     """
-    from dynsys.integrate import integrate
+    from dynsys.integration.drivers import integrate
 
     dt = 0.02
     traj = integrate(lorenz(), [1.0, 1.0, 1.0], (0, 100), t_eval=20 + np.arange(4000) * dt)

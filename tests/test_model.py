@@ -8,6 +8,7 @@ import sympy as sp
 
 import dynsys
 from dynsys import ODE, Map, ModelError, Parameter
+from dynsys.core.limits import LimitError
 from dynsys.models import CATALOGUE, henon_map, lorenz
 
 x, y, z, a, b = sp.symbols("x y z a b", real=True)
@@ -172,7 +173,7 @@ def test_parameter_values_are_normalised():
         (["lambda"], ModelError, "symbol name 'lambda' is not a valid identifier"),
         (["x y"], ModelError, "'x y' is not a valid identifier"),
         ([5], ModelError, "symbol name must be a string, got 5"),
-        (["x" * 65], dynsys.limits.LimitError, r"\(65\) exceeds the limit of 64 .*MAX_NAME_LENGTH"),
+        (["x" * 65], LimitError, r"\(65\) exceeds the limit of 64 .*MAX_NAME_LENGTH"),
         ([sp.Symbol("None")], ModelError, "state name 'None' is not a valid identifier"),
     ],
 )
@@ -188,9 +189,9 @@ def test_observable_time_and_text_fields_validated():
         ODE("m", [x], [x], time=sp.Symbol("class", real=True))
     with pytest.raises(ModelError, match="model name must be a string"):
         ODE(5, [x], [x])
-    with pytest.raises(dynsys.limits.LimitError, match="MAX_NAME_LENGTH"):
+    with pytest.raises(LimitError, match="MAX_NAME_LENGTH"):
         ODE("m" * 65, [x], [x])
-    with pytest.raises(dynsys.limits.LimitError, match="description of model 'm'.*MAX_TEXT_LENGTH"):
+    with pytest.raises(LimitError, match="description of model 'm'.*MAX_TEXT_LENGTH"):
         ODE("m", [x], [x], description="d" * 10_001)
     with pytest.raises(ModelError, match="citation of model 'm' must be a string"):
         ODE("m", [x], [x], citation=None)
@@ -204,4 +205,4 @@ def test_tangent_of_a_model_at_the_state_limit_is_not_limited():
     """Limits bound what users give; derived models (n + n*n states) are bounded by them."""
     states = sp.symbols("s0:15", real=True)
     m = ODE("m", states, [-s for s in states])
-    assert m.tangent().dim == 15 + 225 > dynsys.limits.MAX_STATES
+    assert m.tangent().dim == 15 + 225 > dynsys.core.limits.MAX_STATES

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.limits import LimitError
-from dynsys.modelfile import ModelFileError, load_model, model_from_dict, parse_expression
+from dynsys.core.limits import LimitError
+from dynsys.core.modelfile import ModelFileError, load_model, model_from_dict, parse_expression
 from dynsys.models import lorenz
 
 SYMS = {n: sp.Symbol(n, real=True) for n in ("x", "y", "a")}
@@ -185,8 +185,8 @@ def test_non_expression_values_rejected(value):
 
 
 def test_every_file_function_builds_an_allowed_expression():
-    from dynsys.model import ALLOWED_FUNCTIONS
-    from dynsys.modelfile import _ARITY, FUNCTIONS
+    from dynsys.core.model import ALLOWED_FUNCTIONS
+    from dynsys.core.modelfile import _ARITY, FUNCTIONS
 
     x = SYMS["x"]
     for name, func in FUNCTIONS.items():

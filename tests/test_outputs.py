@@ -10,8 +10,15 @@ import click
 import pytest
 from click.testing import CliRunner
 
-from dynsys.cli import SEED, Count, Number, assignments, merge_params
-from dynsys.outputs import OutputError, OutputLock, check_output, locked, same_file, write_atomic
+from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
+from dynsys.core.outputs import (
+    OutputError,
+    OutputLock,
+    check_output,
+    locked,
+    same_file,
+    write_atomic,
+)
 
 
 def test_check_output_refuses_existing_file_without_force(tmp_path):

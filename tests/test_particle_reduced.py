@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from dynsys.model import ModelError
+from dynsys.core.model import ModelError
 from dynsys.models.particle import (
     chart_equations,
     from_cartesian,

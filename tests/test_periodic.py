@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.events import Hyperplane
+from dynsys.analysis.periodic import find_periodic_orbit, floquet_stability
+from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import henon_map, van_der_pol
-from dynsys.periodic import find_periodic_orbit, floquet_stability
 
 #: Van der Pol limit-cycle period at mu = 1, T = 6.663286859323130 (high-precision shooting;
 #: the value quoted in the numerical literature, e.g. Strogatz, *Nonlinear Dynamics and

@@ -13,9 +13,9 @@ import xarray as xr
 from click.testing import CliRunner
 
 from dynsys.cli import main
-from dynsys.model import ModelError
+from dynsys.core.model import ModelError
+from dynsys.core.outputs import OutputLock
 from dynsys.models.particle import classify_particle, phase_diagram
-from dynsys.outputs import OutputLock
 
 
 def test_classify_particle_validates_and_names():

@@ -5,10 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.events import Hyperplane
+from dynsys.analysis.poincare import (
+    MapLike,
+    PoincareMap,
+    map_orbit,
+    orbit_diagram,
+    principal_section,
+)
+from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import logistic_map, van_der_pol
 from dynsys.models.particle.equations import spinning_particle
-from dynsys.poincare import MapLike, PoincareMap, map_orbit, orbit_diagram, principal_section
 
 VDP_PERIOD = 6.663286859323130  # see test_periodic.py
 
@@ -53,7 +59,7 @@ def test_paper_real_space_section_quasi_periodic_I() -> None:
     # return map x_n -> x_{n+1} fills a closed curve: many distinct points, none repeating
     m = spinning_particle(position=True)
     p = {"gamma": 1.0, "b3": 0.8}
-    from dynsys.integrate import integrate
+    from dynsys.integration.drivers import integrate
 
     y0 = np.array([0.05, 0.0, 0.01, 0.0, 0.05, 0.0, 0.0])
     tr = integrate(m, y0, (0.0, 600.0), p, t_eval=np.linspace(400, 600, 2001))
@@ -69,8 +75,8 @@ def test_map_exponents_of_a_poincare_map_match_the_flow() -> None:
     # Lorenz on z = 27 (downwards): lambda_map / <tau> = lambda_1 of the flow, 0.9056 (Sprott,
     # Chaos and Time-Series Analysis, 2003); 300 returns (T ~ 225) give a block error ~0.01,
     # so 0.05 is > 4 sigma.  The map's last exponent is -inf: DP kills the normal direction.
+    from dynsys.analysis.poincare import map_exponents
     from dynsys.models.classic import lorenz
-    from dynsys.poincare import map_exponents
 
     pm = PoincareMap(lorenz(), Hyperplane("z", 27.0, direction=-1), rtol=1e-9, atol=1e-11)
     r = map_exponents(pm, np.array([1.0, 1.0, 20.0]), 300, transient=20)
@@ -82,9 +88,10 @@ def test_map_exponents_of_a_poincare_map_match_the_flow() -> None:
 
 
 def test_map_exponents_of_a_map_model() -> None:
-    # the same call for a map Model (delegates to dynsys.lyapunov): Henon, sum = ln b exactly
+    # the same call for a map Model (delegates to dynsys.analysis.lyapunov): Henon, sum = ln b
+    # exactly
+    from dynsys.analysis.poincare import map_exponents
     from dynsys.models.classic import henon_map
-    from dynsys.poincare import map_exponents
 
     r = map_exponents(henon_map(), np.array([0.1, 0.1]), 5000, transient=100)
     assert r.exponents[0].sum() == pytest.approx(np.log(0.3), abs=1e-9)

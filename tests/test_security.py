@@ -19,9 +19,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dynsys
-from dynsys import ODE, ModelError, compile, limits
-from dynsys.limits import LimitError
-from dynsys.modelfile import (
+from dynsys import ODE, ModelError
+from dynsys.core import compile, limits
+from dynsys.core.limits import LimitError
+from dynsys.core.modelfile import (
     ModelFileError,
     load_model,
     model_from_dict,
@@ -307,7 +308,7 @@ def test_symbolic_work_has_a_time_budget(monkeypatch):
     m = ODE("m", [x, y], [x * y, sp.sin(x)])
     monkeypatch.setattr(limits, "SYMBOLIC_SECONDS", 0.0)
     with pytest.raises(LimitError, match=r"the Jacobian took more than 0 s \(1 of 4 entries; "
-                                         r"dynsys.limits.SYMBOLIC_SECONDS\)"):
+                                         r"dynsys.core.limits.SYMBOLIC_SECONDS\)"):
         _ = m.jacobian
     monkeypatch.setattr(limits, "SYMBOLIC_SECONDS", 20.0)
     assert m.jacobian == sp.Matrix([[y, x], [sp.cos(x), 0]])
@@ -467,7 +468,7 @@ def test_fuzz_model_from_dict(fuzz_dir, text, name, state):
 def test_security_doc_lists_every_model_file_limit_with_its_value():
     """The limits that the model layer checks (named in its source) are in the doc's table."""
     dynsys_dir = Path(dynsys.__file__).parent
-    source = (dynsys_dir / "model.py").read_text() + (dynsys_dir / "modelfile.py").read_text()
+    source = "".join((dynsys_dir / "core" / f).read_text() for f in ("model.py", "modelfile.py"))
     names = [n for n in limits.__all__ if n.isupper() and re.search(rf"\b{n}\b", source)]
     assert len(names) >= 12
     table = {f"`{n}`": getattr(limits, n) for n in names}

@@ -15,7 +15,6 @@ See ``docs/collective.md``.
 
 from .box import Box
 from .deformable import SimulationDiverged, noise_amplitude
-from .integrate import simulate
 from .model_i import ModelI
 from .model_ii import ModelII
 from .neighbours import CellList
@@ -35,6 +34,7 @@ from .observables import (
 )
 from .protocols import band_collision, band_speed, density_ramp, find_bands, reverse_band
 from .results import load, run_to_file, save, state_from_dataset
+from .simulation import simulate
 from .state import ParticleState, VicsekState
 from .vicsek import Vicsek
 

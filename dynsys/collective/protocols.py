@@ -32,10 +32,10 @@ import xarray as xr
 
 from .box import Box
 from .deformable import check_dt
-from .integrate import CollectiveModel, State, run_attrs, simulate, state_digest, steps_of
 from .observables import profiles, vicsek_observables
 from .results import versions
 from .rng import check_seed
+from .simulation import CollectiveModel, State, run_attrs, simulate, state_digest, steps_of
 from .state import VicsekState
 from .vicsek import Vicsek
 

@@ -17,7 +17,7 @@ Files ending in ``.zarr`` are written with Zarr (if installed), anything else as
 NetCDF through SciPy (``engine="scipy"``, no extra dependency). :func:`save` writes
 atomically and reads the file back before it replaces anything; :func:`run_to_file`
 runs a checkpointed computation into a file so that neither the result nor the
-checkpoint can be lost (see :mod:`dynsys.outputs`).
+checkpoint can be lost (see :mod:`dynsys.core.outputs`).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import numba
 import numpy as np
 import xarray as xr
 
-from dynsys.outputs import OutputError, OutputLock, check_output, write_atomic
+from dynsys.core.outputs import OutputError, OutputLock, check_output, write_atomic
 
 from .box import Box
 from .state import ParticleState, VicsekState
@@ -196,12 +196,12 @@ def run_to_file(out: str | os.PathLike, run: Callable[[Path], xr.Dataset], *,
     """Compute ``run(checkpoint)`` and store its result in ``out`` so that nothing is lost.
 
     1. With ``digest`` (``attrs["run_digest"]`` of the expected result, see
-       :func:`~dynsys.collective.integrate.plan_digest`) and without ``force``: if ``out``
+       :func:`~dynsys.collective.simulation.plan_digest`) and without ``force``: if ``out``
        already holds that complete result, it is loaded and returned, nothing is run.
-    2. ``out`` is checked before any work (:func:`dynsys.outputs.check_output`: suffix
+    2. ``out`` is checked before any work (:func:`dynsys.core.outputs.check_output`: suffix
        ``.nc`` or ``.zarr``, writable folder, Zarr installed, an existing ``out`` only
        replaced with ``force``).
-    3. An :class:`~dynsys.outputs.OutputLock` on ``out`` is held while the run and the
+    3. An :class:`~dynsys.core.outputs.OutputLock` on ``out`` is held while the run and the
        write last: a second concurrent run writing ``out`` is refused.
     4. ``run`` gets the checkpoint path :func:`checkpoint_for` (``out``): it resumes from
        it if it exists and leaves it in place (as :func:`~dynsys.collective.simulate` and

@@ -22,8 +22,8 @@ from __future__ import annotations
 from functools import cache
 from importlib import resources
 
-from dynsys.model import Model
-from dynsys.modelfile import load_model
+from dynsys.core.model import Model
+from dynsys.core.modelfile import load_model
 
 __all__ = [
     "CATALOGUE",

@@ -13,7 +13,6 @@ import pytest
 import xarray as xr
 from click.testing import CliRunner
 
-from dynsys import outputs
 from dynsys.cli import main
 from dynsys.collective import (
     CellList,
@@ -28,6 +27,7 @@ from dynsys.collective import (
 )
 from dynsys.collective.protocols import ramp
 from dynsys.collective.results import checkpoint_for
+from dynsys.core import outputs
 
 VICSEK = ["vicsek", "--n", "200", "--rho", "1", "--t", "20", "--seed", "2"]
 MODEL1 = ["model1", "--n", "16", "--rho", "0.05", "--t", "0.1"]

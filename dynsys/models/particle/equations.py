@@ -55,7 +55,7 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
-from dynsys.model import ODE, Model, ModelError, Parameter, State
+from dynsys.core.model import ODE, Model, ModelError, Parameter, State
 
 __all__ = [
     "CITATION",

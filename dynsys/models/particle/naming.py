@@ -1,6 +1,6 @@
 r"""The paper's names for the states of the spinning particle: a naming hook for :func:`classify`.
 
-The general classifier (:mod:`dynsys.classify`) reports generic attractor types
+The general classifier (:mod:`dynsys.analysis.classification`) reports generic attractor types
 of the rotation-reduced particle in the regular chart
 (:func:`~dynsys.models.particle.reduced_particle`, states ``X, Y, v, omega`` with
 :math:`X + iY = s e^{2i\psi}`).  :func:`particle_state` turns them into the names
@@ -59,9 +59,9 @@ from functools import cache
 
 import numpy as np
 
-from dynsys.detect import Attractor
-from dynsys.integrate import integrate
-from dynsys.model import Model
+from dynsys.analysis.detection import Attractor
+from dynsys.core.model import Model
+from dynsys.integration.drivers import integrate
 
 from .reduced import reduced_particle
 
@@ -78,7 +78,7 @@ STATE_NAMES = (
 #: values of the non-zero branches by five orders of magnitude.
 TOL = {"v": 1e-6, "s": 1e-6, "omega": 1e-6, "phi_dot": 1e-6}
 
-#: Initial conditions for :func:`~dynsys.classify.classify` in the regular chart
+#: Initial conditions for :func:`~dynsys.analysis.classification.classify` in the regular chart
 #: ``(X, Y, v, omega)``.  ``v >= 0`` picks one of the two mirror copies
 #: (:math:`v\to -v` is the rotation by :math:`\pi`); the box spans the deformations,
 #: speeds and spins of all the paper's states at order-one values.
@@ -126,7 +126,8 @@ def particle_state(attractor: Attractor, model: Model, params: np.ndarray) -> st
     Parameters
     ----------
     attractor
-        From :func:`dynsys.detect.detect` / :func:`dynsys.classify.classify`.
+        From :func:`dynsys.analysis.detection.detect` /
+        :func:`dynsys.analysis.classification.classify`.
     model
         The regular-chart reduced particle (states ``X, Y, v, omega``).
     params

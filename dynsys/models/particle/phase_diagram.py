@@ -4,7 +4,7 @@ The paper's Fig. "diagram" marks, on a grid of :math:`(\gamma, b_3)` at
 :math:`\kappa=0.5, a_1=-1, a_2=0.75, b_1=-0.5, b_2=1, \zeta=2, c_2=2`, which state a
 particle reaches. Here each grid point is classified by
 :func:`classify_particle` and the grid is run by the generic
-:func:`dynsys.sweep.sweep`, so a long diagram checkpoints every point, resumes after
+:func:`dynsys.analysis.sweeps.sweep`, so a long diagram checkpoints every point, resumes after
 an interruption and can run on several processes or a dask cluster.
 
 References
@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from dynsys import limits
-from dynsys.classify import Classification, classify
-from dynsys.model import ModelError
-from dynsys.sweep import sweep
+from dynsys.analysis.classification import Classification, classify
+from dynsys.analysis.sweeps import sweep
+from dynsys.core import limits
+from dynsys.core.model import ModelError
 
 from .naming import IC_BOX, particle_state
 from .reduced import reduced_particle
@@ -51,7 +51,7 @@ def classify_particle(
 ) -> Classification:
     """Classify the spinning particle at one parameter point with the paper's names.
 
-    Runs :func:`dynsys.classify.classify` on the regular-chart reduced system
+    Runs :func:`dynsys.analysis.classification.classify` on the regular-chart reduced system
     :func:`~dynsys.models.particle.reduced_particle` with initial conditions drawn
     from :data:`~dynsys.models.particle.naming.IC_BOX` and the naming hook
     :func:`~dynsys.models.particle.naming.particle_state`. This is what
@@ -70,7 +70,7 @@ def classify_particle(
 
 def classify_point(point: Mapping[str, float], *, n_ics: int = 8, transient: float = 1000.0,
                    seed: int = 0, **fixed: float) -> dict[str, Any]:
-    """One grid point of a phase diagram, as a flat record for :func:`dynsys.sweep.sweep`.
+    """One grid point of a phase diagram, as a flat record for :func:`dynsys.analysis.sweeps.sweep`.
 
     Returns ``state`` (largest basin), ``basin`` (its fraction), ``states`` (all
     distinct names, ``+``-joined, sorted), ``n_attractors`` and ``lambda1`` (the
@@ -114,9 +114,9 @@ def check_phase_diagram(
         An unknown parameter, a value outside its range (the extremes of both axes
         are checked), ``gamma`` or ``b3`` in ``params`` (they are the axes), or a
         transient that is not in ``(0, MAX_TRANSIENT]``.
-    dynsys.limits.LimitError
-        More than :data:`~dynsys.limits.MAX_ICS` initial conditions or
-        :data:`~dynsys.limits.MAX_GRID_POINTS` grid points.
+    dynsys.core.limits.LimitError
+        More than :data:`~dynsys.core.limits.MAX_ICS` initial conditions or
+        :data:`~dynsys.core.limits.MAX_GRID_POINTS` grid points.
     """
     params = dict(params or {})
     swept = [name for name in _AXES if name in params]
@@ -157,18 +157,18 @@ def phase_diagram(
         Other parameters held fixed (defaults: the paper's); not ``gamma`` or ``b3``.
     n_ics, seed, transient
         As for :func:`classify_particle`; every point gets its own seed derived
-        from ``seed`` (see :func:`dynsys.sweep.sweep`). ``transient`` is at most
+        from ``seed`` (see :func:`dynsys.analysis.sweeps.sweep`). ``transient`` is at most
         :data:`MAX_TRANSIENT`. All arguments are checked by
         :func:`check_phase_diagram` before any point is computed.
     store, workers, client, progress
-        Checkpoint file and parallelism, as for :func:`dynsys.sweep.sweep`.
+        Checkpoint file and parallelism, as for :func:`dynsys.analysis.sweeps.sweep`.
 
     Returns
     -------
     xarray.Dataset
         Dimensions ``gamma``, ``b3``; variables ``state``, ``basin``, ``states``,
         ``n_attractors``, ``lambda1``, ``completed`` (and ``error`` where a point
-        failed). Plot with :func:`dynsys.sweep.plot_categorical`.
+        failed). Plot with :func:`dynsys.analysis.sweeps.plot_categorical`.
     """
     # fail at once on a bad argument: inside the sweep it would be recorded as an error at
     # every grid point instead

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynsys.model import Model, ModelError
+from dynsys.core.model import Model, ModelError
 
 from .reduced import to_polar
 

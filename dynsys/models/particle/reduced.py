@@ -65,7 +65,7 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from dynsys.model import ODE, Model, ModelError, State
+from dynsys.core.model import ODE, Model, ModelError, State
 
 from .equations import (
     A1,
@@ -281,7 +281,7 @@ def reduced_particle(
     position: bool = False,
     omega: bool = True,
 ) -> Model:
-    r"""The rotation-reduced particle as a :class:`~dynsys.model.Model`.
+    r"""The rotation-reduced particle as a :class:`~dynsys.core.model.Model`.
 
     Parameters
     ----------

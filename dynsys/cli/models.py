@@ -2,11 +2,11 @@
 
 ``MODEL`` is a catalogue name (``dynsys models`` lists them) or the path of a TOML/YAML
 model file (see ``docs/models.md``). Every value passes the shared parameter types of
-:mod:`dynsys.cli`: unknown models, unreadable or malformed files, unknown parameters, bad
+:mod:`dynsys.cli.main`: unknown models, unreadable or malformed files, unknown parameters, bad
 values and spans over the limits (``--T + --transient`` at most
-:data:`~dynsys.limits.MAX_SPAN`, or :data:`~dynsys.limits.MAX_STEPS` RK4 steps of
+:data:`~dynsys.core.limits.MAX_SPAN`, or :data:`~dynsys.core.limits.MAX_STEPS` RK4 steps of
 ``--dt``) exit with status 2 and one ``Error:`` line, before any work starts. A trajectory
-that diverges or runs out of steps (:data:`~dynsys.limits.DEFAULT_MAX_STEPS`) exits with
+that diverges or runs out of steps (:data:`~dynsys.core.limits.DEFAULT_MAX_STEPS`) exits with
 status 1 and one line saying which.
 """
 
@@ -17,14 +17,14 @@ from pathlib import Path
 
 import click
 
-from dynsys.cli import Number, assignments
-from dynsys.limits import MAX_SPAN
+from dynsys.cli.main import Number, assignments
+from dynsys.core.limits import MAX_SPAN
 
 __all__ = ["list_models", "lyapunov", "show"]
 
 
 def _load(name: str):
-    from dynsys.modelfile import load_model
+    from dynsys.core.modelfile import load_model
     from dynsys.models import CATALOGUE, classic
 
     if name in CATALOGUE:
@@ -39,7 +39,7 @@ def _load(name: str):
 
 
 def _floats(ctx: click.Context, param: click.Parameter, value: str | None) -> list[float] | None:
-    """``V1,V2,...`` as finite numbers (each one a :class:`~dynsys.cli.Number`)."""
+    """``V1,V2,...`` as finite numbers (each one a :class:`~dynsys.cli.main.Number`)."""
     if value is None:
         return None
     return [Number().convert(v, param, ctx) for v in value.split(",")]
@@ -87,7 +87,7 @@ def show(model: str) -> None:
 def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: float,
              transient: float, dt: float | None, as_json: bool) -> None:
     """Lyapunov spectrum of MODEL (Benettin/QR), with error bars and Kaplan-Yorke dimension."""
-    from dynsys.lyapunov import lyapunov_spectrum
+    from dynsys.analysis.lyapunov import lyapunov_spectrum
 
     m = _load(model)
     if m.kind == "map" and not (T.is_integer() and transient.is_integer()):

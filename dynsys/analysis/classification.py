@@ -1,11 +1,11 @@
 r"""Attractor classification: which attractors exist at a parameter point, and their basins.
 
 :func:`classify` runs ``n_ics`` seeded initial conditions through a transient
-(one batched compiled integration), lets :func:`dynsys.detect.detect` decide
+(one batched compiled integration), lets :func:`dynsys.analysis.detection.detect` decide
 what each trajectory settled on, merges trajectories that reached the same
 attractor, and returns a :class:`Classification` whose attractors carry
 
-* a generic type (:data:`dynsys.detect.ATTRACTOR_KINDS`) and its numbers:
+* a generic type (:data:`dynsys.analysis.detection.ATTRACTOR_KINDS`) and its numbers:
   equilibrium values and eigenvalues, period and Floquet multipliers, the
   Lyapunov spectrum with error bars;
 * the basin fraction: the share of the initial conditions that reached it
@@ -36,11 +36,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dynsys import limits
-from dynsys.detect import Attractor, DetectOptions, detect, failed_trajectory
-from dynsys.integrate import _positive, check_iterations, check_span, integrate, iterate
-from dynsys.model import Model, ModelError
-from dynsys.results import Result, jsonable, make_meta, new_axis
+from dynsys.analysis.detection import Attractor, DetectOptions, detect, failed_trajectory
+from dynsys.core import limits
+from dynsys.core.model import Model, ModelError
+from dynsys.core.results import Result, jsonable, make_meta, new_axis
+from dynsys.integration.drivers import _positive, check_iterations, check_span, integrate, iterate
 
 __all__ = ["AttractorReport", "Classification", "Namer", "classify", "generic_name"]
 
@@ -233,18 +233,18 @@ def classify(
     ic_box
         ``[(low, high)] * dim``; default :math:`[-1, 1]^{\dim}`.
     transient
-        Time (flows, at most :data:`~dynsys.limits.MAX_SPAN`) or iterations (maps)
+        Time (flows, at most :data:`~dynsys.core.limits.MAX_SPAN`) or iterations (maps)
         discarded before detection.  A trajectory that reaches the step limit
         ``options.max_steps`` on the way is ``unresolved``, never ``divergent``.
     namer
         Naming hook ``namer(attractor, model, params) -> str``
         (default :func:`generic_name`).
     options
-        :class:`~dynsys.detect.DetectOptions`.
+        :class:`~dynsys.analysis.detection.DetectOptions`.
     same_tol
         Relative overlap tolerance for merging trajectories into one attractor.
     spectrum
-        Lyapunov estimator passed to :func:`~dynsys.detect.detect`.
+        Lyapunov estimator passed to :func:`~dynsys.analysis.detection.detect`.
 
     Returns
     -------
@@ -254,8 +254,8 @@ def classify(
     ------
     ValueError, TypeError
         For invalid parameters, counts, seeds, spans or tolerances, or a badly shaped
-        ``ic_box``/``ics`` (:class:`~dynsys.model.ModelError` and
-        :class:`~dynsys.limits.LimitError` are ``ValueError``\ s), before any work starts.
+        ``ic_box``/``ics`` (:class:`~dynsys.core.model.ModelError` and
+        :class:`~dynsys.core.limits.LimitError` are ``ValueError``\ s), before any work starts.
     """
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")

@@ -20,19 +20,19 @@ from typing import Any
 
 import click
 
-from dynsys.limits import MAX_CLI_FLOAT
+from dynsys.core.limits import MAX_CLI_FLOAT
 
 __all__ = ["COMMANDS", "Count", "InputError", "Number", "SEED", "assignments", "main",
            "merge_params", "output_path"]
 
 #: sub-command name -> "module:attribute" of a :class:`click.Command`
 COMMANDS: dict[str, str] = {
-    "classify": "dynsys.classify_cli:classify",
-    "collective": "dynsys.collective.cli:collective",
-    "phase-diagram": "dynsys.phase_diagram_cli:phase_diagram",
-    "models": "dynsys.model_cli:list_models",
-    "show": "dynsys.model_cli:show",
-    "lyapunov": "dynsys.model_cli:lyapunov",
+    "classify": "dynsys.cli.classify:classify",
+    "collective": "dynsys.cli.collective:collective",
+    "phase-diagram": "dynsys.cli.phase_diagram:phase_diagram",
+    "models": "dynsys.cli.models:list_models",
+    "show": "dynsys.cli.models:show",
+    "lyapunov": "dynsys.cli.models:lyapunov",
 }
 
 
@@ -125,7 +125,7 @@ def assignments(ctx: click.Context, param: click.Parameter,
                 values: tuple[str, ...]) -> dict[str, float]:
     """click callback: ``NAME=VALUE`` options (repeatable) as ``{name: float(value)}``.
 
-    Values must be finite numbers within :data:`~dynsys.limits.MAX_CLI_FLOAT`; a name
+    Values must be finite numbers within :data:`~dynsys.core.limits.MAX_CLI_FLOAT`; a name
     given twice is refused (it would be resolved silently otherwise).
     """
     out: dict[str, float] = {}
@@ -167,8 +167,8 @@ def merge_params(named: Mapping[str, Any], extra: Mapping[str, Any],
 
 def output_path(path: Any, *, force: bool, what: str = "--out",
                 suffixes: tuple[str, ...] | None = None) -> Any:
-    """:func:`dynsys.outputs.check_output` with its error as a one-line usage error."""
-    from dynsys.outputs import OutputError, check_output
+    """:func:`dynsys.core.outputs.check_output` with its error as a one-line usage error."""
+    from dynsys.core.outputs import OutputError, check_output
 
     try:
         return check_output(path, force=force, what=what, suffixes=suffixes)

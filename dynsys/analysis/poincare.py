@@ -1,14 +1,14 @@
 r"""Poincaré sections and return maps; map-like systems and the orbit diagram.
 
-A section is a :class:`~dynsys.events.Hyperplane` :math:`\Sigma = \{y : n\cdot y = c\}`
+A section is a :class:`~dynsys.integration.events.Hyperplane` :math:`\Sigma = \{y : n\cdot y = c\}`
 crossed in a given direction.  Its Poincaré (first-return) map
 :math:`P:\Sigma\to\Sigma` is represented by :class:`PoincareMap`, which is a
 *map-like system* in the sense of :class:`MapLike`: it has ``kind == "map"``, a
 ``dim`` and a batched ``iterate``.  The map analyses here (:func:`orbit_diagram`,
 :func:`map_orbit`, :func:`map_exponents`) accept a discrete
-:class:`~dynsys.model.Model` and the Poincaré map of a flow interchangeably.
+:class:`~dynsys.core.model.Model` and the Poincaré map of a flow interchangeably.
 
-The crossings are located by the compiled integrators of :mod:`dynsys.integrate`
+The crossings are located by the compiled integrators of :mod:`dynsys.integration.drivers`
 (root finding on the dense output of every accepted step, several crossings per
 step resolved); Python runs once per batch of orbits, never per step.
 
@@ -35,11 +35,11 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from dynsys import limits
-from dynsys.events import Hyperplane
-from dynsys.integrate import _positive, check_iterations, check_span, integrate, iterate
-from dynsys.model import Model, ModelError
-from dynsys.results import Result, make_meta, new_axis
+from dynsys.core import limits
+from dynsys.core.model import Model, ModelError
+from dynsys.core.results import Result, make_meta, new_axis
+from dynsys.integration.drivers import _positive, check_iterations, check_span, integrate, iterate
+from dynsys.integration.events import Hyperplane
 
 __all__ = [
     "MapExponents",
@@ -78,7 +78,8 @@ class MapLike(Protocol):
 
 def map_orbit(system: Model | MapLike, y0: np.ndarray, n: int, params: Params = None, *,
               transient: int = 0) -> np.ndarray:
-    """Orbit ``(k, n + 1, dim)`` of a map :class:`~dynsys.model.Model` or any :class:`MapLike`."""
+    """Orbit ``(k, n + 1, dim)`` of a map :class:`~dynsys.core.model.Model` or any
+    :class:`MapLike`."""
     if isinstance(system, Model):
         if system.kind != "map":
             raise ModelError(f"{system.name!r} is a flow; wrap it in a PoincareMap")
@@ -122,7 +123,7 @@ class PoincareMap:
         Give up on an orbit when no crossing occurs within this time (the
         state then has no image; the remaining outputs are NaN).
     integrator
-        Keyword arguments for :func:`dynsys.integrate.integrate` (``method``,
+        Keyword arguments for :func:`dynsys.integration.drivers.integrate` (``method``,
         ``rtol``, ``atol``, ``dt``, ``bound``...).
 
     Notes
@@ -248,9 +249,10 @@ class MapExponents(Result):
 
 def map_exponents(system: Model | PoincareMap, y0: np.ndarray, n: int, params: Params = None,
                   *, transient: int = 0, blocks: int = 10) -> MapExponents:
-    r"""Lyapunov exponents of a discrete :class:`~dynsys.model.Model` or a :class:`PoincareMap`.
+    r"""Lyapunov exponents of a discrete :class:`~dynsys.core.model.Model` or a
+    :class:`PoincareMap`.
 
-    Models go to :func:`dynsys.lyapunov.lyapunov_spectrum` (compiled tangent map).
+    Models go to :func:`dynsys.analysis.lyapunov.lyapunov_spectrum` (compiled tangent map).
     A Poincaré map is advanced one return at a time for the whole batch
     (:meth:`PoincareMap.step_with_jacobian`), the tangent basis re-orthonormalised
     by a QR decomposition after every return (Benettin *et al.* 1980):
@@ -271,7 +273,7 @@ def map_exponents(system: Model | PoincareMap, y0: np.ndarray, n: int, params: P
     n, transient = check_iterations(n, transient, minimum=2)
     blocks = limits.check_count("blocks", blocks, n, minimum=2)
     if isinstance(system, Model):
-        from dynsys.lyapunov import lyapunov_spectrum
+        from dynsys.analysis.lyapunov import lyapunov_spectrum
 
         res = lyapunov_spectrum(system, y, params, T=n, transient=transient, blocks=blocks)
         return MapExponents(meta=res.meta, exponents=res.exponents, error=res.error)
@@ -309,7 +311,7 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     the sign fixed so that its largest component is positive.  A simple closed
     curve is cut by this hyperplane once in each direction per turn, so a
     period-``k`` cycle gives ``k`` distinct points — the generic choice of
-    section used by :mod:`dynsys.detect` when none is given.
+    section used by :mod:`dynsys.analysis.detection` when none is given.
     """
     x = np.asarray(samples, dtype=float)
     if x.ndim != 2 or x.shape[0] < 2 or not np.all(np.isfinite(x)):
@@ -358,7 +360,7 @@ def orbit_diagram(
     Parameters
     ----------
     system
-        A map :class:`~dynsys.model.Model` or any :class:`MapLike`
+        A map :class:`~dynsys.core.model.Model` or any :class:`MapLike`
         (e.g. a :class:`PoincareMap`).
     parameter, values
         The swept parameter and its values; all values run as one batch.

@@ -8,8 +8,8 @@ command again and only the missing points are computed. The result is written to
 Nothing is lost or clobbered:
 
 * every value is checked before any work (finite, within
-  :data:`~dynsys.limits.MAX_CLI_FLOAT`, at most :data:`~dynsys.limits.MAX_GRID_POINTS`
-  grid points, :data:`~dynsys.limits.MAX_ICS` initial conditions and a transient of
+  :data:`~dynsys.core.limits.MAX_CLI_FLOAT`, at most :data:`~dynsys.core.limits.MAX_GRID_POINTS`
+  grid points, :data:`~dynsys.core.limits.MAX_ICS` initial conditions and a transient of
   :data:`~dynsys.models.particle.phase_diagram.MAX_TRANSIENT`), and so are the paths:
   ``--out`` ends in ``.nc``, its folder is writable, ``--store`` is another file;
 * an existing ``--out`` is replaced only with ``--force``, or when it is this very
@@ -33,12 +33,12 @@ from typing import Any
 import click
 import numpy as np
 
-from dynsys.cli import SEED, Count, Number, assignments, output_path
-from dynsys.limits import MAX_GRID_POINTS, MAX_ICS, MAX_WORKERS
+from dynsys.analysis.sweeps import resumes
+from dynsys.cli.main import SEED, Count, Number, assignments, output_path
+from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_WORKERS
+from dynsys.core.outputs import OutputLock, same_file, write_atomic
 from dynsys.models.particle.phase_diagram import MAX_TRANSIENT, check_phase_diagram
 from dynsys.models.particle.phase_diagram import phase_diagram as particle_diagram
-from dynsys.outputs import OutputLock, same_file, write_atomic
-from dynsys.sweep import resumes
 
 __all__ = ["phase_diagram"]
 
@@ -49,7 +49,7 @@ _NUM = Count(1, MAX_GRID_POINTS)
 class _Grid(click.ParamType):
     """``START:STOP:NUM`` (inclusive, like ``numpy.linspace``) or ``V1,V2,...``.
 
-    Values are finite numbers within :data:`~dynsys.limits.MAX_CLI_FLOAT`, ``NUM`` is an
+    Values are finite numbers within :data:`~dynsys.core.limits.MAX_CLI_FLOAT`, ``NUM`` is an
     integer in ``1..MAX_GRID_POINTS`` (checked before anything is allocated), and the
     values are distinct.
     """

@@ -13,7 +13,7 @@ with a phase condition,
 
 where :math:`\Phi(T) = \partial\varphi_T/\partial x` is the monodromy matrix
 obtained by integrating the variational equations :math:`\dot\Phi = J(y)\Phi`,
-:math:`\Phi(0) = I` (the model's :meth:`~dynsys.model.Model.tangent` system,
+:math:`\Phi(0) = I` (the model's :meth:`~dynsys.core.model.Model.tangent` system,
 compiled) together with the orbit.  The hyperplane :math:`n\cdot x = c` is the
 Poincaré section; Newton's method on :math:`G` is shooting on the section
 with the return time as an unknown [1]_ [2]_.  The Floquet multipliers are the
@@ -43,9 +43,11 @@ from typing import Any
 
 import numpy as np
 
-from dynsys import limits
-from dynsys.events import Hyperplane
-from dynsys.integrate import (
+from dynsys.analysis.poincare import PoincareMap
+from dynsys.core import limits
+from dynsys.core.model import Model, ModelError
+from dynsys.core.results import Result, jsonable, make_meta, new_axis
+from dynsys.integration.drivers import (
     _non_negative,
     _positive,
     check_iterations,
@@ -53,9 +55,7 @@ from dynsys.integrate import (
     integrate,
     iterate,
 )
-from dynsys.model import Model, ModelError
-from dynsys.poincare import PoincareMap
-from dynsys.results import Result, jsonable, make_meta, new_axis
+from dynsys.integration.events import Hyperplane
 
 __all__ = ["PeriodicOrbit", "find_periodic_orbit", "floquet_stability"]
 
@@ -244,7 +244,7 @@ def find_periodic_orbit(
         Parameter overrides or vector.
     period
         Flows: initial guess of :math:`T` (positive, at most
-        :data:`~dynsys.limits.MAX_SPAN`); if ``None`` it is measured as the time
+        :data:`~dynsys.core.limits.MAX_SPAN`); if ``None`` it is measured as the time
         of ``n_returns`` returns to ``section``.  Maps: the period :math:`k`, a
         positive integer (default ``n_returns``).
     section

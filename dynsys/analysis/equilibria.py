@@ -4,7 +4,7 @@ For a flow :math:`\dot y = f(y; p)` an equilibrium solves :math:`f(y^*) = 0`;
 for a map :math:`y_{n+1} = f(y_n; p)` a fixed point solves
 :math:`f(y^*) - y^* = 0`.  :func:`find_equilibria` starts damped Newton
 iterations from many seeds at once, in compiled code, with the symbolic
-Jacobian of the model (:attr:`dynsys.model.Model.jacobian`, compiled to the
+Jacobian of the model (:attr:`dynsys.core.model.Model.jacobian`, compiled to the
 ``jac`` kernel), deduplicates the converged roots and linearises at each.
 
 A seed that does not converge is counted with its reason (maximum iterations,
@@ -49,11 +49,11 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys import limits
-from dynsys.compile import MAT_TYPE, RHS_TYPE
-from dynsys.integrate import _non_negative, _positive
-from dynsys.model import Model, ModelError
-from dynsys.results import Result, make_meta, new_axis
+from dynsys.core import limits
+from dynsys.core.compile import MAT_TYPE, RHS_TYPE
+from dynsys.core.model import Model, ModelError
+from dynsys.core.results import Result, make_meta, new_axis
+from dynsys.integration.drivers import _non_negative, _positive
 
 __all__ = [
     "EQUILIBRIUM_TYPES",
@@ -216,7 +216,7 @@ def newton_batch(
     seeds
         Starting points, shape ``(k, dim)``, finite.
     params
-        Parameter vector (:meth:`~dynsys.model.Model.param_vector`); shapes and
+        Parameter vector (:meth:`~dynsys.core.model.Model.param_vector`); shapes and
         tolerances are checked before the compiled Newton iterations run.
     tol, xtol
         Convergence: :math:`\lVert F\rVert_\infty \le` ``tol`` and relative step
@@ -348,7 +348,7 @@ class Equilibrium:
             return np.sort(ev.real if self.kind == "ode" else np.log(np.abs(ev)))[::-1]
 
     def to_dict(self) -> dict[str, Any]:
-        from dynsys.results import jsonable
+        from dynsys.core.results import jsonable
 
         return {
             "point": jsonable(self.point),
@@ -462,7 +462,7 @@ def find_equilibria(
     Parameters
     ----------
     model
-        An autonomous :class:`~dynsys.model.Model` (a non-autonomous one is
+        An autonomous :class:`~dynsys.core.model.Model` (a non-autonomous one is
         evaluated at the fixed time ``t``).
     params
         Parameter overrides (mapping) or a full vector.

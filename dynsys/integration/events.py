@@ -2,7 +2,7 @@ r"""Events and sections: surfaces in state space whose crossings are located dur
 
 An event is a scalar function :math:`g(t, y)` whose sign changes are detected
 on every accepted step and located by root finding on the step's interpolant
-(by the compiled integrators of :mod:`dynsys.integrate`).  Two kinds are supported:
+(by the compiled integrators of :mod:`dynsys.integration.drivers`).  Two kinds are supported:
 
 * :class:`Hyperplane` — :math:`g = n\cdot y - c`, any hyperplane in state space
   (a Poincaré section);
@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dynsys.model import Model, ModelError
+from dynsys.core.model import Model, ModelError
 
 __all__ = ["Event", "EventArrays", "Hyperplane", "ObservableCrossing", "event_arrays"]
 
@@ -57,7 +57,7 @@ class Hyperplane:
     offset
         :math:`c`.
     direction
-        +1, -1 or 0 (see :mod:`dynsys.events`).
+        +1, -1 or 0 (see :mod:`dynsys.integration.events`).
     terminal
         ``False``/0: record only; ``n > 0``: stop at the ``n``-th crossing.
     name

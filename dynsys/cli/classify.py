@@ -1,14 +1,15 @@
 """``dynsys classify``: the state of the spinning particle at a parameter point.
 
-Runs :func:`dynsys.models.particle.classify_particle` (:func:`dynsys.classify.classify`
+Runs :func:`dynsys.models.particle.classify_particle`
+(:func:`dynsys.analysis.classification.classify`
 on the rotation-reduced particle in the regular chart with the paper's naming hook
 :func:`dynsys.models.particle.naming.particle_state`), and prints a
 short report or, with ``--json``, one JSON object with ``params``,
 ``attractors`` (each with ``state``, ``basin_fraction``, ``lyapunov`` and the
 numbers of its type) and ``state`` (the largest basin).
 
-Every value passes the shared parameter types of :mod:`dynsys.cli`; bad input, a span over
-the limit (``--transient`` at most :data:`~dynsys.limits.MAX_SPAN`) or a parameter given
+Every value passes the shared parameter types of :mod:`dynsys.cli.main`; bad input, a span over
+the limit (``--transient`` at most :data:`~dynsys.core.limits.MAX_SPAN`) or a parameter given
 twice (``--gamma 1 --param gamma=2``) exits with status 2 and one ``Error:`` line, before any
 work starts. A trajectory that runs out of integration steps is reported as ``unresolved``,
 never as ``divergent``.
@@ -20,8 +21,8 @@ import json
 
 import click
 
-from dynsys.cli import SEED, Count, Number, assignments, merge_params
-from dynsys.limits import MAX_ICS, MAX_SPAN
+from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
+from dynsys.core.limits import MAX_ICS, MAX_SPAN
 
 __all__ = ["classify"]
 

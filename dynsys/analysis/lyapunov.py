@@ -3,7 +3,7 @@ r"""Lyapunov spectra by the Benettin/QR method, and the largest exponent from a 
 For a flow :math:`\dot y = f(y)` the tangent dynamics :math:`\dot Q = J(y)\,Q`
 (:math:`J` the symbolic Jacobian) is integrated *together with the state*, as
 one system :math:`(y, Q)` stepped by the same RK4 or DOPRI5 scheme
-(:mod:`dynsys.integrate`), so :math:`J` is evaluated at every stage and never
+(:mod:`dynsys.integration.drivers`), so :math:`J` is evaluated at every stage and never
 frozen over a step.  For a map, :math:`Q_{n+1} = J(y_n)\,Q_n`.  Every
 ``renorm`` time units (iterations) :math:`Q` is re-orthonormalised by modified
 Gram–Schmidt, :math:`Q = \tilde Q R`, and
@@ -60,9 +60,10 @@ import numpy as np
 import sympy as sp
 from numba import prange, types
 
-from dynsys import limits
-from dynsys.compile import RHS_TYPE, CompiledModel
-from dynsys.integrate import (
+from dynsys.core import limits
+from dynsys.core.compile import RHS_TYPE, CompiledModel
+from dynsys.core.model import Model, State
+from dynsys.integration.drivers import (
     DOPRI5,
     RK4,
     STATUS_MESSAGES,
@@ -80,7 +81,6 @@ from dynsys.integrate import (
     check_state,
     provenance,
 )
-from dynsys.model import Model, State
 
 __all__ = [
     "LyapunovResult",
@@ -96,7 +96,7 @@ _f8, _i8 = types.float64, types.int64
 _A1, _A2 = types.float64[::1], types.float64[:, ::1]
 _I1, _I2 = types.int64[::1], types.int64[:, ::1]
 _JIT = {"cache": True, "error_model": "numpy", "nogil": True}
-_NOALLOC = {**_JIT, "_nrt": False}  # see dynsys.integrate: no refcounting in hot callees
+_NOALLOC = {**_JIT, "_nrt": False}  # see dynsys.integration.drivers: no refcounting in hot callees
 
 #: largest map dimension for which ln|det J| is derived symbolically
 _MAX_DET_DIM = 4
@@ -145,8 +145,8 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         Kernels of the model (dimension ``n``) and of its variational system
         (state ``[y, Q row-major, s]``, the accumulator ``s`` present if ``has_acc``).
     is_map, method
-        1 for a map (then ``method`` is ignored), else :data:`~dynsys.integrate.RK4`
-        or :data:`~dynsys.integrate.DOPRI5`.
+        1 for a map (then ``method`` is ignored), else :data:`~dynsys.integration.drivers.RK4`
+        or :data:`~dynsys.integration.drivers.DOPRI5`.
     t0, y0, p
         Start time, state and parameters.
     transient
@@ -155,7 +155,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         Number of renormalisation intervals and their length (time, or
         iterations for a map); the measurement lasts ``T = n_int * renorm``.
     dt, rtol, atol, hmax, max_steps, bound
-        As for :func:`dynsys.integrate.advance`; ``bound`` applies to ``y`` only.
+        As for :func:`dynsys.integration.drivers.advance`; ``bound`` applies to ``y`` only.
     stride, cum
         Every ``stride`` intervals the cumulative sums :math:`\sum\ln R_{ii}`
         are stored in the next row of ``cum`` (``(n_int // stride, n)``).
@@ -311,7 +311,7 @@ class LyapunovResult:
         ordered by their final estimates, which matters only in non-generic
         cases such as invariant coordinate subspaces.)
     error
-        ``(b, k)`` standard error from block estimates (see :mod:`dynsys.lyapunov`).
+        ``(b, k)`` standard error from block estimates (see :mod:`dynsys.analysis.lyapunov`).
     spread
         ``(b, k)`` standard deviation of the running estimate over the second half.
     t_running, running
@@ -323,7 +323,7 @@ class LyapunovResult:
         :math:`\langle\ln|\det J|\rangle` (maps) along the same trajectory; the
         exponents of the full spectrum sum to it.  NaN for maps of dimension > 4.
     status, message
-        Per trajectory, as in :class:`~dynsys.integrate.Trajectory`.
+        Per trajectory, as in :class:`~dynsys.integration.drivers.Trajectory`.
     y_final, params
         Final states ``(b, dim)`` and parameters ``(b, n_params)``.
     state_names, param_names, meta
@@ -564,7 +564,7 @@ def _prepare(
         if intervals > limits.MAX_STEPS:
             raise limits.LimitError(
                 f"T / renorm = {intervals:.3g} renormalisation intervals exceed the limit of "
-                f"{limits.MAX_STEPS:.0e} (dynsys.limits.MAX_STEPS)")
+                f"{limits.MAX_STEPS:.0e} (dynsys.core.limits.MAX_STEPS)")
         # measure exactly T: the interval is adjusted to divide it
         n_int = max(1, round(intervals))
         renorm_v = T / n_int
@@ -643,17 +643,17 @@ def lyapunov_spectrum(
         A flow or a map.
     y0, params
         One or many initial states and parameter points, broadcast against each
-        other (see :func:`dynsys.integrate.batch_inputs`).
+        other (see :func:`dynsys.integration.drivers.batch_inputs`).
     T
         Measurement time, measured exactly: the renormalisation interval is adjusted to
         ``T / max(1, round(T / renorm))``.  For a map, a number of iterations that is a
         multiple of ``renorm``.
     transient
         Time (iterations) discarded first; only the state is integrated.  Flows:
-        ``T + transient`` is checked by :func:`dynsys.integrate.check_span` (at most
-        :data:`~dynsys.limits.MAX_STEPS` RK4 steps, or
-        :data:`~dynsys.limits.MAX_SPAN` with DOPRI5); maps: at most
-        :data:`~dynsys.limits.MAX_STEPS` iterations in all.
+        ``T + transient`` is checked by :func:`dynsys.integration.drivers.check_span` (at most
+        :data:`~dynsys.core.limits.MAX_STEPS` RK4 steps, or
+        :data:`~dynsys.core.limits.MAX_SPAN` with DOPRI5); maps: at most
+        :data:`~dynsys.core.limits.MAX_STEPS` iterations in all.
     method, dt
         ``"rk4"`` with step ``dt`` (the default when ``dt`` is given) or
         ``"dopri5"`` with ``rtol``, ``atol``, ``max_step`` (default otherwise).
@@ -670,9 +670,10 @@ def lyapunov_spectrum(
         Number of blocks for the error bar; maximum number of stored running estimates.
     max_steps
         DOPRI5: maximum accepted steps of the transient and of each renormalisation
-        interval (default :data:`~dynsys.limits.DEFAULT_MAX_STEPS`); a trajectory that
+        interval (default :data:`~dynsys.core.limits.DEFAULT_MAX_STEPS`); a trajectory that
         reaches it (typically one heading for a finite-time blow-up) fails with status
-        :data:`~dynsys.integrate.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient`` and
+        :data:`~dynsys.integration.drivers.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient``
+        and
         ``dt``.
 
     Returns

@@ -32,20 +32,19 @@ import click
 import numpy as np
 import xarray as xr
 
-from dynsys.cli import SEED, Count, Number, assignments, merge_params
-from dynsys.limits import MAX_PARTICLES
-
-from . import MODELS
-from .deformable import SimulationDiverged
-from .integrate import MAX_RESULT_BYTES, plan_digest, run_plan, simulate
-from .observables import nematic_order
-from .results import run_to_file
-from .vicsek import Vicsek
+from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
+from dynsys.collective import MODELS
+from dynsys.collective.deformable import SimulationDiverged
+from dynsys.collective.observables import nematic_order
+from dynsys.collective.results import run_to_file
+from dynsys.collective.simulation import MAX_RESULT_BYTES, plan_digest, run_plan, simulate
+from dynsys.collective.vicsek import Vicsek
+from dynsys.core.limits import MAX_PARTICLES
 
 __all__ = ["MAX_FRAMES", "MAX_SPECIES", "collective"]
 
 #: Largest ``--frames`` (the memory of all frames is limited separately, by
-#: :data:`dynsys.collective.integrate.MAX_RESULT_BYTES`).
+#: :data:`dynsys.collective.simulation.MAX_RESULT_BYTES`).
 MAX_FRAMES = 100_000
 #: Largest ``--species``: every species adds an observable, measured in O(N) per record.
 MAX_SPECIES = 64
@@ -58,7 +57,7 @@ def _param_values(ctx: click.Context, param: click.Parameter,
                   values: tuple[str, ...]) -> dict[str, float | str]:
     """click callback of ``--param NAME=VALUE``: numbers and, for choice parameters, words.
 
-    Numbers pass :func:`dynsys.cli.assignments` (finite, within the CLI limit); a name
+    Numbers pass :func:`dynsys.cli.main.assignments` (finite, within the CLI limit); a name
     given twice is refused; unknown names are refused by the model.
     """
     words = [item for item in values if item.partition("=")[0].strip() in _CHOICE_PARAMS]

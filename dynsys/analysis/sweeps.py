@@ -21,14 +21,14 @@ Robustness
   full disk) is cut off before new records are appended; any other damaged line is a
   :class:`SweepError` naming the line. Stores of the older format ``dynsys-sweep-1``
   are refused (their points are recomputed in a new store).
-* While a sweep writes a store it holds :class:`dynsys.outputs.OutputLock` on it, so
+* While a sweep writes a store it holds :class:`dynsys.core.outputs.OutputLock` on it, so
   a second sweep appending to the same store is refused.
 * An exception at one point is recorded (variable ``error``) and the sweep goes on.
 * With ``seed`` each point receives its own reproducible seed,
   ``SeedSequence([seed, flat_index])``, independent of the order of evaluation and
   of the number of workers.
-* Sizes are checked before any work: at most :data:`dynsys.limits.MAX_GRID_POINTS`
-  grid points, ``1 <= workers <=`` :data:`~dynsys.limits.MAX_WORKERS`.
+* Sizes are checked before any work: at most :data:`dynsys.core.limits.MAX_GRID_POINTS`
+  grid points, ``1 <= workers <=`` :data:`~dynsys.core.limits.MAX_WORKERS`.
 
 Result types
 ------------
@@ -81,8 +81,8 @@ from typing import IO, Any
 import numpy as np
 import xarray as xr
 
-from dynsys import limits
-from dynsys.outputs import OutputLock
+from dynsys.core import limits
+from dynsys.core.outputs import OutputLock
 
 __all__ = ["SweepError", "plot_categorical", "read_header", "resumes", "sweep"]
 
@@ -461,7 +461,7 @@ def sweep(
     grid
         Axis name -> values, e.g. ``{"gamma": np.linspace(-1, 3, 41),
         "b3": np.linspace(0, 1.2, 61)}``; at most
-        :data:`dynsys.limits.MAX_GRID_POINTS` points in all.
+        :data:`dynsys.core.limits.MAX_GRID_POINTS` points in all.
     fixed
         Keyword arguments passed unchanged to every call (recorded in the store).
     store
@@ -493,10 +493,10 @@ def sweep(
     SweepError
         A bad grid or ``workers``, a store that is damaged, of another format or
         of another sweep, or a returned quantity with a reserved name.
-    dynsys.limits.LimitError
-        More than :data:`dynsys.limits.MAX_GRID_POINTS` grid points, or a seed
+    dynsys.core.limits.LimitError
+        More than :data:`dynsys.core.limits.MAX_GRID_POINTS` grid points, or a seed
         outside ``0..2**63-1``.
-    dynsys.outputs.OutputError
+    dynsys.core.outputs.OutputError
         Another sweep is writing the same store.
     """
     axes = _axes(grid)

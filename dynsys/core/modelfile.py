@@ -26,10 +26,10 @@ accepted; anything else (attribute access, subscripts, lambdas, comprehensions,
 keyword arguments, strings, unknown names or functions) is rejected with a
 :class:`ModelFileError` naming the offending token.
 
-Sizes are bounded before any work is done (:mod:`dynsys.limits`): the file's bytes,
+Sizes are bounded before any work is done (:mod:`dynsys.core.limits`): the file's bytes,
 the length, node count and nesting depth of an expression, the digits of integers,
 numeric exponents, the numbers of states, parameters and observables, and the
-lengths of names and texts; exceeding one is a :class:`~dynsys.limits.LimitError`
+lengths of names and texts; exceeding one is a :class:`~dynsys.core.limits.LimitError`
 naming the limit.  Files must be regular files of UTF-8 text; YAML aliases and
 duplicate keys are refused (TOML refuses duplicate keys itself).  See
 ``docs/security.md``.
@@ -49,9 +49,9 @@ from typing import Any
 
 import sympy as sp
 
-from dynsys import limits
-from dynsys.limits import LimitError, check_limit
-from dynsys.model import ODE, TIME, Map, Model, ModelError, Parameter, State
+from dynsys.core import limits
+from dynsys.core.limits import LimitError, check_limit
+from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
 
 __all__ = [
     "FUNCTIONS", "ModelFileError", "load_model",
@@ -102,7 +102,7 @@ def _describe(node: ast.AST) -> str:
 
 def _too_many_digits(ctx: str) -> LimitError:
     return LimitError(f"an integer{ctx} has more than {limits.MAX_INTEGER_DIGITS} digits "
-                      "(dynsys.limits.MAX_INTEGER_DIGITS)")
+                      "(dynsys.core.limits.MAX_INTEGER_DIGITS)")
 
 
 def _check_integer(value: int, ctx: str) -> None:
@@ -170,7 +170,8 @@ def _check_size(root: ast.expr, ctx: str) -> None:
         if height[id(node)] > limits.MAX_CONSTANT_DEPTH:
             raise LimitError(
                 f"a constant subexpression{ctx} is nested more than {limits.MAX_CONSTANT_DEPTH} "
-                f"levels deep: {ast.unparse(node)[:80]!r} (dynsys.modelfile.MAX_CONSTANT_DEPTH)"
+                f"levels deep: {ast.unparse(node)[:80]!r} (dynsys.core.limits."
+                "MAX_CONSTANT_DEPTH)"
             )
 
 
@@ -194,7 +195,7 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], where: str = "
         function called with the wrong number of arguments.
     LimitError
         If the text, its node count or nesting depth, an integer or a numeric exponent
-        exceeds its limit in :mod:`dynsys.limits` (checked before the expression is
+        exceeds its limit in :mod:`dynsys.core.limits` (checked before the expression is
         built, so ``9**9**9`` fails at once).
     """
     ctx = f" in {where}" if where else ""
@@ -255,7 +256,7 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], where: str = "
                         abs(exponent) > limits.MAX_EXPONENT):
                     raise LimitError(
                         f"numeric exponent {sp.sstr(exponent)[:40]}{ctx} exceeds "
-                        f"{limits.MAX_EXPONENT} in magnitude (dynsys.limits.MAX_EXPONENT)"
+                        f"{limits.MAX_EXPONENT} in magnitude (dynsys.core.limits.MAX_EXPONENT)"
                     )
                 return _checked(base**exponent, ctx)
             hint = " (use ** for powers)" if isinstance(node.op, ast.BitXor) else ""
@@ -298,7 +299,8 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], where: str = "
             if merged > limits.MAX_MINMAX_ARGUMENTS:
                 raise LimitError(
                     f"{name}() with nested {name}() calls has {merged} arguments{ctx}, more "
-                    f"than {limits.MAX_MINMAX_ARGUMENTS} (dynsys.modelfile.MAX_MINMAX_ARGUMENTS)"
+                    f"than {limits.MAX_MINMAX_ARGUMENTS} "
+                    "(dynsys.core.limits.MAX_MINMAX_ARGUMENTS)"
                 )
         return _checked(func(*args), ctx)
 
@@ -429,7 +431,7 @@ def _fields(spec: Any, what: str, allowed: set[str]) -> dict[str, Any]:
 
 
 def model_from_dict(data: Mapping[str, Any], source: str = "model") -> Model:
-    """Build a :class:`~dynsys.model.Model` from the parsed contents of a model file.
+    """Build a :class:`~dynsys.core.model.Model` from the parsed contents of a model file.
 
     Unknown top-level keys are rejected; a ``reference`` table (published
     values, e.g. Lyapunov exponents) is kept in ``model.metadata["reference"]``.
@@ -439,7 +441,7 @@ def model_from_dict(data: Mapping[str, Any], source: str = "model") -> Model:
     ModelFileError
         For anything malformed, with ``source`` and the problem in the message.
     LimitError
-        For a size beyond :mod:`dynsys.limits`.
+        For a size beyond :mod:`dynsys.core.limits`.
     """
     try:
         return _model_from_dict(data, source)
@@ -547,7 +549,7 @@ def load_model(path: str | Path) -> Model:
         For a file that cannot be read, is not a regular file, is not UTF-8, or is
         malformed in any way (the message names the file and the problem).
     LimitError
-        For a file or a part of it beyond :mod:`dynsys.limits`.
+        For a file or a part of it beyond :mod:`dynsys.core.limits`.
     """
     path = Path(path)
     return model_from_dict(_load_data(path), source=str(path))

@@ -7,7 +7,7 @@ below *before* the work starts, and exceeding it is one clear :class:`LimitError
 (a :class:`ValueError`; the CLI prints it as one line and exits with status 2).
 
 The limits are module constants so that a user who needs more can raise them
-deliberately (``dynsys.limits.MAX_STATES = 5000``); they are listed, with what a
+deliberately (``dynsys.core.limits.MAX_STATES = 5000``); they are listed, with what a
 model file can and cannot do, in ``docs/security.md``.
 """
 
@@ -100,18 +100,19 @@ MAX_CLI_FLOAT = 1e12
 
 
 class LimitError(ValueError):
-    """A requested size exceeds one of the limits of :mod:`dynsys.limits`."""
+    """A requested size exceeds one of the limits of :mod:`dynsys.core.limits`."""
 
 
 def check_limit(what: str, size: int, limit: str) -> None:
-    """Raise :class:`~dynsys.limits.LimitError` if ``size`` exceeds ``dynsys.limits.<limit>``.
+    """Raise :class:`LimitError` if ``size`` exceeds ``dynsys.core.limits.<limit>``.
 
-    The limit is read when called, so raising it (``dynsys.limits.MAX_STATES = 5000``)
+    The limit is read when called, so raising it (``dynsys.core.limits.MAX_STATES = 5000``)
     takes effect at once.
     """
     bound = globals()[limit]
     if size > bound:
-        raise LimitError(f"{what} ({size}) exceeds the limit of {bound} (dynsys.limits.{limit})")
+        raise LimitError(f"{what} ({size}) exceeds the limit of {bound} "
+                         f"(dynsys.core.limits.{limit})")
 
 
 def check_count(what: str, value: Any, limit: int, *, minimum: int = 0) -> int:
@@ -138,7 +139,7 @@ def check_count(what: str, value: Any, limit: int, *, minimum: int = 0) -> int:
     if n < minimum:
         raise LimitError(f"{what} must be >= {minimum}, got {n}")
     if n > limit:
-        raise LimitError(f"{n} {what} exceed the limit of {limit} (dynsys.limits)")
+        raise LimitError(f"{n} {what} exceed the limit of {limit} (dynsys.core.limits)")
     return n
 
 
@@ -155,6 +156,6 @@ def check_steps(span: float, step: float, what: str = "integration") -> int:
     if n > MAX_STEPS:
         raise LimitError(
             f"{what}: a span of {span:g} in steps of {step:g} is {n:.3g} steps, over the "
-            f"limit of {MAX_STEPS:.0e} (dynsys.limits.MAX_STEPS)"
+            f"limit of {MAX_STEPS:.0e} (dynsys.core.limits.MAX_STEPS)"
         )
     return int(math.ceil(n))

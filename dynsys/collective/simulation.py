@@ -20,7 +20,7 @@ deletes the checkpoint: the caller does, once the result is safely stored
 Limits
 ------
 :func:`run_plan` validates a run before any work: the duration must be a whole,
-non-zero number of steps within :data:`dynsys.limits.MAX_STEPS`, the box must hold
+non-zero number of steps within :data:`dynsys.core.limits.MAX_STEPS`, the box must hold
 the interaction range, and the records and frames kept in memory may not exceed
 :data:`MAX_RESULT_BYTES`.
 """
@@ -39,7 +39,7 @@ from typing import Any, Protocol
 import numpy as np
 import xarray as xr
 
-from dynsys.limits import LimitError, check_steps
+from dynsys.core.limits import LimitError, check_steps
 
 from .box import Box
 from .deformable import check_dt
@@ -81,7 +81,7 @@ def steps_of(duration: float, dt: float, name: str = "t") -> int:
     ValueError
         ``duration`` not finite or negative; positive but shorter than half a step (zero
         steps); not a whole number of steps (relative tolerance 1e-9); or
-        :class:`~dynsys.limits.LimitError` for more than :data:`~dynsys.limits.MAX_STEPS`.
+        :class:`~dynsys.core.limits.LimitError` for more than :data:`~dynsys.core.limits.MAX_STEPS`.
     """
     check_steps(_check_duration(duration, name), dt, what=repr(name))
     ratio = duration / dt
@@ -141,7 +141,7 @@ def run_plan(model: CollectiveModel, state: State, t: float, dt: float | None = 
     ValueError
         Invalid ``dt``, ``seed`` or intervals, a duration that is not a whole non-zero
         number of steps (:func:`steps_of`), a box too small for the interaction range, or
-        :class:`~dynsys.limits.LimitError`: too many steps, or records and frames
+        :class:`~dynsys.core.limits.LimitError`: too many steps, or records and frames
         larger than :data:`MAX_RESULT_BYTES`.
     """
     dt = model.default_dt if dt is None else check_dt(dt)
@@ -159,7 +159,7 @@ def run_plan(model: CollectiveModel, state: State, t: float, dt: float | None = 
     if size > MAX_RESULT_BYTES:
         raise LimitError(f"the records and frames of this run would take {size / 2**30:.3g} "
                          f"GiB, over the limit of {MAX_RESULT_BYTES / 2**30:g} GiB "
-                         "(dynsys.collective.integrate.MAX_RESULT_BYTES); save fewer frames "
+                         "(dynsys.collective.simulation.MAX_RESULT_BYTES); save fewer frames "
                          "or records")
     return {"attrs": {**run_attrs(model, seed, dt), "steps": nsteps}, "n": state.n,
             "initial": state_digest(state), "start": state.step, "end": state.step + nsteps,

@@ -2,7 +2,7 @@ r"""Batched compiled integrators for flows and maps.
 
 Two one-step methods for :math:`\dot y = f(t, y; p)`, both compiled with numba
 once for every model (the model's kernels are first-class arguments typed
-:data:`~dynsys.compile.RHS_TYPE`, so nothing is recompiled per model or per
+:data:`~dynsys.core.compile.RHS_TYPE`, so nothing is recompiled per model or per
 parameter value, and everything is loaded from numba's disk cache by later
 processes):
 
@@ -42,17 +42,18 @@ accepted step of either method, with step-size control) and :func:`advance` (int
 time) are the building blocks of the integrators, for use inside other numba code, where each
 compiles to the kernel itself.  Called from Python they first check the shapes of their
 arguments (the kernels do no bounds checks, so a short work array would be written past its
-end) and take the :class:`~dynsys.model.Model` (or its
-:class:`~dynsys.compile.CompiledModel`) in place of the kernel ``f``, whose sizes the check
+end) and take the :class:`~dynsys.core.model.Model` (or its
+:class:`~dynsys.core.compile.CompiledModel`) in place of the kernel ``f``, whose sizes the check
 needs.  Work arrays are passed in so nothing is allocated per step.  :func:`check_state` is
 compiled and safe for any shape.  The method codes are :data:`RK4` and :data:`DOPRI5`.  The
 trajectory drivers (events, output times, batches) are private: :func:`integrate` and
 :func:`iterate` are their checked entry points.
 
 Requested work is bounded before it starts: a fixed-step run costs at most
-:data:`dynsys.limits.MAX_STEPS` steps, an adaptive one spans at most :data:`~.limits.MAX_SPAN` time
-units and takes at most ``max_steps`` steps (default :data:`~.limits.DEFAULT_MAX_STEPS`), and a map
-run at most :data:`~dynsys.limits.MAX_STEPS` iterations (:func:`check_span`).
+:data:`dynsys.core.limits.MAX_STEPS` steps, an adaptive one spans at most
+:data:`~dynsys.core.limits.MAX_SPAN` time units and takes at most ``max_steps`` steps (default
+:data:`~dynsys.core.limits.DEFAULT_MAX_STEPS`), and a map run at most
+:data:`~dynsys.core.limits.MAX_STEPS` iterations (:func:`check_span`).
 
 References
 ----------
@@ -75,10 +76,10 @@ import numpy as np
 from numba import prange, types
 from numba.extending import overload
 
-from dynsys import limits
-from dynsys.compile import RHS_TYPE, CompiledModel
-from dynsys.events import Event, EventArrays, event_arrays
-from dynsys.model import Model, ModelError
+from dynsys.core import limits
+from dynsys.core.compile import RHS_TYPE, CompiledModel
+from dynsys.core.model import Model, ModelError
+from dynsys.integration.events import Event, EventArrays, event_arrays
 
 if TYPE_CHECKING:
     import xarray
@@ -657,7 +658,7 @@ def _integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol
     max_steps, bound
         Maximum number of accepted steps, bound on ``max|y_i|`` (``inf``: none).
     ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub
-        Event description (see :func:`dynsys.events.event_arrays`) and the
+        Event description (see :func:`dynsys.integration.events.event_arrays`) and the
         number of sub-intervals sampled per step (:func:`_locate_events`).
     out_y
         ``(len(t_eval), n)``, pre-filled with NaN by the caller; rows whose time
@@ -1198,9 +1199,10 @@ def check_span(span: float, dt: float | None = None, what: str = "integration") 
     Raises
     ------
     ValueError
-        A span that is not finite and ``>= 0``; a :class:`~dynsys.limits.LimitError`
-        when a fixed step would cost more than :data:`~dynsys.limits.MAX_STEPS` steps
-        (:func:`~dynsys.limits.check_steps`) or an adaptive span exceeds :data:`~.limits.MAX_SPAN`.
+        A span that is not finite and ``>= 0``; a :class:`~dynsys.core.limits.LimitError`
+        when a fixed step would cost more than :data:`~dynsys.core.limits.MAX_STEPS` steps
+        (:func:`~dynsys.core.limits.check_steps`) or an adaptive span exceeds
+        :data:`~dynsys.core.limits.MAX_SPAN`.
     """
     x = _non_negative(f"{what}: time span", span)
     if dt is not None:
@@ -1208,16 +1210,16 @@ def check_span(span: float, dt: float | None = None, what: str = "integration") 
     elif x > limits.MAX_SPAN:
         raise limits.LimitError(
             f"{what}: a time span of {x:.10g} exceeds the limit of {limits.MAX_SPAN:g} time units "
-            "of an adaptive run (dynsys.limits.MAX_SPAN)"
+            "of an adaptive run (dynsys.core.limits.MAX_SPAN)"
         )
     return x
 
 
 def check_iterations(n: Any, transient: Any = 0, *, minimum: int = 1) -> tuple[int, int]:
     """``(n, transient)`` iteration counts of a map run: integers (``n >= minimum``,
-    ``transient >= 0``) costing at most :data:`~dynsys.limits.MAX_STEPS` iterations together.
+    ``transient >= 0``) costing at most :data:`~dynsys.core.limits.MAX_STEPS` iterations together.
 
-    Raises ``TypeError`` for a non-integer, :class:`~dynsys.limits.LimitError` otherwise.
+    Raises ``TypeError`` for a non-integer, :class:`~dynsys.core.limits.LimitError` otherwise.
     """
     n = limits.check_count("iterations", n, limits.MAX_STEPS, minimum=minimum)
     transient = limits.check_count("transient iterations", transient, limits.MAX_STEPS)
@@ -1266,7 +1268,8 @@ def integrate(
         Initial state ``(dim,)`` or batch ``(k, dim)``.
     t_span
         ``(t0, t1)`` with ``t1 > t0``, checked by :func:`check_span`: at most
-        :data:`~dynsys.limits.MAX_STEPS` RK4 steps, or :data:`~.limits.MAX_SPAN` for DOPRI5.
+        :data:`~dynsys.core.limits.MAX_STEPS` RK4 steps, or :data:`~dynsys.core.limits.MAX_SPAN`
+        for DOPRI5.
     params
         Defaults if ``None``; a mapping (values may be 1-D arrays: a sweep),
         a vector, or an array ``(k, n_params)``; broadcast against ``y0``
@@ -1281,14 +1284,16 @@ def integrate(
         Output times in ``[t0, t1]``, increasing.  Default: every RK4 step, or
         1001 equally spaced times for DOPRI5 (dense output).
     events
-        :class:`~dynsys.events.Hyperplane` / :class:`~dynsys.events.ObservableCrossing`
+        :class:`~dynsys.integration.events.Hyperplane` /
+        :class:`~dynsys.integration.events.ObservableCrossing`
         objects; up to ``max_events`` occurrences of each are stored.
     event_subdivisions
         Interior samples per step used to detect several crossings inside one step
         (at most 1000).
     max_steps
         Maximum accepted steps (default: unlimited for RK4, whose count the span fixes;
-        :data:`~.limits.DEFAULT_MAX_STEPS` for DOPRI5); a trajectory that reaches it stops with
+        :data:`~dynsys.core.limits.DEFAULT_MAX_STEPS` for DOPRI5); a trajectory that reaches it
+        stops with
         status :data:`MAX_STEPS`, which is neither success nor divergence.
     bound
         Stop a trajectory with status :data:`LEFT_BOUND` when ``max|y_i| > bound``.
@@ -1303,14 +1308,14 @@ def integrate(
     Raises
     ------
     ValueError, TypeError
-        For invalid input (:class:`~dynsys.model.ModelError`) or a span, step count or
-        output over the limits (:class:`~dynsys.limits.LimitError`), before any compiled
+        For invalid input (:class:`~dynsys.core.model.ModelError`) or a span, step count or
+        output over the limits (:class:`~dynsys.core.limits.LimitError`), before any compiled
         code runs.
     """
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     if model.kind != "ode":
-        raise ValueError(f"model {model.name!r} is a map; use dynsys.integrate.iterate")
+        raise ValueError(f"model {model.name!r} is a map; use dynsys.iterate")
     if method not in _METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {sorted(_METHODS)}")
     try:
@@ -1411,7 +1416,7 @@ def iterate(
         Number of iterations recorded after the transient.
     transient
         Iterations discarded first; ``n + transient`` is at most
-        :data:`~dynsys.limits.MAX_STEPS` (:func:`check_iterations`).
+        :data:`~dynsys.core.limits.MAX_STEPS` (:func:`check_iterations`).
     every
         Record every ``every``-th iterate.
     bound
@@ -1426,7 +1431,7 @@ def iterate(
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     if model.kind != "map":
-        raise ValueError(f"model {model.name!r} is a flow; use dynsys.integrate.integrate")
+        raise ValueError(f"model {model.name!r} is a flow; use dynsys.integrate")
     n, transient = check_iterations(n, transient)
     every = limits.check_count("every", every, limits.MAX_STEPS, minimum=1)
     Y0, P, _ = batch_inputs(model, y0, params)

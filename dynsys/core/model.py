@@ -6,7 +6,7 @@ units, citation).  Everything numerical is derived from it:
 
 * the Jacobian :math:`J_{ij} = \partial f_i / \partial y_j` and the parameter
   derivatives :math:`\partial f_i / \partial p_k`, symbolically;
-* compiled numba kernels (:mod:`dynsys.compile`) that take the parameters at
+* compiled numba kernels (:mod:`dynsys.core.compile`) that take the parameters at
   call time, so changing a parameter never recompiles;
 * plain NumPy callables, the reference path for :func:`scipy.integrate.solve_ivp`;
 * derived models that are models again, e.g. the tangent (variational) system.
@@ -15,10 +15,10 @@ For a flow the equations are :math:`\dot y = f(t, y; p)`; for a map they are
 :math:`y_{n+1} = f(n, y_n; p)`.
 
 A model is validated when it is built: names are identifiers, free text and counts
-are bounded by :mod:`dynsys.limits`, and every equation is a finite real expression
+are bounded by :mod:`dynsys.core.limits`, and every equation is a finite real expression
 made of numbers, ``pi``, ``E``, the model's symbols, ``+ - * / **`` and the functions
 in :data:`ALLOWED_FUNCTIONS` (what the kernel printer compiles). String equations go
-through the restricted parser :func:`dynsys.modelfile.parse_expression`, never ``eval``.
+through the restricted parser :func:`dynsys.core.modelfile.parse_expression`, never ``eval``.
 """
 
 from __future__ import annotations
@@ -36,11 +36,11 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 import sympy as sp
 
-from dynsys import limits
-from dynsys.limits import LimitError, check_limit
+from dynsys.core import limits
+from dynsys.core.limits import LimitError, check_limit
 
 if TYPE_CHECKING:
-    from dynsys.compile import CompiledModel
+    from dynsys.core.compile import CompiledModel
 
 Kind = Literal["ode", "map"]
 
@@ -53,7 +53,7 @@ __all__ = [
 TIME = sp.Symbol("t", real=True)
 
 #: The SymPy functions an equation may contain: those a model file can call
-#: (:data:`dynsys.modelfile.FUNCTIONS`) and ``Heaviside``, which the derivatives of
+#: (:data:`dynsys.core.modelfile.FUNCTIONS`) and ``Heaviside``, which the derivatives of
 #: ``Min``/``Max`` contain.  Anything else, e.g. an undefined ``sp.Function("f")``,
 #: is refused when the model is built.
 ALLOWED_FUNCTIONS: frozenset[type] = frozenset({
@@ -366,8 +366,8 @@ class Model:
     def _derivatives(self, wrt: tuple[sp.Symbol, ...], what: str) -> sp.Matrix:
         r"""The matrix :math:`\partial f_i/\partial w_j`, entry by entry.
 
-        Raises :class:`~dynsys.limits.LimitError` as soon as the entries so far have
-        taken longer than :data:`dynsys.limits.SYMBOLIC_SECONDS`.
+        Raises :class:`~dynsys.core.limits.LimitError` as soon as the entries so far have
+        taken longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`.
         """
         start = perf_counter()
         entries = []
@@ -378,7 +378,7 @@ class Model:
                     raise LimitError(
                         f"model {self.name!r}: the {what} took more than "
                         f"{limits.SYMBOLIC_SECONDS:g} s ({len(entries)} of "
-                        f"{self.dim * len(wrt)} entries; dynsys.limits.SYMBOLIC_SECONDS)"
+                        f"{self.dim * len(wrt)} entries; dynsys.core.limits.SYMBOLIC_SECONDS)"
                     )
         return sp.Matrix(self.dim, len(wrt), entries)
 
@@ -389,7 +389,7 @@ class Model:
         Raises
         ------
         LimitError
-            If it takes longer than :data:`dynsys.limits.SYMBOLIC_SECONDS`.
+            If it takes longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`.
         """
         return self._derivatives(self.state_symbols, "Jacobian")
 
@@ -496,7 +496,7 @@ class Model:
     @cached_property
     def compiled(self) -> CompiledModel:
         """Compiled numba kernels (built once per distinct set of expressions, cached on disk)."""
-        from dynsys.compile import compile_model
+        from dynsys.core.compile import compile_model
 
         return compile_model(self)
 
@@ -641,11 +641,11 @@ def _build(
 def _as_expression(value: Any, symbols: Mapping[str, sp.Symbol], where: str) -> sp.Expr:
     """A SymPy expression from an expression, a number or a string (never evaluated as code).
 
-    Strings go through the restricted parser :func:`dynsys.modelfile.parse_expression`;
+    Strings go through the restricted parser :func:`dynsys.core.modelfile.parse_expression`;
     any other type than these three is a ``TypeError``.
     """
     if isinstance(value, str):
-        from dynsys.modelfile import parse_expression  # modelfile builds on this module
+        from dynsys.core.modelfile import parse_expression  # modelfile builds on this module
 
         return parse_expression(value, symbols, where)
     if isinstance(value, bool) or not isinstance(value, sp.Basic | numbers.Number):
@@ -667,7 +667,7 @@ def ODE(name: str, states: _StatesArg, equations: _EquationsArg, params: _Params
     equations
         :math:`f`, a sequence in state order or a mapping ``state -> expression``.
         Each is a SymPy expression, a number, or a string parsed by the restricted
-        parser :func:`dynsys.modelfile.parse_expression` (never evaluated as code).
+        parser :func:`dynsys.core.modelfile.parse_expression` (never evaluated as code).
     params
         ``name -> default`` or :class:`Parameter` objects.
     **options
@@ -682,7 +682,7 @@ def ODE(name: str, states: _StatesArg, equations: _EquationsArg, params: _Params
         :data:`ALLOWED_FUNCTIONS`, constant NaN/infinite/complex parts, a rejected string.
     LimitError
         For more states, parameters or observables, or a longer name, than
-        :mod:`dynsys.limits` allows.
+        :mod:`dynsys.core.limits` allows.
     TypeError
         For an equation that is neither an expression, a number nor a string.
 

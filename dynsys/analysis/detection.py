@@ -11,11 +11,11 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
     nothing is known about its fate (raise ``max_steps`` or shorten the span);
 ``equilibrium``
     the samples have collapsed to a point; the point is refined by Newton's
-    method (:func:`dynsys.equilibria.newton_batch`) and linearised;
+    method (:func:`dynsys.analysis.equilibria.newton_batch`) and linearised;
 ``periodic``
     the points on a Poincaré section repeat with period :math:`k` (``k``
     distinct points; for maps the iterates themselves); the orbit is refined by
-    shooting (:func:`dynsys.periodic.find_periodic_orbit`), which gives the
+    shooting (:func:`dynsys.analysis.periodic.find_periodic_orbit`), which gives the
     period and the Floquet multipliers.  A period-doubled orbit is a
     :math:`k = 2m` orbit whose period-:math:`m` parent has a multiplier below
     :math:`-1` (recorded as ``parent`` when found);
@@ -34,7 +34,7 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
     with the reason in ``message``.
 
 The section of a flow is chosen from the attractor itself
-(:func:`dynsys.poincare.principal_section`: through the mean, normal to the
+(:func:`dynsys.analysis.poincare.principal_section`: through the mean, normal to the
 principal axis), unless one is given.
 
 References
@@ -52,10 +52,13 @@ from typing import Any
 
 import numpy as np
 
-from dynsys import limits
-from dynsys.equilibria import Equilibrium, equilibrium_at, newton_batch
-from dynsys.events import Hyperplane
-from dynsys.integrate import (
+from dynsys.analysis.equilibria import Equilibrium, equilibrium_at, newton_batch
+from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.poincare import PoincareMap, principal_section
+from dynsys.core import limits
+from dynsys.core.model import Model
+from dynsys.core.results import jsonable
+from dynsys.integration.drivers import (
     MAX_STEPS,
     SUCCESS,
     _non_negative,
@@ -64,10 +67,7 @@ from dynsys.integrate import (
     integrate,
     iterate,
 )
-from dynsys.model import Model
-from dynsys.periodic import PeriodicOrbit, find_periodic_orbit
-from dynsys.poincare import PoincareMap, principal_section
-from dynsys.results import jsonable
+from dynsys.integration.events import Hyperplane
 
 __all__ = [
     "ATTRACTOR_KINDS", "Attractor", "DetectOptions", "detect", "failed_trajectory",
@@ -145,7 +145,7 @@ class DetectOptions:
         if self.window / self.sample_dt > limits.MAX_GRID_POINTS:
             raise limits.LimitError(
                 f"window / sample_dt = {self.window / self.sample_dt:.3g} samples exceed the "
-                f"limit of {limits.MAX_GRID_POINTS} (dynsys.limits.MAX_GRID_POINTS)")
+                f"limit of {limits.MAX_GRID_POINTS} (dynsys.core.limits.MAX_GRID_POINTS)")
 
 
 @dataclass(frozen=True)
@@ -274,7 +274,7 @@ def torus_analysis(points: np.ndarray, times: np.ndarray | None = None,
 def failed_trajectory(y: np.ndarray, status: int, message: str) -> Attractor | None:
     """The attractor of a trajectory the integrator stopped with ``status < 0``, else ``None``.
 
-    Step-limit exhaustion (:data:`~dynsys.integrate.MAX_STEPS`) is ``unresolved``: the
+    Step-limit exhaustion (:data:`~dynsys.integration.drivers.MAX_STEPS`) is ``unresolved``: the
     trajectory was bounded as far as it got. Anything else (non-finite state, step-size
     underflow, bound exceeded) is ``divergent``.
     """
@@ -350,11 +350,11 @@ def detect(
         :class:`DetectOptions`.
     section
         Flows: the section used for repetition (default per trajectory:
-        :func:`~dynsys.poincare.principal_section`).
+        :func:`~dynsys.analysis.poincare.principal_section`).
     spectrum
         ``spectrum(model, y0 (k, dim), params, duration) -> (lambdas (k, n), errors (k, n))``,
         the Lyapunov estimator used for non-repeating attractors (default
-        :func:`dynsys.lyapunov.lyapunov_spectrum` via :func:`_default_spectrum`).
+        :func:`dynsys.analysis.lyapunov.lyapunov_spectrum` via :func:`_default_spectrum`).
 
     Returns
     -------
@@ -475,8 +475,8 @@ def _torus_points(model: Model, a: Attractor, params: np.ndarray, opts: DetectOp
 
 def _default_spectrum(model: Model, y0: np.ndarray, params: np.ndarray,
                       duration: float) -> tuple[np.ndarray, np.ndarray]:
-    """Lyapunov spectrum and its standard error from :mod:`dynsys.lyapunov`."""
-    from dynsys.lyapunov import lyapunov_spectrum
+    """Lyapunov spectrum and its standard error from :mod:`dynsys.analysis.lyapunov`."""
+    from dynsys.analysis.lyapunov import lyapunov_spectrum
 
     res = lyapunov_spectrum(model, y0, params, T=duration)
     return res.exponents, res.error

@@ -1,4 +1,4 @@
-r"""SymPy → numba: compiled kernels for a :class:`~dynsys.model.Model`, cached on disk.
+r"""SymPy → numba: compiled kernels for a :class:`~dynsys.core.model.Model`, cached on disk.
 
 Every model compiles to the same four C-callable kernels with fixed signatures,
 
@@ -48,10 +48,10 @@ import sympy as sp
 from numba import types
 from sympy.printing.pycode import PythonCodePrinter
 
-from dynsys.model import ModelError
+from dynsys.core.model import ModelError
 
 if TYPE_CHECKING:
-    from dynsys.model import Model
+    from dynsys.core.model import Model
 
 __all__ = [
     "CODEGEN_VERSION",
@@ -69,7 +69,7 @@ __all__ = [
 ]
 
 #: Bump when the generated code changes, to invalidate disk caches.
-CODEGEN_VERSION = "2"
+CODEGEN_VERSION = "3"
 
 RHS_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
 MAT_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[:, ::1])
@@ -113,7 +113,8 @@ _MATH = frozenset({
 })
 _BUILTINS = frozenset({"abs", "min", "max"})
 _KERNELS = ("rhs", "jac", "dfdp", "obs")
-_IMPORTS = "import math\n\nfrom numba import cfunc\n\nfrom dynsys.compile import MAT_SIG, RHS_SIG\n"
+_IMPORTS = ("import math\n\nfrom numba import cfunc\n\n"
+            "from dynsys.core.compile import MAT_SIG, RHS_SIG\n")
 _EXPR_NODES = (
     ast.BinOp, ast.UnaryOp, ast.IfExp, ast.Compare, ast.Load, ast.Add, ast.Sub, ast.Mult,
     ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE,
@@ -175,7 +176,7 @@ def verify_kernel_source(source: str) -> None:
     """Check that ``source`` has exactly the layout of a generated kernel module.
 
     Allowed: a docstring; ``import math``, ``from numba import cfunc``, ``from
-    dynsys.compile import MAT_SIG, RHS_SIG``; then the functions ``rhs, jac, dfdp,
+    dynsys.core.compile import MAT_SIG, RHS_SIG``; then the functions ``rhs, jac, dfdp,
     obs``, each ``@cfunc(RHS_SIG|MAT_SIG, cache=True, error_model='numpy')`` with the
     arguments ``(t, y, p, out)``, whose statements are ``pass`` or assignments to
     ``_c<k>``, ``_y<k>``, ``_p<k>`` or ``out[...]`` of arithmetic (``+ - * / **``,
@@ -218,7 +219,7 @@ class _KernelPrinter(PythonCodePrinter):
     """Python printer tuned for numba: small integer powers become products.
 
     It prints only the renamed symbols ``t, _y0, _p0, _c0, ...`` and raises
-    :class:`~dynsys.model.ModelError` for anything it cannot print (never a comment).
+    :class:`~dynsys.core.model.ModelError` for anything it cannot print (never a comment).
     """
 
     def _print_Symbol(self, expr: sp.Symbol) -> str:
@@ -384,7 +385,7 @@ class CompiledModel:
     ----------
     rhs, jac, dfdp, obs
         numba ``cfunc`` objects with the signatures described in
-        :mod:`dynsys.compile`; pass them to compiled code typed with
+        :mod:`dynsys.core.compile`; pass them to compiled code typed with
         :data:`RHS_TYPE` / :data:`MAT_TYPE`.
     dim, n_params, n_obs
         Sizes of the state, parameter and observable vectors.

@@ -1,0 +1,2 @@
+"""Analyses of any system: Lyapunov spectra, equilibria, periodic orbits, sections,
+detection, classification, sweeps."""

@@ -1,0 +1,3 @@
+from dynsys.cli.main import main
+
+main()

@@ -1,0 +1,1 @@
+"""The model layer: symbolic models, model files, compiled kernels, results, limits, outputs."""

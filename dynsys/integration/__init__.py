@@ -1,0 +1,1 @@
+"""Compiled integrators of flows and maps, with events."""
