@@ -20,8 +20,9 @@ from dynsys.analysis.lyapunov import gram_schmidt, lyapunov_spectrum
 from dynsys.analysis.periodic import find_periodic_orbit
 from dynsys.analysis.poincare import PoincareMap, map_exponents, orbit_diagram, principal_section
 from dynsys.core.limits import MAX_SPAN
-from dynsys.integration.drivers import advance, dopri5_step, integrate, iterate, rk4_step
+from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
+from dynsys.integration.steps import advance, dopri5_step, rk4_step
 from dynsys.models.classic import henon_map, lorenz
 
 NAN, INF = float("nan"), float("inf")

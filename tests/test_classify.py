@@ -18,7 +18,7 @@ from dynsys.analysis.detection import (
 )
 from dynsys.analysis.equilibria import equilibrium_at
 from dynsys.core.model import ODE, Map, ModelError
-from dynsys.integration.drivers import DIVERGED, MAX_STEPS, SUCCESS
+from dynsys.integration.steps import DIVERGED, MAX_STEPS, SUCCESS
 from dynsys.models.classic import henon_map, logistic_map, van_der_pol
 from dynsys.models.particle.naming import loop_winding, particle_state
 from dynsys.models.particle.reduced import reduced_particle
@@ -144,16 +144,46 @@ def test_invariant_circle_of_a_map() -> None:
 
 
 def test_results_plot() -> None:
-    # smoke test of the plot accessors (Agg backend, set in conftest)
+    """The plot accessors draw the result's own data (Agg backend, set in conftest).
+
+    Classification: one marker line per sampled attractor whose data are its samples, labelled
+    with state and basin, axes named after the states.  Equilibria: one marker per equilibrium
+    at its point, filled iff stable.  Periodic orbit: the unit circle, then the multipliers in
+    the complex plane.  Comparisons are exact: the arrays are handed to matplotlib unchanged.
+    """
     import matplotlib.pyplot as plt
 
     from dynsys.analysis.equilibria import find_equilibria
     from dynsys.analysis.periodic import find_periodic_orbit
 
     c = classify(van_der_pol(), n_ics=2, transient=50.0)
-    for result in (c, find_equilibria(henon_map(), n_seeds=4),
-                   find_periodic_orbit(van_der_pol(), [2.0, 0.0], period=6.6)):
-        assert result.plot() is not None
+    ax = c.plot()
+    lines = ax.get_lines()
+    assert len(lines) == len(c.attractors) == 1
+    samples = c.attractors[0].attractor.samples
+    assert samples.shape[0] > 100
+    np.testing.assert_array_equal(lines[0].get_xdata(), samples[:, 0])
+    np.testing.assert_array_equal(lines[0].get_ydata(), samples[:, 1])
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["periodic_1 (100%)"]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x", "v")
+
+    eq = find_equilibria(henon_map(), n_seeds=4)
+    ax = eq.plot()
+    lines = ax.get_lines()
+    assert len(lines) == len(eq) == 2
+    for line, e in zip(lines, eq.equilibria, strict=True):
+        np.testing.assert_array_equal(np.r_[line.get_xdata(), line.get_ydata()], e.point[:2])
+        assert (line.get_markerfacecolor() == "none") == (not e.stable)
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x", "y")
+
+    orbit = find_periodic_orbit(van_der_pol(), [2.0, 0.0], period=6.6)
+    ax = orbit.plot()
+    circle, mu = ax.get_lines()
+    np.testing.assert_allclose(np.hypot(circle.get_xdata(), circle.get_ydata()), 1.0,
+                               rtol=1e-15, atol=1e-15)  # cos^2 + sin^2 = 1 to round-off
+    np.testing.assert_array_equal(mu.get_xdata(), orbit.multipliers.real)
+    np.testing.assert_array_equal(mu.get_ydata(), orbit.multipliers.imag)
+    assert ax.get_xlabel() == r"Re $\mu$" and ax.get_ylabel() == r"Im $\mu$"
     plt.close("all")
 
 

@@ -1,5 +1,6 @@
-"""Tests of the compiled integrators (:mod:`dynsys.integration.drivers`) and events
-(:mod:`dynsys.integration.events`).
+"""Tests of the compiled integrators (:mod:`dynsys.integration.drivers`, their steps in
+:mod:`dynsys.integration.steps`) and events (:mod:`dynsys.integration.events`,
+:mod:`dynsys.integration.location`).
 
 Reference solutions are closed forms where they exist, otherwise
 ``solve_ivp(method="DOP853", rtol=1e-12, atol=1e-12)``, whose own error on these
@@ -18,18 +19,9 @@ from scipy.linalg import expm
 
 import dynsys
 from dynsys.core.model import ModelError
-from dynsys.integration.drivers import (
-    DIVERGED,
-    LEFT_BOUND,
-    MAX_STEPS,
-    SUCCESS,
-    TERMINAL_EVENT,
-    _integrate_batch,
-    _integrate_core,
-    integrate,
-    iterate,
-)
+from dynsys.integration.drivers import _integrate_batch, _integrate_core, integrate, iterate
 from dynsys.integration.events import Hyperplane, ObservableCrossing
+from dynsys.integration.steps import DIVERGED, LEFT_BOUND, MAX_STEPS, SUCCESS, TERMINAL_EVENT
 from dynsys.models.classic import lorenz, van_der_pol
 
 X, V, W = sp.symbols("x v omega", real=True)
@@ -190,13 +182,40 @@ def test_terminal_event_and_count(oscillator):
 
 
 def test_observable_crossing(oscillator):
-    """Energy of a pure oscillator never crosses a level (no events); x² crossing via a section."""
+    r"""Crossings of the observable x = cos t (oscillator from x = 1, v = 0, omega = 1).
+
+    x = 1/2 is crossed downwards at t = pi/3 + 2 pi k and upwards at t = 5 pi/3 + 2 pi k: on
+    (0, 20) 4 down, 3 up, 7 for direction 0, with x = 1/2, v = -sin t = -/+ sqrt(3)/2 there.
+    Times to 1e-7: the default rtol = 1e-9 gives a global error ~1e-9 over these three periods
+    (measured 1.3e-9 at t = 20; |dx/dt| = 0.87 turns it into the same time error), while a
+    locator that does not root-find on the interpolant is off by ~1e-3.  States to 1e-7 (same
+    global error).  Levels never reached (x = 1.5; the conserved energy 1/2 against 1/4) give
+    zero crossings, and in a parameter batch x = cos(omega t) crosses 1/2 within t < 1 only for
+    omega = 2 (at pi/6; pi/3 > 1 for omega = 1).
+    """
+    model = dynsys.ODE("oscillator_x", [X, V], [V, -W**2 * X], {W: 1.0},
+                       observables={"x": X, "energy": (V**2 + W**2 * X**2) / 2})
+    events = [ObservableCrossing("x", 0.5, -1), ObservableCrossing("x", 0.5, +1),
+              ObservableCrossing("x", 0.5), ObservableCrossing("x", 1.5),
+              ObservableCrossing("energy", 0.25)]
+    traj = integrate(model, [1.0, 0.0], (0, 20), events=events)
+    assert traj.n_events.tolist() == [[4, 3, 7, 0, 0]]
+    down = math.pi / 3 + 2 * math.pi * np.arange(4)
+    up = 5 * math.pi / 3 + 2 * math.pi * np.arange(3)
+    half = math.sqrt(3) / 2
+    for e, times, v in ((0, down, -half), (1, up, half),
+                        (2, np.sort(np.concatenate([down, up])), None)):
+        t_ev, y_ev = traj.events(e)
+        np.testing.assert_allclose(t_ev, times, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(y_ev[:, 0], 0.5, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(y_ev[:, 1], -np.sin(times) if v is None else v, atol=1e-7)
+    # the fixture's energy (omega^2 / 2 = 0.5, conserved) never reaches 0.25
     traj = integrate(oscillator, [1.0, 0.0], (0, 10), events=ObservableCrossing("energy", 0.25))
-    assert traj.n_events[0, 0] == 0
-    # energy = ω²/2 x0² grows with ω in a parameter batch, crossing 1.0 only when ω > √2
-    traj = integrate(oscillator, [1.0, 0.0], (0, 1), params={"omega": [1.0, 2.0]},
-                     events=ObservableCrossing("energy", 1.0))
-    assert traj.n_events.tolist() == [[0], [0]]
+    assert traj.n_events.tolist() == [[0]]
+    traj = integrate(model, [1.0, 0.0], (0, 1), params={"omega": [1.0, 2.0]},
+                     events=ObservableCrossing("x", 0.5))
+    assert traj.n_events.tolist() == [[0], [1]]
+    assert traj.events(0, 1)[0][0] == pytest.approx(math.pi / 6, abs=1e-7)
     with pytest.raises(ModelError, match="unknown observable"):
         integrate(oscillator, [1.0, 0.0], (0, 1), events=ObservableCrossing("nope", 1.0))
 
@@ -349,8 +368,23 @@ def test_result_provenance_and_xarray(oscillator):
     assert list(ds["state"].values) == ["x", "v"]
     assert float(ds["params"].sel(param="omega")[0]) == 2.0
     assert ds.attrs["method"] == "rk4"
+    # phase portrait (two states named): one line per trajectory, v against x; time series
+    # (default): one line per state and trajectory against t.  Exact: arrays passed unchanged.
+    import matplotlib.pyplot as plt
+
     ax = traj.plot(["x", "v"])
-    assert ax.get_xlabel() == "x"
+    lines = ax.get_lines()
+    assert len(lines) == 2 and (ax.get_xlabel(), ax.get_ylabel()) == ("x", "v")
+    for i, line in enumerate(lines):
+        np.testing.assert_array_equal(line.get_xdata(), traj.y[i, :, 0])
+        np.testing.assert_array_equal(line.get_ydata(), traj.y[i, :, 1])
+    ax = traj.plot(ic=1)
+    assert [line.get_label() for line in ax.get_lines()] == ["x [1]", "v [1]"]
+    for j, line in enumerate(ax.get_lines()):
+        np.testing.assert_array_equal(line.get_xdata(), traj.t)
+        np.testing.assert_array_equal(line.get_ydata(), traj.y[1, :, j])
+    assert ax.get_xlabel() == "t"
+    plt.close("all")
 
 
 # ------------------------------------------------------- low-level public API
@@ -360,7 +394,7 @@ def test_low_level_steps_checked_from_python_and_compiled_in_numba():
     gives the same step."""
     import numba
 
-    from dynsys.integration.drivers import rk4_step
+    from dynsys.integration.steps import rk4_step
 
     model = lorenz()
     p = model.param_vector()
@@ -393,7 +427,7 @@ def test_low_level_steps_checked_from_python_and_compiled_in_numba():
 def test_spans_are_capped_up_front():
     """Issue "Trust" item 3: work is refused from the requested span before it starts."""
     from dynsys.core.limits import MAX_SPAN, LimitError
-    from dynsys.integration.drivers import check_span
+    from dynsys.integration.inputs import check_span
 
     model = lorenz()
     with pytest.raises(LimitError, match="MAX_SPAN"):

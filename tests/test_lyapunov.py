@@ -23,7 +23,7 @@ from dynsys.analysis.lyapunov import (
     lyapunov_spectrum,
     tangent_system,
 )
-from dynsys.integration.drivers import MAX_STEPS
+from dynsys.integration.steps import MAX_STEPS
 from dynsys.models.classic import henon_map, logistic_map, lorenz, van_der_pol
 
 
@@ -160,13 +160,26 @@ def test_batch_over_params_equals_single_and_no_recompile():
 
 
 def test_k_exponents_and_result_api():
+    import matplotlib.pyplot as plt
+
     res = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=100, transient=10, dt=0.01, k=2)
     assert res.exponents.shape == (1, 2) and res.running.shape[2] == 2
     d = res.to_dict()
     assert d["params"][0]["rho"] == 28.0 and d["meta"]["k"] == 2
     assert {"dynsys", "numpy", "numba"} <= set(res.meta)
+    # the plot draws, per exponent, its running estimate against t_running and a horizontal
+    # line at the final value (exact comparisons: the arrays reach matplotlib unchanged)
     ax = res.plot()
-    assert len(ax.get_lines()) >= 2
+    lines = ax.get_lines()
+    assert len(lines) == 4
+    for i in range(2):
+        running, final = lines[2 * i], lines[2 * i + 1]
+        np.testing.assert_array_equal(running.get_xdata(), res.t_running)
+        np.testing.assert_array_equal(running.get_ydata(), res.running[0, :, i])
+        np.testing.assert_array_equal(final.get_ydata(), [res.exponents[0, i]] * 2)
+        assert running.get_label().startswith(rf"$\lambda_{i + 1}$ = {res.exponents[0, i]:.4g}")
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("time since transient", "running estimate")
+    plt.close("all")
 
 
 def test_divergent_trajectory_reports_status():

@@ -40,7 +40,8 @@ from dynsys.analysis.detection import Attractor, DetectOptions, detect, failed_t
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, jsonable, make_meta, new_axis
-from dynsys.integration.drivers import _positive, check_iterations, check_span, integrate, iterate
+from dynsys.integration.drivers import integrate, iterate
+from dynsys.integration.inputs import check_iterations, check_span, positive
 
 __all__ = ["AttractorReport", "Classification", "Namer", "classify", "generic_name"]
 
@@ -266,7 +267,7 @@ def classify(
     namer = namer or generic_name
     if not callable(namer):
         raise TypeError(f"namer must be callable, got {type(namer).__name__}")
-    same_tol = _positive("same_tol", same_tol)
+    same_tol = positive("same_tol", same_tol)
     seed = limits.check_count("seed", seed, 2**63 - 1)
     if model.kind == "map":
         _, transient = check_iterations(1, transient)

@@ -58,16 +58,10 @@ from dynsys.analysis.poincare import PoincareMap, principal_section
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.results import jsonable
-from dynsys.integration.drivers import (
-    MAX_STEPS,
-    SUCCESS,
-    _non_negative,
-    _positive,
-    check_span,
-    integrate,
-    iterate,
-)
+from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
+from dynsys.integration.inputs import check_span, non_negative, positive
+from dynsys.integration.steps import MAX_STEPS, SUCCESS
 
 __all__ = [
     "ATTRACTOR_KINDS", "Attractor", "DetectOptions", "detect", "failed_trajectory",
@@ -136,9 +130,9 @@ class DetectOptions:
     def __post_init__(self) -> None:
         for name in ("window", "sample_dt", "collapse_tol", "repeat_tol", "gap_tol",
                      "lyap_time", "rtol", "bound"):
-            _positive(name, getattr(self, name))
+            positive(name, getattr(self, name))
         for name in ("lyap_z", "lyap_min", "zero_tol", "atol"):
-            _non_negative(name, getattr(self, name))
+            non_negative(name, getattr(self, name))
         for name in ("n_section", "max_period", "n_torus", "max_steps"):
             limits.check_count(name, getattr(self, name), limits.MAX_STEPS, minimum=1)
         check_span(self.window + self.lyap_time, None, "detection window")
@@ -274,7 +268,7 @@ def torus_analysis(points: np.ndarray, times: np.ndarray | None = None,
 def failed_trajectory(y: np.ndarray, status: int, message: str) -> Attractor | None:
     """The attractor of a trajectory the integrator stopped with ``status < 0``, else ``None``.
 
-    Step-limit exhaustion (:data:`~dynsys.integration.drivers.MAX_STEPS`) is ``unresolved``: the
+    Step-limit exhaustion (:data:`~dynsys.integration.steps.MAX_STEPS`) is ``unresolved``: the
     trajectory was bounded as far as it got. Anything else (non-finite state, step-size
     underflow, bound exceeded) is ``divergent``.
     """

@@ -53,7 +53,7 @@ from dynsys.core import limits
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, make_meta, new_axis
-from dynsys.integration.drivers import _non_negative, _positive
+from dynsys.integration.inputs import non_negative, positive
 
 __all__ = [
     "EQUILIBRIUM_TYPES",
@@ -238,7 +238,7 @@ def newton_batch(
     if params.shape != (len(model.parameters),) or not np.all(np.isfinite(params)):
         raise ModelError(f"params must be a finite vector of {len(model.parameters)} values "
                          f"(Model.param_vector), got shape {params.shape}")
-    tol, xtol = _positive("tol", tol), _positive("xtol", xtol)
+    tol, xtol = positive("tol", tol), positive("xtol", xtol)
     max_iter = limits.check_count("max_iter", max_iter, 10**6, minimum=1)
     t = _finite_time(t)
     k = x.shape[0]
@@ -496,8 +496,8 @@ def find_equilibria(
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     p = model.param_vector(params)
-    dedup_tol = _positive("dedup_tol", dedup_tol)
-    type_tol = _non_negative("type_tol", type_tol)
+    dedup_tol = positive("dedup_tol", dedup_tol)
+    type_tol = non_negative("type_tol", type_tol)
     seed = limits.check_count("seed", seed, 2**63 - 1)
     if seeds is None:
         n_seeds = limits.check_count("n_seeds", n_seeds, limits.MAX_ICS, minimum=1)

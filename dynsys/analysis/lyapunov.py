@@ -3,7 +3,7 @@ r"""Lyapunov spectra by the Benettin/QR method, and the largest exponent from a 
 For a flow :math:`\dot y = f(y)` the tangent dynamics :math:`\dot Q = J(y)\,Q`
 (:math:`J` the symbolic Jacobian) is integrated *together with the state*, as
 one system :math:`(y, Q)` stepped by the same RK4 or DOPRI5 scheme
-(:mod:`dynsys.integration.drivers`), so :math:`J` is evaluated at every stage and never
+(:mod:`dynsys.integration.steps`), so :math:`J` is evaluated at every stage and never
 frozen over a step.  For a map, :math:`Q_{n+1} = J(y_n)\,Q_n`.  Every
 ``renorm`` time units (iterations) :math:`Q` is re-orthonormalised by modified
 Gram–Schmidt, :math:`Q = \tilde Q R`, and
@@ -63,24 +63,26 @@ from numba import prange, types
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model, State
-from dynsys.integration.drivers import (
+from dynsys.integration.drivers import _run
+from dynsys.integration.inputs import (
+    batch_inputs,
+    check_array,
+    check_iterations,
+    check_span,
+    non_negative,
+    positive,
+    python_entry,
+)
+from dynsys.integration.steps import (
     DOPRI5,
     RK4,
     STATUS_MESSAGES,
     SUCCESS,
     _advance,
-    _array,
     _initial_step,
-    _non_negative,
-    _positive,
-    _python_entry,
-    _run,
-    batch_inputs,
-    check_iterations,
-    check_span,
     check_state,
-    provenance,
 )
+from dynsys.integration.trajectory import provenance
 
 __all__ = [
     "LyapunovResult",
@@ -96,7 +98,7 @@ _f8, _i8 = types.float64, types.int64
 _A1, _A2 = types.float64[::1], types.float64[:, ::1]
 _I1, _I2 = types.int64[::1], types.int64[:, ::1]
 _JIT = {"cache": True, "error_model": "numpy", "nogil": True}
-_NOALLOC = {**_JIT, "_nrt": False}  # see dynsys.integration.drivers: no refcounting in hot callees
+_NOALLOC = {**_JIT, "_nrt": False}  # see dynsys.integration.jit: no refcounting in hot callees
 
 #: largest map dimension for which ln|det J| is derived symbolically
 _MAX_DET_DIM = 4
@@ -145,8 +147,8 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         Kernels of the model (dimension ``n``) and of its variational system
         (state ``[y, Q row-major, s]``, the accumulator ``s`` present if ``has_acc``).
     is_map, method
-        1 for a map (then ``method`` is ignored), else :data:`~dynsys.integration.drivers.RK4`
-        or :data:`~dynsys.integration.drivers.DOPRI5`.
+        1 for a map (then ``method`` is ignored), else :data:`~dynsys.integration.steps.RK4`
+        or :data:`~dynsys.integration.steps.DOPRI5`.
     t0, y0, p
         Start time, state and parameters.
     transient
@@ -155,7 +157,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         Number of renormalisation intervals and their length (time, or
         iterations for a map); the measurement lasts ``T = n_int * renorm``.
     dt, rtol, atol, hmax, max_steps, bound
-        As for :func:`dynsys.integration.drivers.advance`; ``bound`` applies to ``y`` only.
+        As for :func:`dynsys.integration.steps.advance`; ``bound`` applies to ``y`` only.
     stride, cum
         Every ``stride`` intervals the cumulative sums :math:`\sum\ln R_{ii}`
         are stored in the next row of ``cum`` (``(n_int // stride, n)``).
@@ -271,12 +273,12 @@ def _lyapunov_batch(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transi
 
 def _gram_schmidt_args(Y, n, log_r) -> tuple:
     n = limits.check_count("n", n, limits.MAX_STATES)
-    _array("Y", Y, (n + n * n,), min_rows=True)
-    _array("log_r", log_r, (n,), min_rows=True)
+    check_array("Y", Y, (n + n * n,), min_rows=True)
+    check_array("log_r", log_r, (n,), min_rows=True)
     return Y, n, log_r
 
 
-gram_schmidt = _python_entry(_gram_schmidt, _gram_schmidt_args)
+gram_schmidt = python_entry(_gram_schmidt, _gram_schmidt_args)
 
 
 # ----------------------------------------------------------------- results
@@ -323,7 +325,7 @@ class LyapunovResult:
         :math:`\langle\ln|\det J|\rangle` (maps) along the same trajectory; the
         exponents of the full spectrum sum to it.  NaN for maps of dimension > 4.
     status, message
-        Per trajectory, as in :class:`~dynsys.integration.drivers.Trajectory`.
+        Per trajectory, as in :class:`~dynsys.integration.trajectory.Trajectory`.
     y_final, params
         Final states ``(b, dim)`` and parameters ``(b, n_params)``.
     state_names, param_names, meta
@@ -550,15 +552,15 @@ def _prepare(
         if code == RK4:
             if dt is None:
                 raise ValueError("method='rk4' needs a step size dt")
-            dt_v = _positive("dt", dt)
+            dt_v = positive("dt", dt)
         elif dt is not None:
             raise ValueError("dt applies to method='rk4'")
         else:
             dt_v = 0.0
-        T = _positive("T", T)
-        transient = _non_negative("transient", transient)
+        T = positive("T", T)
+        transient = non_negative("transient", transient)
         check_span(T + transient, dt_v if code == RK4 else None, "lyapunov_spectrum")
-        renorm_v = (10 * dt_v if code == RK4 else 0.1) if renorm is None else _positive(
+        renorm_v = (10 * dt_v if code == RK4 else 0.1) if renorm is None else positive(
             "renorm", renorm)
         intervals = T / renorm_v  # each costs at least one step
         if intervals > limits.MAX_STEPS:
@@ -574,9 +576,9 @@ def _prepare(
     run = _Run(
         method=method, code=code, t0=t0, T=T, transient=float(transient), dt=dt_v,
         renorm=renorm_v, n_int=n_int, k=kk, blocks=blocks, stride=stride, n_rec=n_int // stride,
-        rtol=_positive("rtol", rtol), atol=_non_negative("atol", atol),
-        hmax=math.inf if max_step == math.inf else _positive("max_step", max_step),
-        bound=math.inf if bound is None else _positive("bound", bound),
+        rtol=positive("rtol", rtol), atol=non_negative("atol", atol),
+        hmax=math.inf if max_step == math.inf else positive("max_step", max_step),
+        bound=math.inf if bound is None else positive("bound", bound),
         max_steps=limits.check_count("max_steps", max_steps, 2**62, minimum=1),
     )
     Y0, P, _ = batch_inputs(model, y0, params)
@@ -643,14 +645,14 @@ def lyapunov_spectrum(
         A flow or a map.
     y0, params
         One or many initial states and parameter points, broadcast against each
-        other (see :func:`dynsys.integration.drivers.batch_inputs`).
+        other (see :func:`dynsys.integration.inputs.batch_inputs`).
     T
         Measurement time, measured exactly: the renormalisation interval is adjusted to
         ``T / max(1, round(T / renorm))``.  For a map, a number of iterations that is a
         multiple of ``renorm``.
     transient
         Time (iterations) discarded first; only the state is integrated.  Flows:
-        ``T + transient`` is checked by :func:`dynsys.integration.drivers.check_span` (at most
+        ``T + transient`` is checked by :func:`dynsys.integration.inputs.check_span` (at most
         :data:`~dynsys.core.limits.MAX_STEPS` RK4 steps, or
         :data:`~dynsys.core.limits.MAX_SPAN` with DOPRI5); maps: at most
         :data:`~dynsys.core.limits.MAX_STEPS` iterations in all.
@@ -672,7 +674,7 @@ def lyapunov_spectrum(
         DOPRI5: maximum accepted steps of the transient and of each renormalisation
         interval (default :data:`~dynsys.core.limits.DEFAULT_MAX_STEPS`); a trajectory that
         reaches it (typically one heading for a finite-time blow-up) fails with status
-        :data:`~dynsys.integration.drivers.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient``
+        :data:`~dynsys.integration.steps.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient``
         and
         ``dt``.
 
@@ -728,5 +730,5 @@ def largest_lyapunov_from_series(
     if arr.size < 100 or not np.all(np.isfinite(arr)):
         raise ValueError("x must be a finite series of at least 100 samples")
     kwargs.setdefault("fit", "poly")
-    return float(nolds.lyap_r(arr, **kwargs)) / _positive("dt", dt)
+    return float(nolds.lyap_r(arr, **kwargs)) / positive("dt", dt)
 

@@ -47,15 +47,9 @@ from dynsys.analysis.poincare import PoincareMap
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, jsonable, make_meta, new_axis
-from dynsys.integration.drivers import (
-    _non_negative,
-    _positive,
-    check_iterations,
-    check_span,
-    integrate,
-    iterate,
-)
+from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
+from dynsys.integration.inputs import check_iterations, check_span, non_negative, positive
 
 __all__ = ["PeriodicOrbit", "find_periodic_orbit", "floquet_stability"]
 
@@ -275,9 +269,9 @@ def find_periodic_orbit(
     x = model.state_vector(np.asarray(y0, dtype=float))
     if x.shape != (model.dim,):
         raise ModelError(f"y0 must be one state of shape ({model.dim},), got {x.shape}")
-    tol = _positive("tol", tol)
-    rtol, atol = _positive("rtol", rtol), _non_negative("atol", atol)
-    stability_tol = _non_negative("stability_tol", stability_tol)
+    tol = positive("tol", tol)
+    rtol, atol = positive("rtol", rtol), non_negative("atol", atol)
+    stability_tol = non_negative("stability_tol", stability_tol)
     max_iter = limits.check_count("max_iter", max_iter, 10**4, minimum=1)
     n_returns = limits.check_count("n_returns", n_returns, 10**6, minimum=1)
     meta = make_meta("shooting with Newton and the variational equations" if model.kind == "ode"
@@ -292,7 +286,7 @@ def find_periodic_orbit(
                              message=msg, n_iter=it, residual=res, kind="map")
     integ = {"rtol": rtol, "atol": atol}
     if period is not None:
-        period = _positive("period", period)
+        period = positive("period", period)
         check_span(period, None, "find_periodic_orbit")
     if section is None:
         f0 = model.compiled.eval_rhs(0.0, x, p)

@@ -8,9 +8,9 @@ crossed in a given direction.  Its Poincaré (first-return) map
 :func:`map_orbit`, :func:`map_exponents`) accept a discrete
 :class:`~dynsys.core.model.Model` and the Poincaré map of a flow interchangeably.
 
-The crossings are located by the compiled integrators of :mod:`dynsys.integration.drivers`
-(root finding on the dense output of every accepted step, several crossings per
-step resolved); Python runs once per batch of orbits, never per step.
+The crossings are located during the compiled integration of :mod:`dynsys.integration.drivers`
+by :mod:`dynsys.integration.location` (root finding on the dense output of every accepted
+step, several crossings per step resolved); Python runs once per batch of orbits, never per step.
 
 For the spinning particle the paper's return maps (Tarama *et al.*, Eur. Phys. J. Spec. Top. 2014,
 Figs. ``qp1``, ``qp2``) are taken in real space, where the centre of mass
@@ -38,8 +38,9 @@ import numpy as np
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, make_meta, new_axis
-from dynsys.integration.drivers import _positive, check_iterations, check_span, integrate, iterate
+from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
+from dynsys.integration.inputs import check_iterations, check_span, positive
 
 __all__ = [
     "MapExponents",
@@ -147,7 +148,7 @@ class PoincareMap:
         self.model = model
         self.section = replace(section, terminal=0)
         self.params = model.param_vector(params)
-        self.max_return_time = check_span(_positive("max_return_time", max_return_time), None,
+        self.max_return_time = check_span(positive("max_return_time", max_return_time), None,
                                           "max_return_time")
         self.integrator = {"rtol": 1e-10, "atol": 1e-12, **integrator}
         self.dim = model.dim

@@ -2,7 +2,7 @@ r"""Events and sections: surfaces in state space whose crossings are located dur
 
 An event is a scalar function :math:`g(t, y)` whose sign changes are detected
 on every accepted step and located by root finding on the step's interpolant
-(by the compiled integrators of :mod:`dynsys.integration.drivers`).  Two kinds are supported:
+(by the compiled kernels of :mod:`dynsys.integration.location`).  Two kinds are supported:
 
 * :class:`Hyperplane` — :math:`g = n\cdot y - c`, any hyperplane in state space
   (a Poincaré section);
