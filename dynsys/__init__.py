@@ -1,45 +1,46 @@
 """dynsys: symbolic models compiled to fast kernels, and the analyses built on them.
 
-Data flows one way: model (:mod:`dynsys.core.model`, :mod:`dynsys.core.modelfile`) → compiled
-kernels (:mod:`dynsys.core.compile`) → integration (:mod:`dynsys.integration.drivers`,
-:mod:`dynsys.integration.events`) → analyses (:mod:`dynsys.analysis.lyapunov`,
-:mod:`dynsys.analysis.equilibria`,
-:mod:`dynsys.analysis.periodic`, :mod:`dynsys.analysis.poincare`, :mod:`dynsys.analysis.detection`,
-:mod:`dynsys.analysis.classification`, :mod:`dynsys.analysis.sweeps`) → results → plots and the CLI.
+Data flows one way: model (:mod:`dynsys.core.model`, :mod:`dynsys.core.modelfile`) →
+compiled kernels (:mod:`dynsys.core.compile`) → integration (:mod:`dynsys.integration`) →
+analyses (:mod:`dynsys.analysis`: Lyapunov spectra, equilibria, periodic orbits, Poincaré
+sections, detection, classification, sweeps) → results → plots and the CLI
+(:mod:`dynsys.cli`). Modules are named after the concept they hold, so the functions
+re-exported here (``dynsys.integrate``, ``dynsys.classify``, ``dynsys.sweep``) shadow none.
 
-Modules are named after the concept they hold (``core``, ``integration``, ``analysis``,
-``cli``); the functions re-exported here do not shadow them.
+Importing :mod:`dynsys` loads and compiles nothing: each public name is imported from its
+module on first use (:pep:`562`), so ``import dynsys`` and ``dynsys --help`` do not import
+numba, and a script pays only for the kernels it uses.
 """
 
-from dynsys.core.compile import CompiledModel, compile_model
-from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
-from dynsys.core.modelfile import ModelFileError, load_model
+from __future__ import annotations
 
-# isort: split
-from dynsys.analysis.lyapunov import (
-    LyapunovResult,
-    kaplan_yorke,
-    largest_lyapunov_from_series,
-    lyapunov_spectrum,
-    tangent_system,
-)
-from dynsys.integration.drivers import Trajectory, integrate, iterate
-from dynsys.integration.events import Hyperplane, ObservableCrossing
-
-# isort: split
-from dynsys.analysis.equilibria import EquilibriaResult, Equilibrium, find_equilibria
-from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
-from dynsys.analysis.poincare import PoincareMap, map_exponents, map_orbit, orbit_diagram
-
-# isort: split
-from dynsys.analysis.classification import Classification, classify
-from dynsys.analysis.detection import Attractor, DetectOptions, detect
-from dynsys.analysis.sweeps import SweepError, sweep
-
-# isort: split
-from dynsys import collective, models
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+#: public name -> module that defines it (imported on first access)
+_EXPORTS: dict[str, str] = {
+    **dict.fromkeys(["CompiledModel", "compile_model"], "dynsys.core.compile"),
+    **dict.fromkeys(["ODE", "TIME", "Map", "Model", "ModelError", "Parameter", "State"],
+                    "dynsys.core.model"),
+    **dict.fromkeys(["ModelFileError", "load_model"], "dynsys.core.modelfile"),
+    "Trajectory": "dynsys.integration.trajectory",
+    **dict.fromkeys(["integrate", "iterate"], "dynsys.integration.drivers"),
+    **dict.fromkeys(["Hyperplane", "ObservableCrossing"], "dynsys.integration.events"),
+    **dict.fromkeys(["LyapunovResult", "kaplan_yorke", "largest_lyapunov_from_series",
+                     "lyapunov_spectrum", "tangent_system"], "dynsys.analysis.lyapunov"),
+    **dict.fromkeys(["EquilibriaResult", "Equilibrium", "find_equilibria"],
+                    "dynsys.analysis.equilibria"),
+    **dict.fromkeys(["PeriodicOrbit", "find_periodic_orbit"], "dynsys.analysis.periodic"),
+    **dict.fromkeys(["PoincareMap", "map_exponents", "map_orbit", "orbit_diagram"],
+                    "dynsys.analysis.poincare"),
+    **dict.fromkeys(["Classification", "classify"], "dynsys.analysis.classification"),
+    **dict.fromkeys(["Attractor", "DetectOptions", "detect"], "dynsys.analysis.detection"),
+    **dict.fromkeys(["SweepError", "sweep"], "dynsys.analysis.sweeps"),
+}
+#: subpackages available as attributes (``dynsys.models.lorenz()``)
+_SUBPACKAGES = ("analysis", "cli", "collective", "core", "integration", "models")
 
 __all__ = [
     "Attractor",
@@ -82,3 +83,41 @@ __all__ = [
     "sweep",
     "tangent_system",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    elif name in _SUBPACKAGES:
+        value = importlib.import_module(f"dynsys.{name}")
+    else:
+        raise AttributeError(f"module 'dynsys' has no attribute {name!r}")
+    globals()[name] = value  # later accesses skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS, *_SUBPACKAGES})
+
+
+if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
+    from dynsys import collective, models
+    from dynsys.analysis.classification import Classification, classify
+    from dynsys.analysis.detection import Attractor, DetectOptions, detect
+    from dynsys.analysis.equilibria import EquilibriaResult, Equilibrium, find_equilibria
+    from dynsys.analysis.lyapunov import (
+        LyapunovResult,
+        kaplan_yorke,
+        largest_lyapunov_from_series,
+        lyapunov_spectrum,
+        tangent_system,
+    )
+    from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
+    from dynsys.analysis.poincare import PoincareMap, map_exponents, map_orbit, orbit_diagram
+    from dynsys.analysis.sweeps import SweepError, sweep
+    from dynsys.core.compile import CompiledModel, compile_model
+    from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
+    from dynsys.core.modelfile import ModelFileError, load_model
+    from dynsys.integration.drivers import integrate, iterate
+    from dynsys.integration.events import Hyperplane, ObservableCrossing
+    from dynsys.integration.trajectory import Trajectory

@@ -26,32 +26,27 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
-import numpy as np
-import xarray as xr
 
 from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
-from dynsys.collective import MODELS
-from dynsys.collective.deformable import SimulationDiverged
-from dynsys.collective.observables import nematic_order
-from dynsys.collective.results import run_to_file
-from dynsys.collective.simulation import MAX_RESULT_BYTES, plan_digest, run_plan, simulate
-from dynsys.collective.vicsek import Vicsek
-from dynsys.core.limits import MAX_PARTICLES
+from dynsys.core.limits import MAX_PARTICLES, MAX_RESULT_BYTES
 
-__all__ = ["MAX_FRAMES", "MAX_SPECIES", "collective"]
+if TYPE_CHECKING:
+    import xarray as xr
+
+__all__ = ["MAX_FRAMES", "MAX_SPECIES", "MODEL_NAMES", "collective"]
+
+#: The models of :data:`dynsys.collective.MODELS`, named here so that ``--help`` imports
+#: no simulation code (a test checks the two agree).
+MODEL_NAMES = ("model1", "model2", "vicsek")
 
 #: Largest ``--frames`` (the memory of all frames is limited separately, by
 #: :data:`dynsys.collective.simulation.MAX_RESULT_BYTES`).
 MAX_FRAMES = 100_000
 #: Largest ``--species``: every species adds an observable, measured in O(N) per record.
 MAX_SPECIES = 64
-
-#: Parameters whose values are words (``noise=ito``, ``core=wca``), in any model.
-_CHOICE_PARAMS = frozenset(name for cls in MODELS.values() for name in cls.choice_names())
-
 
 def _param_values(ctx: click.Context, param: click.Parameter,
                   values: tuple[str, ...]) -> dict[str, float | str]:
@@ -60,7 +55,11 @@ def _param_values(ctx: click.Context, param: click.Parameter,
     Numbers pass :func:`dynsys.cli.main.assignments` (finite, within the CLI limit); a name
     given twice is refused; unknown names are refused by the model.
     """
-    words = [item for item in values if item.partition("=")[0].strip() in _CHOICE_PARAMS]
+    from dynsys.collective import MODELS
+
+    # parameters whose values are words (noise=ito, core=wca), in any model
+    choices = {name for cls in MODELS.values() for name in cls.choice_names()}
+    words = [item for item in values if item.partition("=")[0].strip() in choices]
     out: dict[str, float | str] = dict(
         assignments(ctx, param, tuple(item for item in values if item not in words)))
     for item in words:
@@ -86,6 +85,11 @@ def _progress_printer() -> Callable[[int, int], None]:
 
 def _final_order(instance: Any, ds: xr.Dataset) -> tuple[float, float]:
     """Nematic order and kinetic energy of the final frame of a result."""
+    import numpy as np
+
+    from dynsys.collective.observables import nematic_order
+    from dynsys.collective.vicsek import Vicsek
+
     if isinstance(instance, Vicsek):
         heading = np.exp(2j * ds["theta"].values[-1])
         return (nematic_order(np.column_stack([heading.real, heading.imag])),
@@ -94,7 +98,7 @@ def _final_order(instance: Any, ds: xr.Dataset) -> tuple[float, float]:
 
 
 @click.command("collective")
-@click.argument("model", type=click.Choice(sorted(MODELS)))
+@click.argument("model", type=click.Choice(MODEL_NAMES))
 @click.option("--n", "n", type=Count(1, MAX_PARTICLES), required=True,
               help="Number of particles.")
 @click.option("--rho", type=Number(min=0, min_open=True), required=True,
@@ -132,6 +136,12 @@ def collective(model: str, n: int, rho: float, eta: float | None, params: dict[s
     and reports it (exit 0; --force recomputes).  A second run writing the same OUT at
     the same time is refused.
     """
+    from dynsys.collective import MODELS
+    from dynsys.collective.deformable import SimulationDiverged
+    from dynsys.collective.results import run_to_file
+    from dynsys.collective.simulation import plan_digest, run_plan, simulate
+    from dynsys.collective.vicsek import Vicsek
+
     model_cls = MODELS[model]
     instance = model_cls.from_mapping(merge_params({"eta": eta}, params))
     if model_cls is Vicsek:

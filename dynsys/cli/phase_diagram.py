@@ -10,7 +10,7 @@ Nothing is lost or clobbered:
 * every value is checked before any work (finite, within
   :data:`~dynsys.core.limits.MAX_CLI_FLOAT`, at most :data:`~dynsys.core.limits.MAX_GRID_POINTS`
   grid points, :data:`~dynsys.core.limits.MAX_ICS` initial conditions and a transient of
-  :data:`~dynsys.models.particle.phase_diagram.MAX_TRANSIENT`), and so are the paths:
+  :data:`~dynsys.core.limits.MAX_TRANSIENT`), and so are the paths:
   ``--out`` ends in ``.nc``, its folder is writable, ``--store`` is another file;
 * an existing ``--out`` is replaced only with ``--force``, or when it is this very
   sweep's own result (its ``sweep_checksum`` attribute is the store's: a resumed run);
@@ -33,12 +33,9 @@ from typing import Any
 import click
 import numpy as np
 
-from dynsys.analysis.sweeps import resumes
 from dynsys.cli.main import SEED, Count, Number, assignments, output_path
-from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_WORKERS
+from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_TRANSIENT, MAX_WORKERS
 from dynsys.core.outputs import OutputLock, same_file, write_atomic
-from dynsys.models.particle.phase_diagram import MAX_TRANSIENT, check_phase_diagram
-from dynsys.models.particle.phase_diagram import phase_diagram as particle_diagram
 
 __all__ = ["phase_diagram"]
 
@@ -109,6 +106,8 @@ def _no_new_empty_folders(*paths: str | None) -> Iterator[None]:
 
 def _paths(out: str, store: str | None, force: bool) -> tuple[Path, Path]:
     """``--out`` and ``--store``, checked (and their folders made) before any work."""
+    from dynsys.analysis.sweeps import resumes
+
     target = output_path(out, force=True, suffixes=(".nc",))
     checkpoint = output_path(target.with_suffix(".jsonl") if store is None else store,
                              force=True, what="--store")
@@ -146,6 +145,9 @@ def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_
                   seed: int, transient: float, workers: int, out: str, store: str | None,
                   force: bool, as_json: bool) -> None:
     """Dynamical phase diagram of the spinning particle (checkpointed, resumable)."""
+    from dynsys.models.particle.phase_diagram import check_phase_diagram
+    from dynsys.models.particle.phase_diagram import phase_diagram as particle_diagram
+
     check_phase_diagram(gamma, b3, params=extra, n_ics=n_ics, transient=transient)
     with _no_new_empty_folders(out, store):
         target, checkpoint = _paths(out, store, force)

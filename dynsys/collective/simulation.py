@@ -22,7 +22,7 @@ Limits
 :func:`run_plan` validates a run before any work: the duration must be a whole,
 non-zero number of steps within :data:`dynsys.core.limits.MAX_STEPS`, the box must hold
 the interaction range, and the records and frames kept in memory may not exceed
-:data:`MAX_RESULT_BYTES`.
+:data:`~dynsys.core.limits.MAX_RESULT_BYTES`.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from typing import Any, Protocol
 import numpy as np
 import xarray as xr
 
+from dynsys.core import limits
 from dynsys.core.limits import LimitError, check_steps
 
 from .box import Box
@@ -48,11 +49,6 @@ from .rng import check_seed
 from .state import ParticleState, VicsekState
 
 State = ParticleState | VicsekState
-
-#: Bytes of records and frames one run may hold (4 GiB). The result file and the final
-#: checkpoint are of the same size; raise it deliberately for larger runs.
-MAX_RESULT_BYTES = 4 << 30
-
 
 class CollectiveModel(Protocol):
     """What :func:`simulate` needs from a model."""
@@ -142,7 +138,7 @@ def run_plan(model: CollectiveModel, state: State, t: float, dt: float | None = 
         Invalid ``dt``, ``seed`` or intervals, a duration that is not a whole non-zero
         number of steps (:func:`steps_of`), a box too small for the interaction range, or
         :class:`~dynsys.core.limits.LimitError`: too many steps, or records and frames
-        larger than :data:`MAX_RESULT_BYTES`.
+        larger than :data:`~dynsys.core.limits.MAX_RESULT_BYTES`.
     """
     dt = model.default_dt if dt is None else check_dt(dt)
     seed = check_seed(seed)
@@ -156,10 +152,10 @@ def run_plan(model: CollectiveModel, state: State, t: float, dt: float | None = 
     record_bytes = 8 * (1 + len(model.measure(state)))  # time + observables
     size = ((nsteps // frame_steps + 2) * frame_bytes
             + (nsteps // record_steps + 2) * record_bytes)
-    if size > MAX_RESULT_BYTES:
+    if size > limits.MAX_RESULT_BYTES:
         raise LimitError(f"the records and frames of this run would take {size / 2**30:.3g} "
-                         f"GiB, over the limit of {MAX_RESULT_BYTES / 2**30:g} GiB "
-                         "(dynsys.collective.simulation.MAX_RESULT_BYTES); save fewer frames "
+                         f"GiB, over the limit of {limits.MAX_RESULT_BYTES / 2**30:g} GiB "
+                         "(dynsys.core.limits.MAX_RESULT_BYTES); save fewer frames "
                          "or records")
     return {"attrs": {**run_attrs(model, seed, dt), "steps": nsteps}, "n": state.n,
             "initial": state_digest(state), "start": state.step, "end": state.step + nsteps,

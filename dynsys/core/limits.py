@@ -35,10 +35,12 @@ __all__ = [
     "MAX_OBSERVABLES",
     "MAX_PARAMETERS",
     "MAX_PARTICLES",
+    "MAX_RESULT_BYTES",
     "MAX_SPAN",
     "MAX_STATES",
     "MAX_STEPS",
     "MAX_TEXT_LENGTH",
+    "MAX_TRANSIENT",
     "MAX_WORKERS",
     "SYMBOLIC_SECONDS",
     "check_count",
@@ -81,6 +83,9 @@ SYMBOLIC_SECONDS = 20.0
 MAX_GRID_POINTS = 1_000_000
 MAX_ICS = 100_000
 MAX_PARTICLES = 10_000_000
+#: Bytes of the records and frames one collective run holds (the result file and the final
+#: checkpoint are of the same size).
+MAX_RESULT_BYTES = 4 << 30
 #: Integration steps (or map iterations) that one requested run may cost.
 MAX_STEPS = 10**10
 #: Longest time span one adaptive run may request (``t1 - t0``, or ``T + transient``).
@@ -93,6 +98,11 @@ MAX_SPAN = 1e9
 #: trajectory heading for a finite-time blow-up whose steps shrink without underflowing
 #: stops here, after seconds, with the status "maximum number of steps reached".
 DEFAULT_MAX_STEPS = 10**7
+#: Longest transient (time units) of one classification in a phase diagram. The adaptive integrator
+#: advances the particle at about 5 µs of CPU per time unit (measured at the paper's
+#: parameters, chaotic b₃ = 0.844), so the cap is about a minute per initial condition
+#: and grid point: a long but deliberate run, while a typo such as ``1e12`` is refused.
+MAX_TRANSIENT = 1e7
 #: Worker processes of one sweep: four per CPU.
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
 #: Magnitude of any number given on the command line (times, steps, values).

@@ -30,14 +30,9 @@ from dynsys.core.model import ModelError
 from .naming import IC_BOX, particle_state
 from .reduced import reduced_particle
 
-__all__ = ["MAX_TRANSIENT", "check_phase_diagram", "classify_particle", "classify_point",
+__all__ = ["check_phase_diagram", "classify_particle", "classify_point",
            "phase_diagram"]
 
-#: Longest transient (time units) of one classification. The adaptive integrator
-#: advances the particle at about 5 µs of CPU per time unit (measured at the paper's
-#: parameters, chaotic b₃ = 0.844), so the cap is about a minute per initial condition
-#: and grid point: a long but deliberate run, while a typo such as ``1e12`` is refused.
-MAX_TRANSIENT = 1e7
 _AXES = ("gamma", "b3")
 
 
@@ -113,7 +108,7 @@ def check_phase_diagram(
     ModelError
         An unknown parameter, a value outside its range (the extremes of both axes
         are checked), ``gamma`` or ``b3`` in ``params`` (they are the axes), or a
-        transient that is not in ``(0, MAX_TRANSIENT]``.
+        transient that is not in ``(0, dynsys.core.limits.MAX_TRANSIENT]``.
     dynsys.core.limits.LimitError
         More than :data:`~dynsys.core.limits.MAX_ICS` initial conditions or
         :data:`~dynsys.core.limits.MAX_GRID_POINTS` grid points.
@@ -124,8 +119,8 @@ def check_phase_diagram(
         raise ModelError(f"{', '.join(swept)} is swept (a grid axis) and cannot also be a "
                          "fixed parameter")
     n_ics = limits.check_count("initial conditions", n_ics, limits.MAX_ICS, minimum=1)
-    if not 0 < float(transient) <= MAX_TRANSIENT:  # NaN fails too
-        raise ModelError(f"transient must be in (0, {MAX_TRANSIENT:g}] time units, "
+    if not 0 < float(transient) <= limits.MAX_TRANSIENT:  # NaN fails too
+        raise ModelError(f"transient must be in (0, {limits.MAX_TRANSIENT:g}] time units, "
                          f"got {transient!r}")
     limits.check_count("grid points", len(gamma) * len(b3), limits.MAX_GRID_POINTS, minimum=1)
     model = reduced_particle()
@@ -158,7 +153,7 @@ def phase_diagram(
     n_ics, seed, transient
         As for :func:`classify_particle`; every point gets its own seed derived
         from ``seed`` (see :func:`dynsys.analysis.sweeps.sweep`). ``transient`` is at most
-        :data:`MAX_TRANSIENT`. All arguments are checked by
+        :data:`~dynsys.core.limits.MAX_TRANSIENT`. All arguments are checked by
         :func:`check_phase_diagram` before any point is computed.
     store, workers, client, progress
         Checkpoint file and parallelism, as for :func:`dynsys.analysis.sweeps.sweep`.
