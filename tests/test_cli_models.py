@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -19,6 +21,39 @@ def test_models_lists_the_catalogue():
     res = run("models")
     assert res.exit_code == 0
     assert "lorenz" in res.output and "henon_map" in res.output
+
+
+def test_models_lists_the_particle_without_building_it():
+    """The particle's summary is listed without importing the particle package (numba) or
+    deriving its equations."""
+    code = ("import sys\nfrom dynsys.cli import main\nmain(['models'], standalone_mode=False)\n"
+            "print(sorted(m for m in ('numba', 'dynsys.models.particle') if m in sys.modules))\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    *listing, loaded = res.stdout.splitlines()
+    assert loaded == "[]"
+    assert any(line.startswith("particle       ode  4D  spinning particle (regular chart): "
+                               "M. Tarama") for line in listing)
+
+
+def test_show_particle():
+    res = run("show", "particle")
+    assert res.exit_code == 0, res.output
+    assert "b3=0.5" in res.output and "citation: M. Tarama, Y. Itino" in res.output
+    for state in ("X", "Y", "v", "omega"):
+        assert f"\n  {state}' = " in res.output
+
+
+def test_lyapunov_particle_from_its_reference_state_is_chaotic():
+    """At gamma = 1, b3 = 0.844 the reference state is on the chaotic attractor: lambda1 about
+    0.07 (0.073 from the classification's longer estimate) with the default T."""
+    res = run("lyapunov", "particle", "--param", "gamma=1", "--param", "b3=0.844", "--json")
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    lam, err = out["exponents"][0], out["error"][0]
+    assert lam > 3 * err and lam == pytest.approx(0.073, abs=max(3 * err, 0.01))
+    assert sum(out["exponents"]) == pytest.approx(out["trace_average"], abs=1e-6)
 
 
 def test_show_a_model_file(tmp_path):

@@ -17,7 +17,7 @@ from dynsys.models import CATALOGUE
 
 
 def _models():
-    return [getattr(dynsys.models, k)() for k in sorted(CATALOGUE)]
+    return [dynsys.models.CATALOGUE[k]() for k in sorted(CATALOGUE)]
 
 
 @pytest.mark.parametrize("model", _models(), ids=sorted(CATALOGUE))

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray as xr
 
@@ -58,9 +59,18 @@ def _check_readme_tour(stdout: str, cwd: Path) -> None:
     # γ < 0: no self-propulsion (motionless or spinning); γ = 3: circular motion
     assert list(ds["state"].sel(gamma=-0.5).values) == ["motionless", "spinning", "spinning"]
     assert ds["state"].sel(gamma=3.0, b3=0.5).item() == "circular"
-    assert collective["n"] == 512 and 0.0 <= collective["phi"] <= 1.0
+    assert collective["n"] == 512
     run = xr.open_dataset(cwd / "order.nc", engine="scipy")
     assert float(run["time"][-1]) == pytest.approx(collective["t"])
+    # the printed order parameters are those of the final frame written to order.nc, computed
+    # here by hand: Phi = |<S/|S|>| (as xx + i xy), Phi_v = |<v/|v|>|; to 1e-12 (sums of 512
+    # unit vectors; only the summation order may differ)
+    assert float(run["frame_time"][-1]) == pytest.approx(collective["t"])
+    z = run["S"].values[-1] @ [1.0, 1j]
+    v = run["v"].values[-1]
+    assert collective["phi"] == pytest.approx(abs(np.mean(z / abs(z))), abs=1e-12)
+    unit = v / np.hypot(v[:, 0], v[:, 1])[:, None]
+    assert collective["phi_v"] == pytest.approx(np.hypot(*unit.mean(axis=0)), abs=1e-12)
 
 
 def _check_cli_guide(stdout: str, cwd: Path) -> None:
@@ -70,6 +80,10 @@ def _check_cli_guide(stdout: str, cwd: Path) -> None:
     # Lorenz at rho = 45: the exponents sum to the trace of the Jacobian, -(sigma + 1 + beta)
     total = float(re.search(r"sum = ([-+.\d]+)", stdout).group(1))
     assert total == pytest.approx(-(10 + 1 + 8 / 3), abs=1e-3)
+    lorenz = next(d for d in _json_lines(stdout) if "sigma" in d.get("params", {}))
+    assert lorenz["state"] == "chaotic"
+    # Sprott (2003): lambda_1 = 0.9056 at the classic parameters
+    assert lorenz["attractors"][0]["lyapunov"][0] == pytest.approx(0.9056, abs=0.03)
     vdp = next(d for d in _json_lines(stdout) if d.get("model") == "Van der Pol")
     # a limit cycle: lambda_1 = 0 (the phase), lambda_2 = <tr J> < 0 (the contraction)
     assert abs(vdp["exponents"][0]) < 5e-3

@@ -117,7 +117,7 @@ def test_latex_and_repr():
 @pytest.mark.parametrize("key", sorted(CATALOGUE))
 def test_numpy_rhs_matches_sympy_substitution(key):
     """The NumPy reference callable equals exact SymPy evaluation (to rounding, 1e-12)."""
-    m = getattr(dynsys.models, key)()
+    m = dynsys.models.CATALOGUE[key]()
     rng = np.random.default_rng(0)
     yv = rng.uniform(-1, 1, m.dim)
     p = m.param_vector()

@@ -150,7 +150,7 @@ def test_tampered_cache_file_is_refused_not_executed(sandbox, kind):
 
 def test_generated_sources_pass_the_whitelist_and_old_cache_entries_are_not_reused():
     t = dynsys.TIME
-    models = [getattr(dynsys.models, k)() for k in sorted(dynsys.models.CATALOGUE)]
+    models = [dynsys.models.CATALOGUE[k]() for k in sorted(dynsys.models.CATALOGUE)]
     models.append(ODE("functions", [x, y], [sp.Max(x, y) + sp.Min(x, 2) - sp.Abs(y) * sp.pi,
                                             sp.atan2(y, x) + sp.exp(-t) * sp.E ** x / x**3]))
     for m in models:

@@ -1,52 +1,167 @@
-"""``dynsys classify``: the state of the spinning particle at a parameter point.
+"""``dynsys classify [MODEL]``: the attractors of any model at a parameter point.
 
-Runs :func:`dynsys.models.particle.classify_particle`
-(:func:`dynsys.analysis.classification.classify`
-on the rotation-reduced particle in the regular chart with the paper's naming hook
-:func:`dynsys.models.particle.naming.particle_state`), and prints a
-short report or, with ``--json``, one JSON object with ``params``,
-``attractors`` (each with ``state``, ``basin_fraction``, ``lyapunov`` and the
-numbers of its type) and ``state`` (the largest basin).
+Runs :func:`dynsys.analysis.classification.classify` on ``MODEL`` (a catalogue name, see
+``dynsys models``, or a model file, as for ``dynsys lyapunov``) and prints a short report or,
+with ``--json``, one JSON object with ``params``, ``attractors`` (each with ``state``,
+``basin_fraction``, ``lyapunov`` and the numbers of its type), ``state`` (the largest basin)
+and ``meta``.
+
+Without ``MODEL`` the model is ``particle``, the spinning particle (Tarama, Itino, Menzel &
+Ohta 2014) in the regular chart, and ``--gamma``/``--b3`` are shorthands for its parameters:
+``dynsys classify --gamma 1 --b3 0.844`` is ``dynsys classify particle --param gamma=1
+--param b3=0.844`` (the same as :func:`dynsys.models.particle.classify_particle`). For the
+particle the attractors carry the paper's names (the naming hook
+:func:`dynsys.models.particle.naming.particle_state`); for any other model the generic type,
+``periodic_<k>`` for a cycle with ``k`` section points.
+
+The initial conditions are drawn uniformly (``--seed``) from the box ``--box LO:HI,...``: one
+range per state, or one range for all states. By default the box is the model's reference
+box (``ic_box`` in its ``[reference]`` table; the particle's is
+:data:`~dynsys.models.particle.naming.IC_BOX`), else :data:`REFERENCE_HALF_WIDTH` times
+``max(1, |y0|)`` either side of each component of its reference initial state ``y0``
+(``initial_state``), else :math:`[-1, 1]` for every state.
 
 Every value passes the shared parameter types of :mod:`dynsys.cli.main`; bad input, a span over
-the limit (``--transient`` at most :data:`~dynsys.core.limits.MAX_SPAN`) or a parameter given
-twice (``--gamma 1 --param gamma=2``) exits with status 2 and one ``Error:`` line, before any
-work starts. A trajectory that runs out of integration steps is reported as ``unresolved``,
-never as ``divergent``.
+the limit (``--transient`` at most :data:`~dynsys.core.limits.MAX_SPAN` time units; whole
+iterations for a map), a parameter given twice (``--gamma 1 --param gamma=2``), ``--gamma`` or
+``--b3`` with a model other than the particle, an unknown model or a bad ``--box`` (wrong
+number of ranges, ``LO >= HI``, not a finite number) exits with status 2 and one ``Error:``
+line, before any work starts. A trajectory that runs out of integration steps is reported as
+``unresolved``, never as ``divergent``.
 """
 
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 import click
 
 from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
 from dynsys.core.limits import MAX_ICS, MAX_SPAN
 
-__all__ = ["classify"]
+if TYPE_CHECKING:
+    from dynsys.analysis.classification import Namer
+    from dynsys.core.model import Model
+
+__all__ = ["PARTICLE", "REFERENCE_HALF_WIDTH", "classify", "default_box"]
+
+#: The catalogue model that ``dynsys classify`` runs without ``MODEL``; ``--gamma``/``--b3``
+#: are its parameters and its attractors get the paper's names.
+PARTICLE = "particle"
+#: Half-width of the default box around a reference initial state, relative to
+#: ``max(1, |y0|)`` per component: small, so that models with a bounded basin (the logistic
+#: and Hénon maps) start inside it.
+REFERENCE_HALF_WIDTH = 0.1
+
+
+def _box(ctx: click.Context, param: click.Parameter,
+         value: str | None) -> list[tuple[float, float]] | None:
+    """``LO:HI,LO:HI,...`` as ``(lo, hi)`` pairs of finite numbers with ``lo < hi``."""
+    if value is None:
+        return None
+    box = []
+    for item in value.split(","):
+        lo, sep, hi = item.partition(":")
+        if not sep:
+            raise click.BadParameter(f"expected LO:HI, got {item!r}", ctx, param)
+        pair = (Number().convert(lo, param, ctx), Number().convert(hi, param, ctx))
+        if not pair[0] < pair[1]:
+            raise click.BadParameter(f"{item!r}: LO must be less than HI", ctx, param)
+        box.append(pair)
+    return box
+
+
+def default_box(model: Model) -> list[tuple[float, float]]:
+    """The initial-condition box of ``dynsys classify MODEL`` without ``--box``.
+
+    Parameters
+    ----------
+    model
+        Any model.
+
+    Returns
+    -------
+    list of (float, float)
+        ``model.metadata["reference"]["ic_box"]`` if given; else
+        :data:`REFERENCE_HALF_WIDTH` ``* max(1, |y0_i|)`` either side of each component of
+        the reference ``initial_state``; else ``(-1, 1)`` for every state.
+
+    Raises
+    ------
+    dynsys.core.model.ModelError
+        For a malformed reference initial state (a malformed ``ic_box`` is refused by
+        :func:`~dynsys.analysis.classification.classify`).
+    """
+    reference = model.metadata.get("reference", {})
+    if "ic_box" in reference:
+        return reference["ic_box"]
+    if "initial_state" in reference:
+        y0 = model.state_vector(reference["initial_state"]).tolist()
+        return [(y - REFERENCE_HALF_WIDTH * max(1.0, abs(y)),
+                 y + REFERENCE_HALF_WIDTH * max(1.0, abs(y))) for y in y0]
+    return [(-1.0, 1.0)] * model.dim
+
+
+def _namer(name: str) -> Namer | None:
+    """The naming hook of model ``name``: the paper's names for the particle, else generic."""
+    if name != PARTICLE:
+        return None
+    from dynsys.models.particle.naming import particle_state
+
+    return particle_state
 
 
 @click.command("classify")
-@click.option("--gamma", type=Number(), default=None, help="Self-propulsion coefficient γ.")
+@click.argument("model", required=False)
+@click.option("--gamma", type=Number(), default=None,
+              help="The particle's self-propulsion coefficient γ (MODEL particle only).")
 @click.option("--b3", type=Number(), default=None,
-              help="Coupling b₃ of the deformation to the spin.")
+              help="The particle's coupling b₃ of the deformation to the spin (MODEL particle "
+                   "only).")
 @click.option("--param", "extra", multiple=True, callback=assignments, metavar="NAME=VALUE",
-              help="Any other model parameter (kappa, a1, a2, b1, b2, zeta, c2); repeatable.")
+              help="Model parameter (for the particle: kappa, a1, a2, b1, b2, zeta, c2); "
+                   "repeatable.")
 @click.option("--ics", "n_ics", type=Count(1, MAX_ICS), default=8, show_default=True,
               help="Number of seeded initial conditions.")
+@click.option("--box", callback=_box, default=None, metavar="LO:HI,...",
+              help="Box of the initial conditions: one range per state, or one for all "
+                   "(default: the model's reference box, else around its reference state, "
+                   "else -1:1).")
 @click.option("--seed", type=SEED, default=0, show_default=True,
               help="Seed of the initial conditions.")
 @click.option("--transient", type=Number(min=0, min_open=True, limit=MAX_SPAN), default=1000.0,
-              show_default=True, help="Transient time discarded before detection.")
+              show_default=True,
+              help="Transient discarded before detection (iterations for a map).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def classify(gamma: float | None, b3: float | None, extra: dict[str, float], n_ics: int,
-             seed: int, transient: float, as_json: bool) -> None:
-    """Classify the state of the spinning particle (Tarama, Itino, Menzel & Ohta 2014)."""
-    from dynsys.models.particle.phase_diagram import classify_particle
+def classify(model: str | None, gamma: float | None, b3: float | None, extra: dict[str, float],
+             n_ics: int, box: list[tuple[float, float]] | None, seed: int, transient: float,
+             as_json: bool) -> None:
+    """Classify the attractors of MODEL (default: the spinning particle of Tarama, Itino,
+    Menzel & Ohta 2014), with basin fractions, exponents, periods and multipliers.
 
+    MODEL is a catalogue name (dynsys models) or a .toml/.yaml model file.
+    """
+    from dynsys.analysis.classification import classify as run_classify
+    from dynsys.cli.models import require_iterations, resolve_model
+
+    name = PARTICLE if model is None else model
+    if name != PARTICLE and (gamma is not None or b3 is not None):
+        raise click.UsageError(f"--gamma and --b3 are the particle's parameters; for {name} "
+                               "give --param NAME=VALUE")
+    m = resolve_model(name)
+    require_iterations(m, "--transient", transient)
     params = merge_params({"gamma": gamma, "b3": b3}, extra)
-    result = classify_particle(params, n_ics=n_ics, seed=seed, transient=transient)
+    if box is None:
+        box = default_box(m)
+    elif len(box) == 1:
+        box = box * m.dim
+    elif len(box) != m.dim:
+        raise click.BadParameter(f"{len(box)} ranges for the {m.dim} states of {m.name!r} "
+                                 f"({', '.join(m.state_names)}): give one per state, or one "
+                                 "for all", param_hint="'--box'")
+    result = run_classify(m, params, n_ics=n_ics, seed=seed, ic_box=box, transient=transient,
+                          namer=_namer(name))
     if as_json:
         click.echo(json.dumps(result.to_dict()))
     else:

@@ -1,7 +1,8 @@
 """``dynsys models``, ``dynsys show`` and ``dynsys lyapunov``: any model from the shell.
 
-``MODEL`` is a catalogue name (``dynsys models`` lists them) or the path of a TOML/YAML
-model file (see ``docs/models.md``). Every value passes the shared parameter types of
+``MODEL`` is a catalogue name (``dynsys models`` lists them, the slow-to-build ``particle``
+from its :func:`~dynsys.models.classic.summary` without building it) or the path of a
+TOML/YAML model file (see ``docs/models.md``). Every value passes the shared parameter types of
 :mod:`dynsys.cli.main`: unknown models, unreadable or malformed files, unknown parameters, bad
 values and spans over the limits (``--T + --transient`` at most
 :data:`~dynsys.core.limits.MAX_SPAN`, or :data:`~dynsys.core.limits.MAX_STEPS` RK4 steps of
@@ -14,21 +15,45 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from dynsys.cli.main import Number, assignments
 from dynsys.core.limits import MAX_SPAN
 
-__all__ = ["list_models", "lyapunov", "show"]
+if TYPE_CHECKING:
+    from dynsys.core.model import Model
+
+__all__ = ["list_models", "lyapunov", "require_iterations", "resolve_model", "show"]
 
 
-def _load(name: str):
+def resolve_model(name: str) -> Model:
+    """The model ``MODEL`` names: a :data:`~dynsys.models.classic.CATALOGUE` entry or a file.
+
+    Parameters
+    ----------
+    name
+        A catalogue name, or the path of a ``.toml``/``.yaml``/``.yml`` model file (any other
+        existing path is tried as a model file too).
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    click.UsageError
+        If ``name`` is neither (exit status 2).
+    dynsys.core.modelfile.ModelFileError, OSError
+        For an unreadable or malformed file (one ``Error:`` line, exit status 2, by
+        :mod:`dynsys.cli.main`).
+    """
     from dynsys.core.modelfile import load_model
-    from dynsys.models import CATALOGUE, classic
+    from dynsys.models.classic import CATALOGUE
 
     if name in CATALOGUE:
-        return getattr(classic, name)()
+        return CATALOGUE[name]()
     path = Path(name)
     if path.suffix.lower() in (".toml", ".yaml", ".yml") or path.exists():
         return load_model(path)
@@ -36,6 +61,28 @@ def _load(name: str):
         f"unknown model {name!r}: not in the catalogue ({', '.join(sorted(CATALOGUE))}) "
         "and not a .toml/.yaml file"
     )
+
+
+def require_iterations(model: Model, options: str, *values: float) -> None:
+    """Refuse a non-integer span for a map, whose spans count iterations.
+
+    Parameters
+    ----------
+    model
+        The model the spans are for.
+    options
+        The options that give ``values``, for the message (``"--T and --transient"``).
+    values
+        The spans.
+
+    Raises
+    ------
+    click.UsageError
+        If ``model`` is a map and a value is not a whole number (exit status 2).
+    """
+    if model.kind == "map" and not all(float(v).is_integer() for v in values):
+        raise click.UsageError(f"{model.name!r} is a map, whose spans count iterations: give "
+                               f"whole numbers for {options}")
 
 
 def _floats(ctx: click.Context, param: click.Parameter, value: str | None) -> list[float] | None:
@@ -48,18 +95,18 @@ def _floats(ctx: click.Context, param: click.Parameter, value: str | None) -> li
 @click.command("models")
 def list_models() -> None:
     """List the model catalogue."""
-    from dynsys.models import CATALOGUE, classic
+    from dynsys.models.classic import CATALOGUE, summary
 
     for key in sorted(CATALOGUE):
-        m = getattr(classic, key)()
-        click.echo(f"{key:<14} {m.kind:<4} {m.dim}D  {m.name}: {m.citation}")
+        s = summary(key)
+        click.echo(f"{key:<14} {s.kind:<4} {s.dim}D  {s.name}: {s.citation}")
 
 
 @click.command("show")
 @click.argument("model")
 def show(model: str) -> None:
     """Show MODEL's equations, parameters, Jacobian and citation."""
-    m = _load(model)
+    m = resolve_model(model)
     click.echo(repr(m))
     if m.citation:
         click.echo(f"citation: {m.citation}")
@@ -89,9 +136,8 @@ def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: flo
     """Lyapunov spectrum of MODEL (Benettin/QR), with error bars and Kaplan-Yorke dimension."""
     from dynsys.analysis.lyapunov import lyapunov_spectrum
 
-    m = _load(model)
-    if m.kind == "map" and not (T.is_integer() and transient.is_integer()):
-        raise click.UsageError(f"{m.name!r} is a map: --T and --transient count iterations")
+    m = resolve_model(model)
+    require_iterations(m, "--T and --transient", T, transient)
     if y0 is None:
         y0 = m.metadata.get("reference", {}).get("initial_state")
         if y0 is None:

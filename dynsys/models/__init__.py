@@ -1,4 +1,10 @@
-"""Predefined models: the classic catalogue and the paper's soft-particle models."""
+"""Predefined models: the catalogue and the paper's soft-particle models.
+
+:data:`CATALOGUE` maps every name that the commands accept as ``MODEL`` to its factory:
+the classic models below and ``particle``, the spinning particle's reduced system
+(:func:`dynsys.models.classic.particle`; not re-exported here, where ``particle`` is the
+subpackage :mod:`dynsys.models.particle`).
+"""
 
 from dynsys.models.classic import (
     CATALOGUE,

@@ -1,8 +1,10 @@
-"""Classic models for teaching and validation, loaded from the data files in ``models/data``.
+"""The model catalogue: classic models for teaching and validation, and the spinning particle.
 
-Each model's equations, parameter defaults (from the original paper), citation
+Each classic model's equations, parameter defaults (from the original paper), citation
 and reference values (published Lyapunov exponents, periods, a standard initial
-state) live in one TOML file; ``model.metadata["reference"]`` holds the latter.
+state) live in one TOML file in ``models/data``; ``model.metadata["reference"]`` holds the
+latter. :data:`CATALOGUE` maps each name to its factory; it is what ``dynsys models`` lists
+and what ``dynsys show``, ``dynsys lyapunov`` and ``dynsys classify`` accept as ``MODEL``.
 
 =================  ======================================================
 function           model
@@ -14,11 +16,18 @@ function           model
 :func:`henon_heiles`   Hénon–Heiles (1964), with the energy as an observable
 :func:`henon_map`      Hénon map (1976), :math:`a=1.4, b=0.3`
 :func:`logistic_map`   logistic map (May 1976), :math:`r=4`
+:func:`particle`       the spinning soft particle, rotation-reduced (Tarama, Itino, Menzel &
+                       Ohta 2014), the paper's parameters; catalogue name ``particle``
 =================  ======================================================
+
+Reference values may include ``ic_box``, the ``(low, high)`` range of each state from
+which ``dynsys classify`` draws its initial conditions.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from functools import cache
 from importlib import resources
 
@@ -27,30 +36,22 @@ from dynsys.core.modelfile import load_model
 
 __all__ = [
     "CATALOGUE",
+    "Summary",
     "duffing",
     "henon_heiles",
     "henon_map",
     "logistic_map",
     "lorenz",
+    "particle",
     "rossler",
+    "summary",
     "van_der_pol",
 ]
-
-#: Model key -> data file name.
-CATALOGUE = {
-    "lorenz": "lorenz.toml",
-    "rossler": "rossler.toml",
-    "van_der_pol": "van_der_pol.toml",
-    "duffing": "duffing.toml",
-    "henon_heiles": "henon_heiles.toml",
-    "henon_map": "henon_map.toml",
-    "logistic_map": "logistic_map.toml",
-}
 
 
 @cache
 def _load(key: str) -> Model:
-    with resources.as_file(resources.files("dynsys.models") / "data" / CATALOGUE[key]) as path:
+    with resources.as_file(resources.files("dynsys.models") / "data" / f"{key}.toml") as path:
         return load_model(path)
 
 
@@ -88,3 +89,76 @@ def henon_map() -> Model:
 def logistic_map() -> Model:
     r"""Logistic map :math:`x_{n+1}=rx_n(1-x_n)`."""
     return _load("logistic_map")
+
+
+@cache
+def particle() -> Model:
+    r"""The spinning particle, rotation-reduced, with the paper's parameters (catalogue entry).
+
+    :func:`dynsys.models.particle.reduced_particle` (regular chart, states
+    ``X, Y, v, omega``; defaults :data:`~dynsys.models.particle.PAPER_PARAMS`, the
+    revolution I point γ = 1, b₃ = 0.5) with reference values for the commands:
+    ``initial_state``, a point on the chaotic attractor at γ = 1, b₃ = 0.844 (where
+    ``dynsys lyapunov particle`` gives :math:`\lambda_1 \approx 0.07`), and ``ic_box``,
+    :data:`~dynsys.models.particle.naming.IC_BOX`.
+
+    Importing the particle package loads the analysis modules (numba), and the reduced
+    system is derived by SymPy: a few seconds, so :func:`summary` lists it without
+    building it.
+    """
+    from dynsys.models.particle import IC_BOX, reduced_particle
+
+    m = reduced_particle()
+    reference = {
+        "initial_state": [0.4627, 0.6691, 1.0664, -0.8142],
+        "initial_state_source": "a point on the chaotic attractor at gamma = 1, b3 = 0.844 "
+                                "(dynsys classify --gamma 1 --b3 0.844, after the transient)",
+        "ic_box": [list(r) for r in IC_BOX],
+    }
+    return replace(m, metadata={**m.metadata, "reference": reference})
+
+
+#: Catalogue name -> factory (each returns the same cached model on every call).
+CATALOGUE: dict[str, Callable[[], Model]] = {
+    "lorenz": lorenz,
+    "rossler": rossler,
+    "van_der_pol": van_der_pol,
+    "duffing": duffing,
+    "henon_heiles": henon_heiles,
+    "henon_map": henon_map,
+    "logistic_map": logistic_map,
+    "particle": particle,
+}
+
+
+@dataclass(frozen=True)
+class Summary:
+    """What ``dynsys models`` lists about a catalogue model: name, kind, dimension, citation."""
+
+    name: str
+    kind: str
+    dim: int
+    citation: str
+
+
+#: Summaries of the models that are slow to build (:func:`particle`), so that listing the
+#: catalogue does not build them; ``tests/test_catalogue.py`` checks them against the models.
+_SUMMARIES = {
+    "particle": Summary("spinning particle (regular chart)", "ode", 4,
+                        "M. Tarama, Y. Itino, A. M. Menzel, T. Ohta, Eur. Phys. J. Special "
+                        "Topics 223(1) (2014), arXiv:1309.5438"),
+}
+
+
+def summary(key: str) -> Summary:
+    """The :class:`Summary` of catalogue model ``key``, without building a slow model.
+
+    Raises
+    ------
+    KeyError
+        If ``key`` is not in :data:`CATALOGUE`.
+    """
+    if key in _SUMMARIES:
+        return _SUMMARIES[key]
+    m = CATALOGUE[key]()
+    return Summary(m.name, m.kind, m.dim, m.citation)

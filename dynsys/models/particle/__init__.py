@@ -26,7 +26,7 @@ from .equations import (
     omega_equation,
     spinning_particle,
 )
-from .naming import STATE_NAMES, particle_state
+from .naming import IC_BOX, STATE_NAMES, particle_state
 from .phase_diagram import classify_particle, classify_point, phase_diagram
 from .realspace import RealSpaceTrajectory, plot_trajectory, realspace_trajectory
 from .reduced import (
@@ -54,6 +54,7 @@ from .states import (
 __all__ = [
     "CITATION",
     "DEFORMABLE_CITATION",
+    "IC_BOX",
     "PAPER_PARAMS",
     "ClosedForms",
     "RealSpaceTrajectory",
