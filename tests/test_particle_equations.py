@@ -100,12 +100,27 @@ def test_scalar_derivative_gives_wrong_thresholds() -> None:
     assert gammas[0] == pytest.approx(2.25, abs=1e-14)
     assert gammas[1] == pytest.approx(4.25, abs=1e-14)
     assert phase_boundaries()["gamma_omega_circular"] == pytest.approx(gammas[0], abs=1e-14)
-    # spinning state with the wrong equation: s^2 doubles
-    om2 = 0.5 / 0.5  # kappa / b3
-    s2_wrong = (2 * 2.0 - 2 * om2) / 2.0  # (2 zeta - 2 omega^2)/c2
-    d_wrong = 0.25 * s2_wrong - 0.25**2 * om2
-    assert -np.sqrt(d_wrong) == pytest.approx(-0.4330127, abs=1e-7)
+    # spinning state (omega^2 = kappa / b3 = 1 from the S equation) from each reading's omega
+    # equation: s^2 = (zeta - omega^2) / c2 = 0.5 or twice that, and the v = 0 boundary
+    # -sqrt(D), D = a1^2 s^2 / 4 - (b2 - a2)^2 omega^2 (the library's closed form), -0.25 or
+    # -sqrt(0.1875) = -0.4330127 (to 1e-12: exact SymPy evaluated in double precision)
+    om2 = cf.spinning["omega2"]
+    s_sym, om_sym = sp.Symbol("s", real=True), sp.Symbol("omega", real=True)
+    expected = {"entrywise": (0.5, -0.25), "scalar": (1.0, -np.sqrt(0.1875))}
+    for method, (s2_expected, gamma_v) in expected.items():
+        spin = sp.expand(omega_equation(method) / OMEGA)
+        spin = spin.subs({S_XY: 0, S_XX: sp.sqrt(s2) / 2}).subs(OMEGA**2, om2)
+        spin_s2 = _single(sp.solve(spin, s2))
+        assert float(spin_s2.subs(vals)) == pytest.approx(s2_expected, abs=1e-12)
+        d = cf.spinning_D.xreplace({s_sym: sp.sqrt(spin_s2), om_sym: sp.sqrt(om2)})
+        assert -float(sp.sqrt(d.subs(vals))) == pytest.approx(gamma_v, abs=1e-12)
     assert phase_boundaries()["gamma_v"] == pytest.approx(-0.25, abs=1e-12)
+
+
+def _single(solutions: list) -> sp.Expr:
+    """The only element of a SymPy solution list."""
+    assert len(solutions) == 1, solutions
+    return solutions[0]
 
 
 def _random_states(model, rng: np.random.Generator, n: int = 20) -> np.ndarray:

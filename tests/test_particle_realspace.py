@@ -57,10 +57,24 @@ def test_circular_state_draws_a_circle_of_the_closed_form_radius() -> None:
 
 
 def test_plot_and_errors() -> None:
+    """The drawing shows the trajectory: its first line is (x, y); the n_shapes ellipses sit at
+    the equally spaced samples k = 0, 25, ..., 100 with axes 2R(1 + s/2), 2R/(1 + s/2) and
+    angle theta in degrees (to 1e-12: a handful of flops on O(1) numbers); one velocity mark
+    per moving sample.  Bad radius or input arrays are refused."""
     t = np.linspace(0.0, 10.0, 101)
     traj = _run(spinning_particle(), np.array([0.5, 0, 0.1, 0, 0.8, 0, 0]), {}, t)
-    ax = plot_trajectory(traj, n_shapes=5)
+    ax = plot_trajectory(traj, n_shapes=5, radius=0.3)
     assert len(ax.patches) == 5
+    np.testing.assert_array_equal(ax.get_lines()[0].get_xdata(), traj.x)
+    np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), traj.y)
+    assert len(ax.get_lines()) == 1 + np.count_nonzero(traj.v[::25] > 0)
+    for k, ellipse in zip(range(0, 101, 25), ax.patches, strict=True):
+        stretch = 1 + traj.s[k] / 2
+        np.testing.assert_allclose(
+            [*ellipse.center, ellipse.width, ellipse.height, ellipse.angle],
+            [traj.x[k], traj.y[k], 0.6 * stretch, 0.6 / stretch, np.degrees(traj.theta[k])],
+            rtol=1e-12, atol=1e-12)
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("$x$", "$y$")
     assert len(plot_trajectory(traj, n_shapes=0).patches) == 0
     with pytest.raises(ValueError, match="radius"):
         plot_trajectory(traj, radius=0.0)

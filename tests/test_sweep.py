@@ -263,8 +263,20 @@ def test_bad_grids(grid, message):
 
 
 def test_phase_diagram_plot():
+    """One scatter per category, at exactly the grid points of that category (quadratic: "big"
+    where a > 0.5), in sorted order of the names; axes named after the sweep's dimensions."""
+    import matplotlib.pyplot as plt
+
     ax = plot_categorical(sweep(quadratic, GRID), "state")
     assert {t.get_text() for t in ax.get_legend().get_texts()} == {"big", "small"}
+    assert [c.get_label() for c in ax.collections] == ["big", "small"]
+    expected = {"big": {(a, b) for a in (1.0, 2.0) for b in (10.0, 20.0)},
+                "small": {(0.0, 10.0), (0.0, 20.0)}}
+    for c in ax.collections:
+        points = {tuple(xy) for xy in c.get_offsets().tolist()}
+        assert len(c.get_offsets()) == len(points) and points == expected[c.get_label()]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("a", "b")
+    plt.close("all")
 
 
 def test_non_finite_results_stay_numeric_through_the_store(tmp_path):

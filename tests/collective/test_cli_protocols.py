@@ -113,6 +113,16 @@ def test_set_density_rescales_positions():
 
 
 def test_results_round_trip_and_pictures(tmp_path):
+    """Saved and loaded results are identical; the pictures show the loaded data.
+
+    Snapshot: one ellipse per particle at its position folded into the box, coloured by the
+    long-axis angle theta = atan2(S_xy, S_xx) / 2 mod pi, and one velocity bar of length 1/2
+    per particle; order plot: phi and phi_v against time; movie: one GIF frame per frame.
+    Positions and colours to 1e-12 (an np.mod and an arctan2 of O(10) numbers), the bars to
+    1e-12 (a normalisation); the line data exactly (passed unchanged).
+    """
+    from PIL import Image
+
     from dynsys.collective import plotting
 
     model = ModelII()
@@ -123,10 +133,26 @@ def test_results_round_trip_and_pictures(tmp_path):
     state = state_from_dataset(back)
     assert state.n == 60 and state.step == 100
     ax = plotting.plot_snapshot(back, velocity_bars=True)
-    assert len(ax.collections) >= 1
-    plotting.plot_order(back)
+    assert len(ax.collections) == 2 and ax.get_title() == "model2  t = 1"
+    ellipses, bars = ax.collections
+    lengths = [float(back["box_lx"][-1]), float(back["box_ly"][-1])]
+    r, v, S = (back[name].values[-1] for name in ("r", "v", "S"))
+    np.testing.assert_allclose(ellipses.get_offsets(), np.mod(r, lengths), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ellipses.get_array(),
+                               np.mod(0.5 * np.arctan2(S[:, 1], S[:, 0]), np.pi), atol=1e-12)
+    assert bars.N == 60
+    bar = 0.5 * v / np.linalg.norm(v, axis=1)[:, None]
+    np.testing.assert_allclose(np.column_stack([bars.U, bars.V]), bar, rtol=0, atol=1e-12)
+    ax = plotting.plot_order(back)
+    assert [line.get_label() for line in ax.get_lines()] == ["phi", "phi_v"]
+    for line in ax.get_lines():
+        np.testing.assert_array_equal(line.get_xdata(), back["time"].values)
+        np.testing.assert_array_equal(line.get_ydata(), back[line.get_label()].values)
     movie = plotting.animate(back, tmp_path / "m2.gif", fps=2)
-    assert (tmp_path / "m2.gif").stat().st_size > 0 and str(movie).endswith(".gif")
+    assert str(movie).endswith(".gif")
+    with Image.open(tmp_path / "m2.gif") as gif:
+        assert gif.n_frames == back.sizes["frame"] == 3
+    matplotlib.pyplot.close("all")
 
 
 def test_band_collision_runs_and_records():

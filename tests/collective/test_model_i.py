@@ -30,14 +30,24 @@ def test_cell_list_forces_equal_brute_force(n, rho, aspect):
 
 
 def test_forces_pairwise_antisymmetric():
-    """Two particles: f_1 = -f_2 exactly (symmetric minimum image, symmetric Q_ij);
-    many particles: total force vanishes to round-off (1e-12 relative to sum |f|)."""
+    """Two particles: f_1 = -f_2 exactly (symmetric minimum image, symmetric Q_ij), and f_1 is
+    the hand-computed pair force K r_12 e^{-r_12^2/2} Q_12, Q_12 = 1 + 50 (0.1^2 + 0.25^2) =
+    4.625, with r_12 the minimum image (to 1e-12 relative: a few flops on O(1) numbers); a pair
+    beyond r_c (minimum image (-9, 6), distance 10.8) has exactly zero force.  Many particles:
+    total force vanishes to round-off (1e-12 relative to sum |f|)."""
     model = ModelI()
     box = Box(20.0, 20.0)
-    for r2 in ([1.3, 0.4], [18.9, 19.5], [10.0, 15.0]):
+    for r2, r12 in (([1.3, 0.4], [-0.3, 0.6]), ([18.9, 19.5], [2.1, 1.5]),
+                    ([10.0, 15.0], None)):
         state = ParticleState([[1.0, 1.0], r2], np.zeros((2, 2)), [[0.1, -0.05], [0.0, 0.2]], box)
         f = model.forces(state)
         assert np.array_equal(f[0], -f[1])
+        if r12 is None:
+            assert np.array_equal(f, np.zeros((2, 2)))
+        else:
+            r12 = np.array(r12)
+            expected = model.K * r12 * math.exp(-0.5 * r12 @ r12) * 4.625
+            np.testing.assert_allclose(f[0], expected, rtol=1e-12, atol=0)
     state = random_state(model, 500, 0.2, 3)
     f = model.forces(state)
     assert np.all(np.abs(f.sum(axis=0)) < 1e-12 * np.abs(f).sum())
@@ -65,16 +75,22 @@ def test_cutoff_truncation_error_bound():
     assert model.r_cut * math.exp(-0.5 * model.r_cut**2) == pytest.approx(1.86e-5, rel=1e-2)
 
 
-@pytest.mark.parametrize("params", [{}, {"gamma": 0.5, "a": 2.0, "b": 1.0, "kappa": 2.0}])
-def test_isolated_particle_relaxes_to_straight_motion(params):
+@pytest.mark.parametrize("params, v0, s0", [
+    ({}, math.sqrt(0.8), 0.4),  # paper: v0^2 = 1 / (1 + 0.5 / 2) = 0.8, s0 = 0.5 * 0.8
+    ({"gamma": 0.5, "a": 2.0, "b": 1.0, "kappa": 2.0}, math.sqrt(1 / 3), 1 / 6),
+], ids=["paper", "gamma0.5-a2-b1-kappa2"])
+def test_isolated_particle_relaxes_to_straight_motion(params, v0, s0):
     r"""A single particle without noise relaxes to v0 = sqrt(gamma / (1 + a b / 2 kappa)),
     s0 = b v0^2 / kappa with S's long axis along v (derivation: ModelI.straight_motion).
 
+    The expected (v0, s0) are worked out by hand for each parametrisation (second: v0^2 =
+    0.5 / (1 + 2 / 4) = 1/3, s0 = (1/3) / 2), so both ModelI.straight_motion (to 1e-12, it is
+    the same two-line formula) and the simulation are checked against an independent value.
     Starting from a perturbed state; after t = 60 (>= 20 relaxation times) the Euler fixed point,
     which equals the exact one (stationarity does not depend on dt), is reached to 1e-8.
     """
     model = ModelI(eta=0.0, **params)
-    v0, s0 = model.straight_motion()
+    assert model.straight_motion() == pytest.approx((v0, s0), rel=1e-12)
     state = ParticleState([[5.0, 5.0]], [[0.3, 0.2]], [[0.0, 0.05]], Box(20.0, 20.0))
     model.advance(state, 6000, 0.01, seed=0)
     speed = np.hypot(*state.v[0])
@@ -83,7 +99,6 @@ def test_isolated_particle_relaxes_to_straight_motion(params):
     angle = math.atan2(state.v[0, 1], state.v[0, 0])
     expected_S = 0.5 * s0 * np.array([math.cos(2 * angle), math.sin(2 * angle)])
     np.testing.assert_allclose(state.S[0], expected_S, atol=1e-8)
-    assert model.straight_motion() == pytest.approx((math.sqrt(0.8), 0.4)) if not params else True
 
 
 @pytest.mark.parametrize("noise, expected", [("paper", lambda eta, dt: eta * dt),

@@ -32,17 +32,29 @@ def test_neighbour_average_equals_brute_force(species, cross, aspect):
 
 
 def test_angular_noise_distribution():
-    """Isolated particles: the heading change is eta * pi * U(-1, 1); variance (eta pi)^2 / 3
-    within 3% (standard error 0.45% for 20000 samples), and |change| <= eta pi."""
+    """Aligned particles (all headings 0): the heading change is eta * pi * U(-1, 1); variance
+    (eta pi)^2 / 3 within 3% (standard error 0.45% for 20000 samples), and |change| <= eta pi.
+
+    The positions follow the streaming rule with the old heading, r' = r + v0 (cos 0, sin 0) dt,
+    folded into the periodic box; a few particles start within v0 dt of x = L so that the
+    wrapping is exercised.  Compared modulo L to 1e-9: positions are O(4000), so round-off is
+    ~1e-12, while a wrong step (dt, v0, cos/sin swapped, new heading used) is off by >= 1e-3.
+    """
     model = Vicsek(eta=0.4)
-    n = 20000
-    state = VicsekState(np.random.default_rng(0).random((n, 2)) * 4000.0, np.zeros(n),
-                        np.zeros(n, dtype=np.int64), Box(4000.0, 4000.0))
-    model.advance(state, 1, 1.0, seed=3)
+    n, length, dt = 20000, 4000.0, 0.8
+    r0 = np.random.default_rng(0).random((n, 2)) * length
+    r0[:3] = [[length - 0.1, 7.0], [length - 0.3, length - 1e-3], [length - 0.39, 0.0]]
+    state = VicsekState(r0.copy(), np.zeros(n), np.zeros(n, dtype=np.int64),
+                        Box(length, length))
+    model.advance(state, 1, dt, seed=3)
     change = np.angle(np.exp(1j * state.theta))
     assert np.abs(change).max() <= 0.4 * math.pi
     assert np.var(change) == pytest.approx((0.4 * math.pi) ** 2 / 3, rel=0.03)
-    np.testing.assert_allclose(np.hypot(*(state.r[0] - state.r[0])), 0.0)
+    expected = np.mod(r0 + [model.v0 * dt, 0.0], length)  # by hand: cos 0 = 1, sin 0 = 0
+    assert np.all(expected[:3, 0] < 0.4)  # these three crossed x = L and re-enter near 0
+    d = np.mod(state.r, length) - expected
+    d -= length * np.rint(d / length)  # 0 and L are the same point
+    np.testing.assert_allclose(d, 0.0, rtol=0, atol=1e-9)
 
 
 def test_uncoupled_species_are_independent_with_vectorial_noise():
@@ -68,17 +80,21 @@ def test_uncoupled_species_are_independent_with_vectorial_noise():
 
 
 def test_streaming_uses_old_heading_and_seed_determinism():
+    """One step moves each particle by v0 dt (cos, sin) of its *old* heading (to 1e-14: the
+    displacements are O(0.5)); the same seed gives bit-identical headings, another seed other
+    headings (so the noise is really drawn from the seed)."""
     model = Vicsek(eta=0.3)
     runs = []
-    for _ in range(2):
+    for seed in (8, 8, 9):
         state = model.random_state(500, 1.0, 2)
         r0, theta0 = state.r.copy(), state.theta.copy()
-        model.advance(state, 1, 1.0, seed=8)
+        model.advance(state, 1, 1.0, seed=seed)
         np.testing.assert_allclose(state.r - r0, 0.5 * np.column_stack(
             [np.cos(theta0), np.sin(theta0)]), atol=1e-14)
-        model.advance(state, 50, 1.0, seed=8)
+        model.advance(state, 50, 1.0, seed=seed)
         runs.append(state)
     assert np.array_equal(runs[0].theta, runs[1].theta)
+    assert not np.array_equal(runs[0].theta, runs[2].theta)
 
 
 def test_find_and_reverse_band():
