@@ -25,6 +25,7 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["ODE", "TIME", "Map", "Model", "ModelError", "Parameter", "State"],
                     "dynsys.core.model"),
     **dict.fromkeys(["ModelFileError", "load_model"], "dynsys.core.modelfile"),
+    "System": "dynsys.core.system",
     "Trajectory": "dynsys.integration.trajectory",
     **dict.fromkeys(["integrate", "iterate"], "dynsys.integration.drivers"),
     **dict.fromkeys(["Hyperplane", "ObservableCrossing"], "dynsys.integration.events"),
@@ -33,8 +34,7 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["EquilibriaResult", "Equilibrium", "find_equilibria"],
                     "dynsys.analysis.equilibria"),
     **dict.fromkeys(["PeriodicOrbit", "find_periodic_orbit"], "dynsys.analysis.periodic"),
-    **dict.fromkeys(["PoincareMap", "map_exponents", "map_orbit", "orbit_diagram"],
-                    "dynsys.analysis.poincare"),
+    **dict.fromkeys(["PoincareMap", "map_orbit", "orbit_diagram"], "dynsys.analysis.poincare"),
     **dict.fromkeys(["Classification", "classify"], "dynsys.analysis.classification"),
     **dict.fromkeys(["Attractor", "DetectOptions", "detect"], "dynsys.analysis.detection"),
     **dict.fromkeys(["SweepError", "sweep"], "dynsys.analysis.sweeps"),
@@ -62,6 +62,7 @@ __all__ = [
     "PoincareMap",
     "State",
     "SweepError",
+    "System",
     "TIME",
     "Trajectory",
     "classify",
@@ -76,7 +77,6 @@ __all__ = [
     "largest_lyapunov_from_series",
     "load_model",
     "lyapunov_spectrum",
-    "map_exponents",
     "map_orbit",
     "models",
     "orbit_diagram",
@@ -113,11 +113,12 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
         tangent_system,
     )
     from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
-    from dynsys.analysis.poincare import PoincareMap, map_exponents, map_orbit, orbit_diagram
+    from dynsys.analysis.poincare import PoincareMap, map_orbit, orbit_diagram
     from dynsys.analysis.sweeps import SweepError, sweep
     from dynsys.core.compile import CompiledModel, compile_model
     from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
     from dynsys.core.modelfile import ModelFileError, load_model
+    from dynsys.core.system import System
     from dynsys.integration.drivers import integrate, iterate
     from dynsys.integration.events import Hyperplane, ObservableCrossing
     from dynsys.integration.trajectory import Trajectory

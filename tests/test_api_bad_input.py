@@ -18,7 +18,7 @@ from dynsys.analysis.detection import DetectOptions
 from dynsys.analysis.equilibria import find_equilibria, newton_batch
 from dynsys.analysis.lyapunov import gram_schmidt, lyapunov_spectrum
 from dynsys.analysis.periodic import find_periodic_orbit
-from dynsys.analysis.poincare import PoincareMap, map_exponents, orbit_diagram, principal_section
+from dynsys.analysis.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
 from dynsys.core.limits import MAX_SPAN
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
@@ -61,6 +61,10 @@ def _classify(m, **kw):
 
 def _section() -> Hyperplane:
     return Hyperplane("z", 27.0, direction=-1)
+
+
+def _return_map(m: dict[str, Any], **integrator: Any) -> PoincareMap:
+    return PoincareMap(_flow(m), _section(), **integrator)
 
 
 ROWS: list[tuple[str, Callable[[dict[str, Any]], Any], type, str]] = [
@@ -180,10 +184,25 @@ ROWS: list[tuple[str, Callable[[dict[str, Any]], Any], type, str]] = [
         np.ones((1, 3)), 2.5), TypeError, "iterations"),
     ("poincare iterate transient=-1", lambda m: PoincareMap(_flow(m), _section()).iterate(
         np.ones((1, 3)), 2, transient=-1), ValueError, "transient"),
-    ("map_exponents n=1", lambda m: map_exponents(m["map"], [0.1, 0.1], 1), ValueError,
+    ("lyapunov poincare T=0", lambda m: lyapunov_spectrum(_return_map(m), Y0, T=0), ValueError,
      "iterations"),
-    ("map_exponents blocks=1", lambda m: map_exponents(m["map"], [0.1, 0.1], 10, blocks=1),
-     ValueError, "blocks"),
+    ("lyapunov poincare blocks=1", lambda m: lyapunov_spectrum(_return_map(m), Y0, T=10,
+                                                               blocks=1), ValueError, "blocks"),
+    ("lyapunov poincare dt", lambda m: lyapunov_spectrum(_return_map(m), Y0, T=10, dt=0.1),
+     ValueError, "do not apply to maps"),
+    ("lyapunov poincare scipy", lambda m: lyapunov_spectrum(_return_map(m), Y0, T=10,
+                                                            backend="scipy"), ValueError, "map"),
+    ("lyapunov poincare rtol=-1", lambda m: lyapunov_spectrum(_return_map(m, rtol=-1.0), Y0,
+                                                              T=10), ValueError, "rtol"),
+    ("equilibria poincare tol=0", lambda m: find_equilibria(_return_map(m), tol=0.0), ValueError,
+     "tol"),
+    ("equilibria poincare scipy", lambda m: find_equilibria(_return_map(m), backend="scipy"),
+     ValueError, "map"),
+    ("equilibria not a model", lambda m: find_equilibria("lorenz"), TypeError, "PoincareMap"),
+    ("map_orbit of a flow", lambda m: map_orbit(_flow(m), Y0, 3), ValueError, "flow"),
+    ("map_orbit not a system", lambda m: map_orbit("henon", Y0, 3), TypeError, "system"),
+    ("poincare step_with_jacobian on scipy", lambda m: _return_map(m, backend="scipy")
+     .step_with_jacobian(Y0), ValueError, "compiled engine"),
     ("orbit_diagram values nan", lambda m: orbit_diagram(m["map"], "a", [1.0, NAN], [0.1, 0.1]),
      ValueError, "finite"),
     ("orbit_diagram values empty", lambda m: orbit_diagram(m["map"], "a", [], [0.1, 0.1]),

@@ -90,3 +90,35 @@ def test_map_fixed_point_of_logistic_like_map() -> None:
     stable = res.stable
     assert len(stable) == 1 and stable[0].eigenvalues[0].real == pytest.approx(-0.5, abs=1e-10)
     assert res.to_dict()["equilibria"][0]["stable"] is True
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_van_der_pol_poincare_map_fixed_point_is_the_cycle(direction: int) -> None:
+    # Van der Pol (mu = 1) on x = 0: P has one fixed point, on the limit cycle.  Its return
+    # time is the period 6.663286859323130 (reference in models/data/van_der_pol.toml; return
+    # time at rtol 1e-10: good to ~1e-9, tolerance 1e-8) and its non-zero multiplier is the
+    # non-trivial Floquet multiplier of the shooting method's orbit (two independent
+    # integrations at rtol 1e-10 and 1e-11 of a multiplier ~1e-3: to 1e-6); |mu| < 1, stable.
+    # The unstable focus at the origin lies on the section: seeds that run into it are reported
+    # as such (NEWTON_MESSAGES[6]), never as a fixed point.
+    from dynsys.analysis.equilibria import NEWTON_MESSAGES
+    from dynsys.analysis.periodic import find_periodic_orbit
+    from dynsys.analysis.poincare import PoincareMap
+    from dynsys.integration.events import Hyperplane
+    from dynsys.models.classic import van_der_pol
+
+    period = 6.663286859323130
+    section = Hyperplane("x", 0.0, direction=direction)
+    pm = PoincareMap(van_der_pol(), section)
+    res = find_equilibria(pm)
+    assert res.status == 0 and len(res) == 1
+    (e,) = res.equilibria
+    assert e.kind == "map" and e.stable and e.type == "stable_node"
+    assert e.point[0] == pytest.approx(0.0, abs=1e-12) and direction * e.point[1] > 2.0
+    assert pm.crossings(e.point[None, :], 1).t[0, 0] == pytest.approx(period, abs=1e-8)
+    po = find_periodic_orbit(van_der_pol(), e.point, section=section)
+    floquet = np.delete(po.multipliers, po.trivial)
+    mu = e.eigenvalues[0]
+    assert mu.real == pytest.approx(floquet[0].real, abs=1e-6) and 0 < abs(mu) < 1
+    assert abs(e.eigenvalues[1]) < 1e-12  # the direction off the section
+    assert set(res.failures) <= {NEWTON_MESSAGES[2], NEWTON_MESSAGES[6]}

@@ -41,7 +41,7 @@ from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, jsonable, make_meta, new_axis
 from dynsys.integration.drivers import integrate, iterate
-from dynsys.integration.inputs import check_iterations, check_span, positive
+from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
 
 __all__ = ["AttractorReport", "Classification", "Namer", "classify", "generic_name"]
 
@@ -217,6 +217,7 @@ def classify(
     options: DetectOptions | None = None,
     same_tol: float = 0.05,
     spectrum: Any = None,
+    backend: str = "numba",
 ) -> Classification:
     r"""Find the attractors reached from seeded initial conditions, with basin fractions and names.
 
@@ -246,6 +247,12 @@ def classify(
         Relative overlap tolerance for merging trajectories into one attractor.
     spectrum
         Lyapunov estimator passed to :func:`~dynsys.analysis.detection.detect`.
+    backend
+        ``"numba"`` (compiled) or, for flows, ``"scipy"``: the transient and everything
+        :func:`~dynsys.analysis.detection.detect` integrates or refines run on
+        ``solve_ivp``/:func:`scipy.optimize.root` (:mod:`dynsys.integration.scipy_drivers`), the
+        independent check of the compiled engine; recorded in ``meta["backend"]``.  The naming
+        hook is called as given.
 
     Returns
     -------
@@ -268,6 +275,7 @@ def classify(
     if not callable(namer):
         raise TypeError(f"namer must be callable, got {type(namer).__name__}")
     same_tol = positive("same_tol", same_tol)
+    backend = check_backend(backend, model)
     seed = limits.check_count("seed", seed, 2**63 - 1)
     if model.kind == "map":
         _, transient = check_iterations(1, transient)
@@ -291,11 +299,12 @@ def classify(
         y_start, status, messages = tr.y_final, tr.status, tr.message
     elif transient > 0:
         tr = integrate(model, ics, (0.0, transient), p, t_eval=np.empty(0), rtol=opts.rtol,
-                       atol=opts.atol, bound=opts.bound, max_steps=opts.max_steps)
+                       atol=opts.atol, bound=opts.bound, max_steps=opts.max_steps,
+                       backend=backend)
         y_start, status, messages = tr.y_final, tr.status, tr.message
     else:
         y_start, status, messages = ics, np.zeros(len(ics), dtype=int), ("",) * len(ics)
-    found = detect(model, y_start, p, options=opts, spectrum=spectrum)
+    found = detect(model, y_start, p, options=opts, spectrum=spectrum, backend=backend)
     groups: list[tuple[Attractor, list[int]]] = []
     for i, a in enumerate(found):
         a = failed_trajectory(ics[i], int(status[i]), messages[i]) or a
@@ -321,7 +330,7 @@ def classify(
         meta=make_meta("seeded initial conditions, transient, detection", model.param_dict(p),
                        model=model.name, n_ics=n, seed=seed, transient=transient,
                        same_tol=same_tol, options=jsonable(opts),
-                       state_names=list(model.state_names)),
+                       state_names=list(model.state_names), backend=backend),
         params=model.param_dict(p), attractors=tuple(reports), state=state,
         initial_conditions=ics,
     )

@@ -48,6 +48,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -60,7 +61,7 @@ from dynsys.core.model import Model
 from dynsys.core.results import jsonable
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
-from dynsys.integration.inputs import check_span, non_negative, positive
+from dynsys.integration.inputs import check_backend, check_span, non_negative, positive
 from dynsys.integration.steps import MAX_STEPS, SUCCESS
 
 __all__ = [
@@ -278,20 +279,21 @@ def failed_trajectory(y: np.ndarray, status: int, message: str) -> Attractor | N
     return Attractor(kind, y, message=message)
 
 
-def _samples(model: Model, y: np.ndarray, p: np.ndarray, opts: DetectOptions) -> tuple:
+def _samples(model: Model, y: np.ndarray, p: np.ndarray, opts: DetectOptions,
+             backend: str) -> tuple:
     """Post-transient samples ``(k, m, dim)``, sample spacing, final states, status, messages."""
     if model.kind == "map":
         tr = iterate(model, y, int(opts.window), p, bound=opts.bound)
         return tr.y, 1.0, tr.y_final, tr.status, tr.message
     t_eval = np.arange(0.0, opts.window + 0.5 * opts.sample_dt, opts.sample_dt)
     tr = integrate(model, y, (0.0, t_eval[-1]), p, t_eval=t_eval, rtol=opts.rtol, atol=opts.atol,
-                   bound=opts.bound, max_steps=opts.max_steps)
+                   bound=opts.bound, max_steps=opts.max_steps, backend=backend)
     return tr.y, opts.sample_dt, tr.y_final, tr.status, tr.message
 
 
 def _equilibrium(model: Model, y: np.ndarray, p: np.ndarray, samples: np.ndarray,
-                 dt: float) -> Attractor:
-    root, status, _, resid = newton_batch(model, y[None, :], p)
+                 dt: float, backend: str) -> Attractor:
+    root, status, _, resid = newton_batch(model, y[None, :], p, backend=backend)
     if status[0] != 0:
         return Attractor("unknown", y, samples, dt,
                          message="samples collapsed but Newton did not converge")
@@ -301,9 +303,10 @@ def _equilibrium(model: Model, y: np.ndarray, p: np.ndarray, samples: np.ndarray
 
 
 def _periodic(model: Model, pts: np.ndarray, k: int, p: np.ndarray, section: Hyperplane | None,
-              opts: DetectOptions, samples: np.ndarray, dt: float) -> Attractor:
+              opts: DetectOptions, samples: np.ndarray, dt: float, backend: str) -> Attractor:
     kw: dict[str, Any] = {"period": k} if model.kind == "map" else {
-        "section": section, "n_returns": k, "rtol": min(opts.rtol, 1e-10), "atol": opts.atol}
+        "section": section, "n_returns": k, "rtol": min(opts.rtol, 1e-10), "atol": opts.atol,
+        "backend": backend}
     orbit = find_periodic_orbit(model, pts[0], p, tol=1e-7, **kw)
     if not orbit.success:
         return Attractor("unknown", pts[0], samples, dt, section_points=pts, period_k=k,
@@ -329,6 +332,7 @@ def detect(
     options: DetectOptions | None = None,
     section: Hyperplane | None = None,
     spectrum: Any = None,
+    backend: str = "numba",
 ) -> list[Attractor]:
     r"""Classify the attractor reached from each state in ``y (k, dim)`` (already past a transient).
 
@@ -349,6 +353,10 @@ def detect(
         ``spectrum(model, y0 (k, dim), params, duration) -> (lambdas (k, n), errors (k, n))``,
         the Lyapunov estimator used for non-repeating attractors (default
         :func:`dynsys.analysis.lyapunov.lyapunov_spectrum` via :func:`_default_spectrum`).
+    backend
+        ``"numba"`` or, for flows, ``"scipy"``: every integration (samples, sections, torus
+        points, the default spectrum) and refinement (Newton, shooting) runs on that engine
+        (see :mod:`dynsys.integration.scipy_drivers`).  A custom ``spectrum`` is called as given.
 
     Returns
     -------
@@ -356,9 +364,10 @@ def detect(
         One per row of ``y``.
     """
     opts = options or DetectOptions()
-    spectrum = spectrum or _default_spectrum
+    backend = check_backend(backend, model)
+    spectrum = spectrum or partial(_default_spectrum, backend=backend)
     y = np.atleast_2d(np.asarray(y, dtype=float))
-    samples, dt, y_end, status, messages = _samples(model, y, params, opts)
+    samples, dt, y_end, status, messages = _samples(model, y, params, opts, backend)
     out: list[Attractor | None] = [None] * y.shape[0]
     irregular: list[tuple[int, np.ndarray]] = []
     for i in range(y.shape[0]):
@@ -372,7 +381,7 @@ def detect(
         scale = 1.0 + np.max(np.abs(s))
         extent = float(np.max(np.ptp(s, axis=0)))
         if extent <= opts.collapse_tol * scale:
-            out[i] = _equilibrium(model, s[-1], params, s, dt)
+            out[i] = _equilibrium(model, s[-1], params, s, dt, backend)
             continue
         sec = None
         times = None
@@ -381,13 +390,13 @@ def detect(
         else:
             sec = section or principal_section(s, direction=1)
             ret = PoincareMap(model, sec, params, max_return_time=opts.window,
-                              rtol=opts.rtol, atol=opts.atol,
-                              max_steps=opts.max_steps).crossings(y_end[i:i + 1], opts.n_section)
+                              rtol=opts.rtol, atol=opts.atol, max_steps=opts.max_steps,
+                              backend=backend).crossings(y_end[i:i + 1], opts.n_section)
             pts = ret.y[0, :int(ret.count[0])]
             times = ret.t[0, :int(ret.count[0])]
         k = repetition_period(pts, opts.repeat_tol * extent, opts.max_period)
         if k is not None:
-            out[i] = _periodic(model, pts, k, params, sec, opts, s, dt)
+            out[i] = _periodic(model, pts, k, params, sec, opts, s, dt, backend)
         else:
             out[i] = Attractor("unknown", s[-1], s, dt, section_points=pts, section_times=times)
             irregular.append((i, y_end[i]))
@@ -397,12 +406,13 @@ def detect(
         for j, i in enumerate(idx):
             a = out[i]
             assert a is not None
-            out[i] = _irregular(model, a, lam[j], err[j], params, opts, section)
+            out[i] = _irregular(model, a, lam[j], err[j], params, opts, section, backend)
     return [a for a in out if a is not None]
 
 
 def _irregular(model: Model, a: Attractor, lam: np.ndarray, err: np.ndarray,
-               params: np.ndarray, opts: DetectOptions, section: Hyperplane | None) -> Attractor:
+               params: np.ndarray, opts: DetectOptions, section: Hyperplane | None,
+               backend: str) -> Attractor:
     l1, e1 = float(lam[0]), float(err[0])
     zero = np.abs(lam) <= np.maximum(opts.lyap_z * err, opts.zero_tol)
     kw = {"section_points": a.section_points, "section_times": a.section_times,
@@ -412,7 +422,7 @@ def _irregular(model: Model, a: Attractor, lam: np.ndarray, err: np.ndarray,
                          message=f"lambda_1 = {l1:.4g} +- {e1:.2g} > 0", **kw)
     need = 2 if model.kind == "ode" else 1
     if int(zero.sum()) >= need and np.all(lam[~zero] < 0):
-        pts, times = _torus_points(model, a, params, opts, section)
+        pts, times = _torus_points(model, a, params, opts, section, backend)
         closed, rho, freqs = torus_analysis(pts, times, opts.gap_tol)
         if closed:
             kw.update(section_points=pts, section_times=times)
@@ -423,7 +433,7 @@ def _irregular(model: Model, a: Attractor, lam: np.ndarray, err: np.ndarray,
         return Attractor("unknown", a.point, a.samples, a.sample_dt,
                          message="zero exponents, but the section points are not on a closed "
                          "curve", **kw)
-    slow = _slow_convergence(model, a, lam, zero, params, opts, section)
+    slow = _slow_convergence(model, a, lam, zero, params, opts, section, backend)
     if slow is not None:
         return slow
     return Attractor("unknown", a.point, a.samples, a.sample_dt,
@@ -432,13 +442,13 @@ def _irregular(model: Model, a: Attractor, lam: np.ndarray, err: np.ndarray,
 
 def _slow_convergence(model: Model, a: Attractor, lam: np.ndarray, zero: np.ndarray,
                       params: np.ndarray, opts: DetectOptions,
-                      section: Hyperplane | None) -> Attractor | None:
+                      section: Hyperplane | None, backend: str) -> Attractor | None:
     """A trajectory still spiralling onto a weakly stable equilibrium or cycle (near a
     bifurcation) at the end of the transient: all exponents negative -> Newton for an
     equilibrium; one zero exponent and the rest negative (flows) -> shooting for a cycle.
     Accepted only if the refined object is stable, so nothing is invented."""
     if np.all(lam < 0):
-        eq = _equilibrium(model, a.point, params, a.samples, a.sample_dt)
+        eq = _equilibrium(model, a.point, params, a.samples, a.sample_dt, backend)
         if eq.kind == "equilibrium" and eq.equilibrium is not None and eq.equilibrium.stable:
             return replace(eq, message=eq.message.replace(
                 "samples collapsed to a point", "slow convergence (all exponents negative)"))
@@ -446,7 +456,7 @@ def _slow_convergence(model: Model, a: Attractor, lam: np.ndarray, zero: np.ndar
         sec = section or principal_section(a.samples, direction=1)
         pts = a.section_points
         if pts.shape[0] >= 2:
-            per = _periodic(model, pts, 1, params, sec, opts, a.samples, a.sample_dt)
+            per = _periodic(model, pts, 1, params, sec, opts, a.samples, a.sample_dt, backend)
             if per.kind == "periodic" and per.orbit is not None and \
                     per.orbit.stability == "stable":
                 return replace(per, message="slow convergence to a stable cycle; "
@@ -455,22 +465,23 @@ def _slow_convergence(model: Model, a: Attractor, lam: np.ndarray, zero: np.ndar
 
 
 def _torus_points(model: Model, a: Attractor, params: np.ndarray, opts: DetectOptions,
-                  section: Hyperplane | None) -> tuple[np.ndarray, np.ndarray | None]:
+                  section: Hyperplane | None,
+                  backend: str) -> tuple[np.ndarray, np.ndarray | None]:
     """``opts.n_torus`` section points (iterates for maps) continuing from the attractor."""
     if model.kind == "map":
         return iterate(model, a.point, opts.n_torus, params).y[0], None
     sec = section or principal_section(a.samples, direction=1)
     ret = PoincareMap(model, sec, params, max_return_time=opts.window, rtol=opts.rtol,
-                      atol=opts.atol, max_steps=opts.max_steps).crossings(a.point[None, :],
-                                                                          opts.n_torus)
+                      atol=opts.atol, max_steps=opts.max_steps,
+                      backend=backend).crossings(a.point[None, :], opts.n_torus)
     c = int(ret.count[0])
     return ret.y[0, :c], ret.t[0, :c]
 
 
 def _default_spectrum(model: Model, y0: np.ndarray, params: np.ndarray,
-                      duration: float) -> tuple[np.ndarray, np.ndarray]:
+                      duration: float, backend: str = "numba") -> tuple[np.ndarray, np.ndarray]:
     """Lyapunov spectrum and its standard error from :mod:`dynsys.analysis.lyapunov`."""
     from dynsys.analysis.lyapunov import lyapunov_spectrum
 
-    res = lyapunov_spectrum(model, y0, params, T=duration)
+    res = lyapunov_spectrum(model, y0, params, T=duration, backend=backend)
     return res.exponents, res.error

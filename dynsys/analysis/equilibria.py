@@ -13,6 +13,14 @@ contributes a root.  Roots are accepted only when the residual
 :math:`\lVert F\rVert_\infty` is below ``tol`` and the last Newton step is
 below ``xtol``, so a reported equilibrium is always a verified one.
 
+The Poincaré map :math:`P` of a flow (:class:`~dynsys.analysis.poincare.PoincareMap`) is a
+map too: its fixed points :math:`P(y^*) = y^*` are the periodic orbits of the flow that cross
+the section once per period.  Newton's method runs on :math:`F = P - \mathrm{id}` with
+:math:`DP = (I - f n^{\mathsf T}/n\cdot f)\,\Phi(\tau)` from the variational equations
+(the same damped iteration, vectorised over the seeds, each evaluation one batched compiled
+integration), and the multipliers are the eigenvalues of :math:`DP` at :math:`y^*`: 0 (the
+direction off the section) and the non-trivial Floquet multipliers of the orbit [4]_.
+
 Types follow the eigenvalues :math:`\lambda_i` of :math:`J = \partial f/\partial y`
 (flows) or the multipliers :math:`\mu_i` of :math:`J` (maps):
 
@@ -35,6 +43,8 @@ References
    sec. 1.4 and 2.1.
 .. [3] J. E. Dennis and R. B. Schnabel, *Numerical Methods for Unconstrained Optimization
    and Nonlinear Equations* (SIAM, 1996), sec. 6.3 (backtracking line search).
+.. [4] J. Guckenheimer and P. Holmes, *Nonlinear Oscillations, Dynamical Systems, and
+   Bifurcations of Vector Fields* (Springer, 1983), sec. 1.4.
 """
 
 from __future__ import annotations
@@ -49,11 +59,13 @@ import numba
 import numpy as np
 from numba import types
 
+from dynsys.analysis.poincare import PoincareMap
 from dynsys.core import limits
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, make_meta, new_axis
-from dynsys.integration.inputs import non_negative, positive
+from dynsys.core.system import System
+from dynsys.integration.inputs import check_backend, non_negative, positive
 
 __all__ = [
     "EQUILIBRIUM_TYPES",
@@ -79,6 +91,8 @@ NEWTON_MESSAGES = {
     2: "singular Jacobian",
     3: "non-finite residual or state",
     4: "line search failed to reduce the residual",
+    5: "no further progress (backend='scipy': MINPACK hybrj)",
+    6: "converged to an equilibrium of the flow on the section, not a periodic orbit",
 }
 
 
@@ -201,6 +215,7 @@ def newton_batch(
     xtol: float = 1e-9,
     max_iter: int = 50,
     t: float = 0.0,
+    backend: str = "numba",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     r"""Damped Newton iterations for :math:`F(y)=0` from every seed, in parallel.
 
@@ -223,6 +238,10 @@ def newton_batch(
         :math:`\max_i |\alpha\delta_i|/(1+|y_i|) \le` ``xtol``.
     max_iter
         Maximum Newton steps per seed.
+    backend
+        ``"numba"``, or ``"scipy"``: the same checked input solved by
+        :func:`scipy.optimize.root` with the symbolic Jacobian
+        (:func:`dynsys.analysis.scipy_equilibria.root_batch`, same contract).
 
     Returns
     -------
@@ -241,6 +260,10 @@ def newton_batch(
     tol, xtol = positive("tol", tol), positive("xtol", xtol)
     max_iter = limits.check_count("max_iter", max_iter, 10**6, minimum=1)
     t = _finite_time(t)
+    if check_backend(backend) == "scipy":
+        from dynsys.analysis.scipy_equilibria import root_batch
+
+        return root_batch(model, x, params, tol=tol, xtol=xtol, max_iter=max_iter, t=t)
     k = x.shape[0]
     status = np.zeros(k, dtype=np.int64)
     n_iter = np.zeros(k, dtype=np.int64)
@@ -249,6 +272,83 @@ def newton_batch(
     _newton_batch(cm.rhs, cm.jac, t, x, params, model.kind == "map", tol, xtol, max_iter,
                   status, n_iter, resid)
     return x, status, n_iter, resid
+
+
+def _newton_return_map(pm: PoincareMap, seeds: np.ndarray, params: np.ndarray, *,
+                       tol: float = 1e-10, xtol: float = 1e-9, max_iter: int = 50
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""The damped Newton iteration of :func:`newton_batch` on :math:`F = P - \mathrm{id}` for
+    a Poincaré map, which has no kernels of its own.
+
+    The same steps :math:`(DP - I)\,\delta = -F` (solved by the compiled
+    :func:`_solve_inplace`, same singularity test), Armijo backtracking, convergence tests and
+    status codes (:data:`NEWTON_MESSAGES`), vectorised over the seeds: every evaluation of
+    :math:`P` and :math:`DP` is one
+    :meth:`~dynsys.core.system.System.step_with_jacobian` call for all seeds still iterating
+    (one compiled batch of integrations).  Arguments are checked as by :func:`newton_batch`.
+
+    The seeds are first projected orthogonally onto the section :math:`n\cdot y = c`, and the
+    iterates stay on it (:math:`n^{\mathsf T} DP = 0` and :math:`n\cdot F = 0` there, so
+    :math:`n\cdot\delta = 0`).  Off the section :math:`P` is the first-hitting map, and
+    :math:`F \to 0` on the approach to the section from behind: roots that are no returns.
+
+    A root at which the flow stands still, :math:`\lVert f(y^*)\rVert_\infty \le` ``tol``,
+    is an equilibrium of the flow on the section, where :math:`P` is not defined (e.g. the
+    unstable focus of Van der Pol: near it :math:`P(y) \approx \mu y`, so :math:`F` is tiny);
+    it gets status 6, not 0.
+    """
+    x = np.array(seeds, dtype=np.float64, ndmin=2)
+    limits.check_count("seeds", x.shape[0], limits.MAX_ICS)
+    normal = pm.normal
+    x -= np.outer(x @ normal - pm.section.offset, normal) / (normal @ normal)
+    tol, xtol = positive("tol", tol), positive("xtol", xtol)
+    max_iter = limits.check_count("max_iter", max_iter, 10**6, minimum=1)
+    k, n = x.shape
+
+    def residual(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        image, jac = pm.step_with_jacobian(z, params)
+        return image - z, jac, np.max(np.abs(image - z), axis=1)  # NaN without a return
+
+    f, jac, r = residual(x)
+    status = np.ones(k, dtype=np.int64)
+    n_iter = np.full(k, max_iter, dtype=np.int64)
+    live = np.arange(k)
+    for it in range(max_iter):
+        bad = ~np.isfinite(r[live])
+        status[live[bad]], n_iter[live[bad]] = 3, it
+        live = live[~bad]
+        step = -f[live]
+        a = jac[live] - np.eye(n)
+        solved = np.array([_solve_inplace(a[i], step[i]) for i in range(live.size)], dtype=bool)
+        status[live[~solved]], n_iter[live[~solved]] = 2, it
+        live, step = live[solved], step[solved]
+        if live.size == 0:
+            break
+        alpha = np.ones(live.size)
+        accepted = np.zeros(live.size, dtype=bool)
+        xt, ft, jt, rt = x[live], f[live], jac[live], r[live]
+        trying = np.arange(live.size)
+        while trying.size:  # backtracking, all seeds at once
+            z = x[live[trying]] + alpha[trying, None] * step[trying]
+            fz, jz, rz = residual(z)
+            good = np.isfinite(rz) & (rz <= (1.0 - 1e-4 * alpha[trying]) * r[live[trying]])
+            g = trying[good]
+            xt[g], ft[g], jt[g], rt[g] = z[good], fz[good], jz[good], rz[good]
+            accepted[g] = True
+            alpha[trying[~good]] *= 0.5
+            trying = trying[~good]
+            trying = trying[alpha[trying] >= 1.0 / 1024.0]
+        dx = np.max(np.abs(step) / (1.0 + np.abs(x[live])), axis=1)
+        stuck = live[~accepted]  # at a root to working precision no step reduces the residual
+        status[stuck], n_iter[stuck] = np.where(r[stuck] <= tol, 0, 4), it
+        done = accepted & (rt <= tol) & (alpha * dx <= xtol)
+        acc = live[accepted]
+        x[acc], f[acc], jac[acc], r[acc] = xt[accepted], ft[accepted], jt[accepted], rt[accepted]
+        status[live[done]], n_iter[live[done]] = 0, it + 1
+        live = live[accepted & ~done]
+    still = np.max(np.abs(pm.model.compiled.eval_rhs(0.0, x, params)), axis=1) <= tol
+    status[(status == 0) & still] = 6
+    return x, status, n_iter, r
 
 
 def _finite_time(t: Any) -> float:
@@ -316,7 +416,8 @@ class Equilibrium:
         The state :math:`y^*`.
     eigenvalues
         Eigenvalues of :math:`J(y^*)` (multipliers for maps), sorted by
-        decreasing growth (real part, or modulus for maps).
+        decreasing growth (real part, or modulus for maps).  For a Poincaré map those of
+        :math:`DP(y^*)`: the non-trivial Floquet multipliers of the periodic orbit and 0.
     eigenvectors
         Matching right eigenvectors as columns.
     type
@@ -360,11 +461,25 @@ class Equilibrium:
         }
 
 
-def equilibrium_at(model: Model, point: np.ndarray, params: np.ndarray, *,
-                   residual: float = 0.0, n_hits: int = 1, type_tol: float = 1e-8,
+def equilibrium_at(model: Model | System, point: np.ndarray, params: np.ndarray, *,
+                   residual: float | None = None, n_hits: int = 1, type_tol: float = 1e-8,
                    t: float = 0.0) -> Equilibrium:
-    """Linearise ``model`` at ``point`` (assumed to be an equilibrium) and classify it."""
-    jac = model.compiled.eval_jac(t, np.asarray(point, dtype=np.float64), params)
+    r"""Linearise ``model`` at ``point`` (assumed to be an equilibrium) and classify it.
+
+    A model is linearised with its compiled Jacobian at time ``t``; a map system without
+    kernels (a :class:`~dynsys.analysis.poincare.PoincareMap`) by its ``step_with_jacobian``.
+    ``residual`` is :math:`\lVert F(y^*)\rVert_\infty`, evaluated here when ``None``.
+    """
+    x = np.asarray(point, dtype=np.float64)
+    if isinstance(model, Model):
+        jac = model.compiled.eval_jac(t, x, params)
+        if residual is None:
+            image = model.compiled.eval_rhs(t, x, params)
+            residual = float(np.max(np.abs(image - (x if model.kind == "map" else 0.0))))
+    else:
+        images, jacs = model.step_with_jacobian(x[None, :], params)
+        jac = jacs[0]
+        residual = float(np.max(np.abs(images[0] - x))) if residual is None else residual
     ev, vec = np.linalg.eig(jac)
     growth = ev.real if model.kind == "ode" else np.abs(ev)
     order = np.lexsort((-ev.imag, -growth))
@@ -443,7 +558,7 @@ def _dedup(model: Model, roots: np.ndarray, tol: float) -> list[tuple[np.ndarray
 
 
 def find_equilibria(
-    model: Model,
+    model: Model | PoincareMap,
     params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
     *,
     seeds: np.ndarray | None = None,
@@ -456,6 +571,7 @@ def find_equilibria(
     dedup_tol: float = 1e-6,
     type_tol: float = 1e-8,
     t: float = 0.0,
+    backend: str = "numba",
 ) -> EquilibriaResult:
     r"""All equilibria (flows) or fixed points (maps) reachable from many seeds.
 
@@ -463,7 +579,13 @@ def find_equilibria(
     ----------
     model
         An autonomous :class:`~dynsys.core.model.Model` (a non-autonomous one is
-        evaluated at the fixed time ``t``).
+        evaluated at the fixed time ``t``), or a
+        :class:`~dynsys.analysis.poincare.PoincareMap`: its fixed points are the periodic
+        orbits of the flow that cross the section once per period, found by Newton on
+        :math:`P(y) - y` with :math:`DP` from
+        :meth:`~dynsys.analysis.poincare.PoincareMap.step_with_jacobian`; their eigenvalues are
+        0 (off the section) and the non-trivial Floquet multipliers.  The seeds are projected
+        onto the section.
     params
         Parameter overrides (mapping) or a full vector.
     seeds
@@ -479,6 +601,10 @@ def find_equilibria(
         ``tol / min|eig J|``) and be well below the spacing of distinct roots.
     type_tol
         Tolerance of :func:`linear_type`.
+    backend
+        ``"numba"`` (compiled damped Newton) or ``"scipy"`` (:func:`scipy.optimize.root` from
+        the same seeds, :mod:`dynsys.analysis.scipy_equilibria`); see :func:`newton_batch`.
+        A Poincaré map has the compiled engine only.
 
     Returns
     -------
@@ -493,8 +619,8 @@ def find_equilibria(
     reached.  Increase ``n_seeds`` or widen ``box`` for confidence.  Polynomial
     systems can be cross-checked against a closed form (see the Hénon map test).
     """
-    if not isinstance(model, Model):
-        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
+    if not isinstance(model, Model | PoincareMap):
+        raise TypeError(f"expected a dynsys Model or PoincareMap, got {type(model).__name__}")
     p = model.param_vector(params)
     dedup_tol = positive("dedup_tol", dedup_tol)
     type_tol = non_negative("type_tol", type_tol)
@@ -508,25 +634,29 @@ def find_equilibria(
                              f"low <= high, got {box.tolist()}")
         seeds = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1],
                                                     size=(n_seeds, model.dim))
-    roots, status, _, resid = newton_batch(model, seeds, p, tol=tol, xtol=xtol,
-                                           max_iter=max_iter, t=t)
+    if isinstance(model, PoincareMap):
+        check_backend(backend, model)
+        roots, status, _, resid = _newton_return_map(model, model.batch_inputs(seeds, p)[0], p,
+                                                     tol=tol, xtol=xtol, max_iter=max_iter)
+    else:
+        roots, status, _, resid = newton_batch(model, seeds, p, tol=tol, xtol=xtol,
+                                               max_iter=max_iter, t=t, backend=backend)
     ok = status == 0
     failures = dict(Counter(NEWTON_MESSAGES[int(s)] for s in status[~ok]))
     eqs = []
     for point, count in _dedup(model, roots[ok], dedup_tol):
-        r = float(np.max(np.abs(model.compiled.eval_rhs(t, point, p)
-                                - (point if model.kind == "map" else 0.0))))
-        eqs.append(equilibrium_at(model, point, p, residual=r, n_hits=count,
-                                  type_tol=type_tol, t=t))
+        eqs.append(equilibrium_at(model, point, p, n_hits=count, type_tol=type_tol, t=t))
     eqs.sort(key=lambda e: (not e.stable, -e.n_hits))
     n_ok = int(ok.sum())
     word = "fixed point" if model.kind == "map" else "equilibrium"
     message = (f"{len(eqs)} distinct {word}(s) from {n_ok} of {len(roots)} converged seeds"
                + (f"; failures: {failures}" if failures else ""))
     return EquilibriaResult(
-        meta=make_meta("damped Newton from random seeds", model.param_dict(p), tol=tol, xtol=xtol,
-                       max_iter=max_iter, dedup_tol=dedup_tol, seed=seed,
-                       state_names=list(model.state_names)),
+        meta=make_meta("scipy.optimize.root (hybr) from random seeds" if backend == "scipy"
+                       else "damped Newton from random seeds",
+                       dict(zip(model.param_names, p.tolist())), tol=tol,
+                       xtol=xtol, max_iter=max_iter, dedup_tol=dedup_tol, seed=seed,
+                       state_names=list(model.state_names), backend=backend),
         equilibria=tuple(eqs), n_seeds=len(roots), n_converged=n_ok, failures=failures,
         status=0 if eqs else 1, message=message,
     )

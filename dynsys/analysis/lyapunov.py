@@ -18,6 +18,16 @@ The same integration carries the accumulator :math:`\dot s = \operatorname{tr}J`
 :math:`\sum_i \lambda_i = \langle \operatorname{tr} J\rangle` can be checked on
 each finite-time estimate.
 
+A Poincaré map (:class:`~dynsys.analysis.poincare.PoincareMap`) is a map whose step is a
+return to the section: :math:`Q_{n+1} = DP(y_n)\,Q_n` with
+:math:`DP = (I - f n^{\mathsf T}/n\cdot f)\,\Phi(\tau_n)`, the flow's variational equations
+integrated to the crossing inside the same compiled loop
+(:func:`~dynsys.analysis.poincare._tangent_return`, one call per batch), and the same
+renormalisation, error bars and result.  The exponents are per return; divided by the mean
+return time :math:`\langle\tau\rangle` (``LyapunovResult.return_time``) they are the flow's
+non-trivial exponents [Guckenheimer & Holmes 1983, sec. 1.4].  :math:`DP` annihilates the flow
+direction, so the last exponent is :math:`-\infty`.
+
 The compiled kernels of the variational system are built once per model
 (:class:`TangentSystem`, memoised) and the compiled driver once for all models;
 a parameter sweep only changes an argument.
@@ -37,6 +47,9 @@ References
 G. Benettin, L. Galgani, A. Giorgilli and J.-M. Strelcyn, "Lyapunov
 characteristic exponents for smooth dynamical systems and for Hamiltonian
 systems; a method for computing all of them", *Meccanica* 15, 9-20 and 21-30 (1980).
+
+J. Guckenheimer and P. Holmes, *Nonlinear Oscillations, Dynamical Systems, and Bifurcations
+of Vector Fields*, Springer (1983), sec. 1.4 (Poincaré maps and their linearisation).
 
 J. L. Kaplan and J. A. Yorke, "Chaotic behavior of multidimensional difference
 equations", in *Functional Differential Equations and Approximation of Fixed
@@ -60,6 +73,7 @@ import numpy as np
 import sympy as sp
 from numba import prange, types
 
+from dynsys.analysis.poincare import RETURN_ARG_TYPES, PoincareMap, _tangent_return
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model, State
@@ -67,6 +81,7 @@ from dynsys.integration.drivers import _run
 from dynsys.integration.inputs import (
     batch_inputs,
     check_array,
+    check_backend,
     check_iterations,
     check_span,
     non_negative,
@@ -127,6 +142,19 @@ def _gram_schmidt(Y, n, log_r):  # pragma: no cover - compiled
         if nrm > 0.0:
             for i in range(n):
                 Y[n + i * n + c] /= nrm
+
+
+@numba.njit(types.void(_A1, _i8, _i8, _i8, _A1, _A1, _A2), **_NOALLOC)
+def _renormalise(Y, n, j, stride, log_r, total, cum):  # pragma: no cover - compiled
+    r"""End of renormalisation interval ``j`` (counted from 1): :func:`_gram_schmidt` on
+    ``Y``, :math:`\ln R_{ii}` added to ``total``, and ``total`` stored in row ``j / stride - 1``
+    of ``cum`` every ``stride`` intervals."""
+    _gram_schmidt(Y, n, log_r)
+    for i in range(n):
+        total[i] += log_r[i]
+    if j % stride == 0 and j // stride <= cum.shape[0]:
+        for i in range(n):
+            cum[j // stride - 1, i] = total[i]
 
 
 _CORE_SIG = types.void(
@@ -236,18 +264,14 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         if status != SUCCESS:
             break
         t = t_new
-        _gram_schmidt(Y, n, log_r)
-        for i in range(n):
-            total[i] += log_r[i]
         if has_acc:
             acc += Y[N - 1]
             Y[N - 1] = 0.0
+        j += 1
+        _renormalise(Y, n, j, stride, log_r, total, cum)
         if not is_map:
             f_var(t, Y, p, kv[0])
             nfev += 1.0
-        j += 1
-        if j % stride == 0 and j // stride <= cum.shape[0]:
-            cum[j // stride - 1, :] = total
     if not is_map:
         nfev += ctl[2]
     y_end[:] = Y[:n]
@@ -269,6 +293,85 @@ def _lyapunov_batch(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transi
         _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0[i], p[i], transient,
                        n_int, renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum[i],
                        total[i], y_end[i], info_i[i], info_f[i])
+
+
+@numba.njit(types.void(*RETURN_ARG_TYPES, _f8, _A1, _A1, _i8, _i8, _i8, _i8, _A2, _A1, _A1, _I1,
+                       _A1), **_JIT)
+def _return_map_core(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,
+                     offset, direction, n_sub, max_return_time, bound, t0, y0, p, transient,
+                     n_int, renorm, stride, cum, total, y_end, info_i,
+                     info_f):  # pragma: no cover - compiled
+    r"""Benettin/QR spectrum, per return, of one orbit of a Poincaré map.
+
+    Every return advances :math:`(y, Q)` to :math:`(P(y), DP(y)\,Q)` by
+    :func:`~dynsys.analysis.poincare._tangent_return`, and every ``renorm`` returns ``Q`` is
+    re-orthonormalised by :func:`_renormalise`, as for a map in :func:`_lyapunov_core`.  The
+    first ``transient`` returns are discarded (``Q`` reset to ``I`` at each).  :math:`DP`
+    annihilates the flow direction, so the last exponent is :math:`-\infty` exactly:
+    ``total[n - 1]`` starts there, and the rounding noise that its Gram–Schmidt column carries
+    off the section never changes it.
+
+    Parameters
+    ----------
+    f_base ... bound
+        The leading arguments of :func:`~dynsys.analysis.poincare._tangent_return`
+        (:meth:`PoincareMap._return_args <dynsys.analysis.poincare.PoincareMap._return_args>`).
+    t0, y0, p
+        Start time of the flow, state and parameters.
+    transient, n_int, renorm, stride, cum, total, y_end
+        As for :func:`_lyapunov_core`, counted in returns.
+    info_i, info_f
+        ``[status, nfev]`` and ``[flow time measured, returns measured]``.
+    """
+    Y = np.zeros(n + n * n)
+    Y[:n] = y0
+    log_r = np.empty(n)
+    clock = np.zeros(2)
+    clock[0] = t0
+    total[:] = 0.0
+    total[n - 1] = -math.inf
+    status = SUCCESS
+    t_start = t0
+    t_done = t0
+    j = 0
+    it = 0
+    while it < transient + n_int * renorm:
+        if it <= transient:
+            Y[n:] = 0.0
+            for i in range(n):
+                Y[n + i * n + i] = 1.0
+            t_start = clock[0]
+            t_done = t_start
+        status = _tangent_return(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps,
+                                 normal, offset, direction, n_sub, max_return_time, bound, p, Y,
+                                 clock)
+        if status != SUCCESS:
+            break
+        it += 1
+        if it > transient and (it - transient) % renorm == 0:
+            j += 1
+            _renormalise(Y, n, j, stride, log_r, total, cum)
+            t_done = clock[0]
+    y_end[:] = Y[:n]
+    info_i[0] = status
+    info_i[1] = int(clock[1])
+    info_f[0] = t_done - t_start
+    info_f[1] = j * renorm
+
+
+@numba.njit(types.void(*RETURN_ARG_TYPES, _f8, _A2, _A2, _i8, _i8, _i8, _i8,
+                       types.float64[:, :, ::1], _A2, _A2, _I2, _A2),
+            cache=True, error_model="numpy", parallel=True)
+def _return_map_batch(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,
+                      offset, direction, n_sub, max_return_time, bound, t0, y0, p, transient,
+                      n_int, renorm, stride, cum, total, y_end, info_i,
+                      info_f):  # pragma: no cover - compiled
+    """:func:`_return_map_core` for each row of ``y0`` and ``p``, in parallel."""
+    for i in prange(y0.shape[0]):
+        _return_map_core(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,
+                         offset, direction, n_sub, max_return_time, bound, t0, y0[i], p[i],
+                         transient, n_int, renorm, stride, cum[i], total[i], y_end[i],
+                         info_i[i], info_f[i])
 
 
 def _gram_schmidt_args(Y, n, log_r) -> tuple:
@@ -323,13 +426,19 @@ class LyapunovResult:
     trace_average
         ``(b,)`` :math:`\langle\operatorname{tr}J\rangle` (flows) or
         :math:`\langle\ln|\det J|\rangle` (maps) along the same trajectory; the
-        exponents of the full spectrum sum to it.  NaN for maps of dimension > 4.
+        exponents of the full spectrum sum to it.  NaN for maps of dimension > 4 and for
+        Poincaré maps (:math:`\det DP = 0`).
     status, message
         Per trajectory, as in :class:`~dynsys.integration.trajectory.Trajectory`.
     y_final, params
         Final states ``(b, dim)`` and parameters ``(b, n_params)``.
     state_names, param_names, meta
         Labels and provenance (method, dt, tolerances, T, transient, renorm, versions).
+    return_time
+        Poincaré maps: ``(b,)`` mean return time (flow time measured / returns measured), so
+        that ``exponents / return_time[:, None]`` are the flow's non-trivial exponents (the
+        flow's zero exponent has no counterpart; the map's last exponent is :math:`-\infty`,
+        the direction off the section).  ``None`` for models.
     """
 
     exponents: np.ndarray
@@ -346,6 +455,7 @@ class LyapunovResult:
     state_names: tuple[str, ...]
     param_names: tuple[str, ...]
     meta: dict[str, Any] = field(default_factory=dict)
+    return_time: np.ndarray | None = None
 
     @property
     def success(self) -> np.ndarray:
@@ -366,6 +476,7 @@ class LyapunovResult:
             "trace_average": clean(self.trace_average[:, None]),
             "status": self.status.tolist(),
             "message": list(self.message),
+            "return_time": None if self.return_time is None else clean(self.return_time[:, None]),
             "params": [dict(zip(self.param_names, row)) for row in self.params.tolist()],
             "meta": {k: (v if isinstance(v, int | float | str | bool) or v is None else str(v))
                      for k, v in self.meta.items()},
@@ -389,8 +500,11 @@ class LyapunovResult:
 
 
 # ------------------------------------------------------------- the two tiers
-def _variational_model(model: Model) -> tuple[Model, bool]:
-    """The tangent system of ``model`` plus the accumulator of tr J (ln|det J| for maps)."""
+def _variational_model(model: Model | PoincareMap) -> tuple[Model, bool]:
+    r"""The tangent system of ``model`` plus the accumulator of tr J (ln|det J| for maps); for a
+    Poincaré map the tangent system of its flow, without accumulator (:math:`\det DP = 0`)."""
+    if isinstance(model, PoincareMap):
+        return model.model.tangent(), False
     tan = model.tangent()
     s = sp.Symbol("_lyap_acc", real=True)
     if model.kind == "ode":
@@ -406,12 +520,14 @@ def _variational_model(model: Model) -> tuple[Model, bool]:
 
 @dataclass(frozen=True, eq=False)
 class TangentSystem:
-    """The compiled pieces for Lyapunov spectra of one model, reusable across calls and sweeps.
+    """The compiled pieces for Lyapunov spectra of one model (or Poincaré map: then ``base``
+    and ``kernels`` are those of its flow and the flow's tangent system), reusable across calls
+    and sweeps.
 
     Build with :func:`tangent_system` (memoised); call :meth:`spectrum`.
     """
 
-    model: Model
+    model: Model | PoincareMap
     variational: Model
     has_accumulator: bool
     base: CompiledModel
@@ -421,16 +537,22 @@ class TangentSystem:
         self,
         y0: Any,
         params: Mapping[str, Any] | Sequence[float] | np.ndarray | None = None,
+        *,
+        backend: str = "numba",
         **options: Any,
     ) -> LyapunovResult:
         """Lyapunov spectrum; arguments as for :func:`lyapunov_spectrum`."""
-        return self._measure(*_prepare(self.model, y0, params, **options))
+        backend = check_backend(backend, self.model)
+        return self._measure(*_prepare(self.model, y0, params, **options), backend=backend)
 
-    def _measure(self, run: _Run, Y0: np.ndarray, P: np.ndarray) -> LyapunovResult:
-        """The spectra of the validated batch ``Y0``, ``P`` with the settings ``run``."""
+    def _measure(self, run: _Run, Y0: np.ndarray, P: np.ndarray,
+                 backend: str = "numba") -> LyapunovResult:
+        """The spectra of the validated batch ``Y0``, ``P`` with the settings ``run``, computed
+        by the compiled kernel or (``backend="scipy"``) :mod:`dynsys.analysis.scipy_lyapunov`."""
         model = self.model
         n = model.dim
         is_map = model.kind == "map"
+        return_map = isinstance(model, PoincareMap)
         b = Y0.shape[0]
         cum = np.full((b, run.n_rec, n), np.nan)
         total = np.zeros((b, n))
@@ -441,7 +563,17 @@ class TangentSystem:
                 run.code, run.t0, Y0, P, run.transient, run.n_int, run.renorm, run.dt, run.rtol,
                 run.atol, run.hmax, run.max_steps, run.bound, run.stride, cum, total, y_end,
                 info_i, info_f)
-        _run(_lyapunov_batch, _lyapunov_core, args, batched=(7, 8, 19, 20, 21, 22, 23))
+        if backend == "scipy":
+            from dynsys.analysis.scipy_lyapunov import lyapunov_batch
+
+            lyapunov_batch(model, self.variational, run, Y0, P, cum, total, y_end, info_i, info_f)
+        elif return_map:
+            ret_args = (*model._return_args(run.bound), run.t0, Y0, P, int(run.transient),
+                        run.n_int, int(run.renorm), run.stride, cum, total, y_end, info_i, info_f)
+            _run(_return_map_batch, _return_map_core, ret_args,
+                 batched=(17, 18, 23, 24, 25, 26, 27))
+        else:
+            _run(_lyapunov_batch, _lyapunov_core, args, batched=(7, 8, 19, 20, 21, 22, 23))
         status = info_i[:, 0].copy()
         ok = status == SUCCESS
         t_meas = info_f[:, 1]
@@ -459,22 +591,26 @@ class TangentSystem:
             running = cum / t_run[None, :, None]
             running[~ok] = np.nan
             trace = np.where(ok & self.has_accumulator, info_f[:, 0] / t_meas, np.nan)
+            return_time = np.where(ok, info_f[:, 0] / t_meas, np.nan) if return_map else None
             error = _block_error(cum, t_run, run.blocks)
             half = running[:, n_rec // 2:, :]
             spread = half.std(axis=1) if half.shape[1] > 1 else np.full((b, kk), np.nan)
         messages = tuple(STATUS_MESSAGES[int(s)] for s in status)
-        adaptive = run.code == DOPRI5 and not is_map
+        adaptive = (run.code == DOPRI5 or backend == "scipy") and not is_map  # scipy: DOP853
         return LyapunovResult(
             exponents=exps, error=error, spread=spread, t_running=t_run, running=running,
             kaplan_yorke=np.array([kaplan_yorke(e) for e in exps]), trace_average=trace,
             status=status, message=messages, y_final=y_end, params=P,
             state_names=model.state_names, param_names=model.param_names,
             meta={"model": model.name, "kind": model.kind, "method": run.method,
-                  "dt": run.dt if run.code == RK4 and not is_map else None,
+                  "dt": None if adaptive or is_map else run.dt, "backend": backend,
                   "rtol": run.rtol if adaptive else None, "atol": run.atol if adaptive else None,
                   "T": run.T, "transient": run.transient, "renorm": run.renorm,
                   "k": kk, "blocks": run.blocks, "max_steps": run.max_steps if adaptive else None,
-                  "nfev": info_i[:, 1].tolist(), **provenance()},
+                  "nfev": info_i[:, 1].tolist(), **provenance(),
+                  **({"section": repr(model.section), "integrator": dict(model.integrator)}
+                     if return_map else {})},
+            return_time=return_time,
         )
 
 
@@ -501,7 +637,7 @@ class _Run(NamedTuple):
 
 
 def _prepare(
-    model: Model,
+    model: Model | PoincareMap,
     y0: Any,
     params: Mapping[str, Any] | Sequence[float] | np.ndarray | None = None,
     *,
@@ -522,8 +658,8 @@ def _prepare(
 ) -> tuple[_Run, np.ndarray, np.ndarray]:
     """Check every argument of :func:`lyapunov_spectrum` before any work (and before the
     tangent system is built); the settings and the batch ``(Y0, P)``."""
-    if not isinstance(model, Model):
-        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
+    if not isinstance(model, Model | PoincareMap):
+        raise TypeError(f"expected a dynsys Model or PoincareMap, got {type(model).__name__}")
     n = model.dim
     is_map = model.kind == "map"
     kk = n if k is None else limits.check_count("k", k, limits.MAX_STATES, minimum=1)
@@ -581,7 +717,8 @@ def _prepare(
         bound=math.inf if bound is None else positive("bound", bound),
         max_steps=limits.check_count("max_steps", max_steps, 2**62, minimum=1),
     )
-    Y0, P, _ = batch_inputs(model, y0, params)
+    Y0, P, _ = (model.batch_inputs(y0, params) if isinstance(model, PoincareMap)
+                else batch_inputs(model, y0, params))
     return run, Y0, P
 
 
@@ -601,16 +738,18 @@ _tangent_lock = threading.Lock()
 _tangent_cache: dict[str, TangentSystem] = {}
 
 
-def tangent_system(model: Model) -> TangentSystem:
-    """The (memoised) :class:`TangentSystem` of ``model``: build once, reuse in sweeps."""
-    if not isinstance(model, Model):
-        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
-    key = model.compiled.key
+def tangent_system(model: Model | PoincareMap) -> TangentSystem:
+    """The (memoised) :class:`TangentSystem` of ``model`` (a model or a Poincaré map): build
+    once, reuse in sweeps."""
+    if not isinstance(model, Model | PoincareMap):
+        raise TypeError(f"expected a dynsys Model or PoincareMap, got {type(model).__name__}")
+    flow = model.model if isinstance(model, PoincareMap) else model
+    key = ("return map " if flow is not model else "") + flow.compiled.key
     with _tangent_lock:
         if key not in _tangent_cache:
             var, has_acc = _variational_model(model)
             _tangent_cache[key] = TangentSystem(model=model, variational=var,
-                                                has_accumulator=has_acc, base=model.compiled,
+                                                has_accumulator=has_acc, base=flow.compiled,
                                                 kernels=var.compiled)
         ts = _tangent_cache[key]
     return ts if ts.model is model else TangentSystem(model, ts.variational, ts.has_accumulator,
@@ -618,7 +757,7 @@ def tangent_system(model: Model) -> TangentSystem:
 
 
 def lyapunov_spectrum(
-    model: Model,
+    model: Model | PoincareMap,
     y0: Any,
     params: Mapping[str, Any] | Sequence[float] | np.ndarray | None = None,
     *,
@@ -636,13 +775,18 @@ def lyapunov_spectrum(
     max_records: int = 2000,
     t0: float = 0.0,
     max_steps: int | None = None,
+    backend: str = "numba",
 ) -> LyapunovResult:
     r"""Lyapunov spectrum of a flow or map by the Benettin/QR method, batched.
 
     Parameters
     ----------
     model
-        A flow or a map.
+        A flow, a map, or the Poincaré map of a flow
+        (:class:`~dynsys.analysis.poincare.PoincareMap`): a map whose iterations are returns
+        to the section, integrated with the map's own options (``method``, ``rtol``, ``atol``,
+        ... given to it; those here do not apply), its parameters the defaults.  Exponents are
+        per return; ``return_time`` of the result converts them to the flow's.
     y0, params
         One or many initial states and parameter points, broadcast against each
         other (see :func:`dynsys.integration.inputs.batch_inputs`).
@@ -677,6 +821,10 @@ def lyapunov_spectrum(
         :data:`~dynsys.integration.steps.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient``
         and
         ``dt``.
+    backend
+        ``"numba"`` (compiled) or, for flows, ``"scipy"``: the same renormalisation times on
+        :func:`scipy.integrate.solve_ivp` (``DOP853`` at ``rtol``/``atol`` for either method;
+        :mod:`dynsys.analysis.scipy_lyapunov`), recorded in ``meta["backend"]``.
 
     Returns
     -------
@@ -691,7 +839,8 @@ def lyapunov_spectrum(
                           renorm=renorm, k=k, rtol=rtol, atol=atol, max_step=max_step,
                           bound=bound, blocks=blocks, max_records=max_records, t0=t0,
                           max_steps=max_steps)
-    return tangent_system(model)._measure(run, Y0, P)
+    backend = check_backend(backend, model)
+    return tangent_system(model)._measure(run, Y0, P, backend)
 
 
 def largest_lyapunov_from_series(

@@ -49,7 +49,13 @@ from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, jsonable, make_meta, new_axis
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
-from dynsys.integration.inputs import check_iterations, check_span, non_negative, positive
+from dynsys.integration.inputs import (
+    check_backend,
+    check_iterations,
+    check_span,
+    non_negative,
+    positive,
+)
 
 __all__ = ["PeriodicOrbit", "find_periodic_orbit", "floquet_stability"]
 
@@ -225,6 +231,7 @@ def find_periodic_orbit(
     atol: float = 1e-12,
     max_return_time: float = 1e3,
     stability_tol: float = 1e-6,
+    backend: str = "numba",
 ) -> PeriodicOrbit:
     r"""Locate a periodic orbit near ``y0`` and compute its Floquet multipliers.
 
@@ -257,6 +264,11 @@ def find_periodic_orbit(
         Longest admissible return time when measuring the period.
     stability_tol
         Tolerance of :func:`floquet_stability`.
+    backend
+        ``"numba"``, or for flows ``"scipy"``: the return time measured and the shooting
+        system solved on SciPy (``solve_ivp`` and :func:`scipy.optimize.root`,
+        :mod:`dynsys.analysis.scipy_periodic`); ``max_iter`` then bounds the evaluations of
+        :math:`G`.
 
     Returns
     -------
@@ -272,11 +284,15 @@ def find_periodic_orbit(
     tol = positive("tol", tol)
     rtol, atol = positive("rtol", rtol), non_negative("atol", atol)
     stability_tol = non_negative("stability_tol", stability_tol)
+    backend = check_backend(backend, model)
     max_iter = limits.check_count("max_iter", max_iter, 10**4, minimum=1)
     n_returns = limits.check_count("n_returns", n_returns, 10**6, minimum=1)
-    meta = make_meta("shooting with Newton and the variational equations" if model.kind == "ode"
-                     else "Newton on f^k(x) - x", model.param_dict(p), tol=tol, rtol=rtol,
-                     atol=atol, n_returns=n_returns)
+    method = {"ode": "shooting with Newton and the variational equations",
+              "map": "Newton on f^k(x) - x"}[model.kind]
+    if backend == "scipy":
+        method = "shooting with scipy.optimize.root (hybr) and solve_ivp (DOP853)"
+    meta = make_meta(method, model.param_dict(p), tol=tol, rtol=rtol, atol=atol,
+                     n_returns=n_returns, backend=backend)
     if model.kind == "map":
         k, _ = check_iterations(period if period is not None else n_returns)
         x, dfk, status, msg, it, res = _map_orbit(model, x, k, p, tol, max_iter)
@@ -284,7 +300,7 @@ def find_periodic_orbit(
         return PeriodicOrbit(meta=meta, point=x, period=float(k), multipliers=mu, trivial=None,
                              stability=floquet_stability(mu, None, stability_tol), status=status,
                              message=msg, n_iter=it, residual=res, kind="map")
-    integ = {"rtol": rtol, "atol": atol}
+    integ = {"rtol": rtol, "atol": atol, "backend": backend}
     if period is not None:
         period = positive("period", period)
         check_span(period, None, "find_periodic_orbit")
@@ -302,8 +318,11 @@ def find_periodic_orbit(
                                  kind="ode")
         x = ret.y[0, 0]
         period = float(ret.t[0, n_returns] - ret.t[0, 0])
-    x, T, phi, status, msg, it, res = _flow_orbit(model, x, float(period), normal, c, p, tol,
-                                                  max_iter, integ)
+    shooting = _flow_orbit
+    if backend == "scipy":
+        from dynsys.analysis.scipy_periodic import shoot as shooting
+    x, T, phi, status, msg, it, res = shooting(model, x, float(period), normal, c, p, tol,
+                                               max_iter, integ)
     mu = _sort_multipliers(np.linalg.eigvals(phi))
     trivial = int(np.argmin(np.abs(mu - 1.0)))
     return PeriodicOrbit(meta=meta, point=x, period=float(T), multipliers=mu, trivial=trivial,

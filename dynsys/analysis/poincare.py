@@ -1,16 +1,22 @@
-r"""Poincaré sections and return maps; map-like systems and the orbit diagram.
+r"""Poincaré sections and return maps, and the analyses of any map system.
 
 A section is a :class:`~dynsys.integration.events.Hyperplane` :math:`\Sigma = \{y : n\cdot y = c\}`
 crossed in a given direction.  Its Poincaré (first-return) map
-:math:`P:\Sigma\to\Sigma` is represented by :class:`PoincareMap`, which is a
-*map-like system* in the sense of :class:`MapLike`: it has ``kind == "map"``, a
-``dim`` and a batched ``iterate``.  The map analyses here (:func:`orbit_diagram`,
-:func:`map_orbit`, :func:`map_exponents`) accept a discrete
-:class:`~dynsys.core.model.Model` and the Poincaré map of a flow interchangeably.
+:math:`P:\Sigma\to\Sigma` is represented by :class:`PoincareMap`, a map
+:class:`~dynsys.core.system.System` (``kind == "map"``, the flow's ``dim`` and names, batched
+``step``, ``iterate`` and ``step_with_jacobian``).  So the map analyses accept a discrete
+:class:`~dynsys.core.model.Model` and the Poincaré map of a flow interchangeably: here
+:func:`orbit_diagram` and :func:`map_orbit`; elsewhere
+:func:`~dynsys.analysis.lyapunov.lyapunov_spectrum` (exponents per return) and
+:func:`~dynsys.analysis.equilibria.find_equilibria` (fixed points of :math:`P`, i.e. periodic
+orbits of the flow, with their multipliers).
 
 The crossings are located during the compiled integration of :mod:`dynsys.integration.drivers`
 by :mod:`dynsys.integration.location` (root finding on the dense output of every accepted
 step, several crossings per step resolved); Python runs once per batch of orbits, never per step.
+The tangent returns (:func:`_tangent_return`: the variational system integrated to the next
+crossing and projected onto the section) are compiled too, and the Lyapunov spectrum calls
+them in a compiled loop: one call per batch, not one per return.
 
 For the spinning particle the paper's return maps (Tarama *et al.*, Eur. Phys. J. Spec. Top. 2014,
 Figs. ``qp1``, ``qp2``) are taken in real space, where the centre of mass
@@ -28,66 +34,146 @@ References
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
+import numba
 import numpy as np
+from numba import prange, types
 
 from dynsys.core import limits
+from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, make_meta, new_axis
-from dynsys.integration.drivers import integrate, iterate
+from dynsys.core.system import Params, System, as_map
+from dynsys.integration.drivers import Stepping, _integrate_core, integrate, stepping
 from dynsys.integration.events import Hyperplane
-from dynsys.integration.inputs import check_iterations, check_span, positive
+from dynsys.integration.inputs import batch_inputs, check_iterations, check_span, positive
+from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8
+from dynsys.integration.steps import NO_RETURN, SUCCESS, TERMINAL_EVENT, check_state
 
 __all__ = [
-    "MapExponents",
-    "MapLike",
     "OrbitDiagram",
     "PoincareMap",
     "Returns",
-    "map_exponents",
     "map_orbit",
     "orbit_diagram",
     "principal_section",
 ]
 
-Params = Mapping[str, float] | Sequence[float] | np.ndarray | None
-
 #: Crossings at times up to this after the start are the start point itself (a state on the
 #: section to rounding error); they are not returns.
 _T_START = 1e-9
 
+#: numba types of the leading arguments of :func:`_tangent_return`, as
+#: :meth:`PoincareMap._return_args` gives them
+RETURN_ARG_TYPES = (RHS_TYPE, RHS_TYPE, i8, i8, f8, f8, f8, f8, f8, i8, A1, f8, i8, i8, f8, f8)
 
-@runtime_checkable
-class MapLike(Protocol):
-    """Protocol of discrete systems accepted by the map analyses.
 
-    ``kind`` is ``"map"``; ``iterate(y0, n, params=None, *, transient=0)``
-    returns the orbit as an array ``(k, n + 1, dim)`` for a batch ``y0 (k, dim)``,
-    NaN after an orbit stops (divergence, or no further return to a section).
+# ------------------------------------------------------------------ compiled
+@numba.njit(i8(*RETURN_ARG_TYPES, A1, A1, A1), **JIT)
+def _tangent_return(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,
+                    offset, direction, n_sub, max_return_time, bound, p, Y,
+                    clock):  # pragma: no cover - compiled
+    r"""Advance ``Y = [y, Q]`` (``Q`` ``n × n`` row-major) to the next crossing of the section.
+
+    The tangent system (kernel ``f_tan``, state :math:`(y, Q)`, :math:`\dot Q = J(y)\,Q`) is
+    integrated by the trajectory core of :func:`dynsys.integration.drivers.integrate` with a
+    terminal hyperplane event :math:`n\cdot y = c` (``normal``, ``offset``, ``direction``;
+    zero on the ``Q`` part), from the time ``clock[0]`` for at most ``max_return_time``.  At
+    the crossing :math:`y' = P(y)`, and :math:`\Phi(\tau)\,Q` is projected along the flow,
+
+    .. math:: Q' = \Bigl(I - \frac{f(y')\,n^{\mathsf T}}{n\cdot f(y')}\Bigr)\,\Phi(\tau)\,Q
+              = DP(y)\,Q,
+
+    (``f_base`` is the flow's kernel), so that ``Y`` becomes :math:`[P(y), DP(y)\,Q]`.  The
+    projection is formed entry by entry as a matrix, so for a coordinate section (normal
+    :math:`e_k`) row :math:`k` of :math:`DP` is exactly zero.
+
+    A crossing within :data:`_T_START` of the start is the start point itself (a state on the
+    section to rounding) and is passed over once.  The integration has no bound on ``Q``;
+    ``bound`` applies to :math:`y'`.  ``clock`` is ``[t, nfev]``, advanced to the crossing.
+
+    Returns
+    -------
+    int
+        :data:`~dynsys.integration.steps.SUCCESS`, the integrator's failure status,
+        :data:`~dynsys.integration.steps.NO_RETURN`, or the status of :math:`y'` (``bound``,
+        non-finite :math:`Q'`).
     """
+    N = n + n * n
+    ev_n = np.zeros((1, N))
+    ev_n[0, :n] = normal
+    ev_obs = np.full(1, -1, dtype=np.int64)
+    ev_c = np.full(1, offset)
+    ev_dir = np.full(1, direction, dtype=np.int64)
+    ev_term = np.ones(1, dtype=np.int64)
+    no_output = np.empty((0, N))
+    ev_t = np.empty((1, 1))
+    ev_y = np.empty((1, 1, N))
+    ev_cnt = np.zeros(1, dtype=np.int64)
+    y_end = np.empty(N)
+    info_i = np.zeros(4, dtype=np.int64)
+    info_f = np.zeros(2)
+    t_end = clock[0] + max_return_time
+    status = SUCCESS
+    for _ in range(2):
+        t_from = clock[0]
+        ev_cnt[0] = 0
+        _integrate_core(f_tan, f_tan, 0, method, t_from, t_end, Y, p, np.empty(0), dt, rtol,
+                        atol, h0, hmax, max_steps, math.inf, ev_n, ev_obs, ev_c, ev_dir, ev_term,
+                        n_sub, no_output, ev_t, ev_y, ev_cnt, y_end, info_i, info_f)
+        status = info_i[0]
+        clock[0] = info_f[0]
+        clock[1] += info_i[1]
+        Y[:] = y_end
+        if status != TERMINAL_EVENT or info_f[0] - t_from > _T_START:
+            break
+    if status == SUCCESS:
+        return NO_RETURN
+    if status != TERMINAL_EVENT:
+        return status
+    fy = np.empty(n)
+    f_base(clock[0], Y[:n], p, fy)
+    clock[1] += 1.0
+    nf = 0.0
+    for i in range(n):
+        nf += normal[i] * fy[i]
+    dq = np.empty(n * n)
+    for i in range(n):
+        for c in range(n):
+            s = 0.0
+            for j in range(n):
+                s += ((1.0 if i == j else 0.0) - fy[i] * normal[j] / nf) * Y[n + j * n + c]
+            dq[i * n + c] = s
+    Y[n:] = dq
+    status = check_state(Y[n:], math.inf)
+    if status == SUCCESS:
+        status = check_state(Y[:n], bound)
+    return status
 
-    kind: str
-    dim: int
 
-    def iterate(self, y0: np.ndarray, n: int, params: Params = None, *,
-                transient: int = 0) -> np.ndarray: ...
+@numba.njit(types.void(*RETURN_ARG_TYPES, A2, A2, A2, I1), cache=True, error_model="numpy",
+            parallel=True)
+def _tangent_return_batch(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,
+                          offset, direction, n_sub, max_return_time, bound, p, Y, clock,
+                          status):  # pragma: no cover - compiled
+    """:func:`_tangent_return` for each row of ``p``, ``Y`` and ``clock``, in parallel."""
+    for i in prange(Y.shape[0]):
+        status[i] = _tangent_return(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax,
+                                    max_steps, normal, offset, direction, n_sub, max_return_time,
+                                    bound, p[i], Y[i], clock[i])
 
 
-def map_orbit(system: Model | MapLike, y0: np.ndarray, n: int, params: Params = None, *,
+# --------------------------------------------------------------- the map
+def map_orbit(system: System, y0: np.ndarray, n: int, params: Params = None, *,
               transient: int = 0) -> np.ndarray:
-    """Orbit ``(k, n + 1, dim)`` of a map :class:`~dynsys.core.model.Model` or any
-    :class:`MapLike`."""
-    if isinstance(system, Model):
-        if system.kind != "map":
-            raise ModelError(f"{system.name!r} is a flow; wrap it in a PoincareMap")
-        return iterate(system, y0, n, params, transient=transient).y
-    if getattr(system, "kind", None) != "map":
-        raise TypeError(f"expected a map-like system, got {type(system).__name__}")
-    return system.iterate(y0, n, params, transient=transient)
+    """Orbit ``(k, n + 1, dim)`` of any map :class:`~dynsys.core.system.System` (a map
+    :class:`~dynsys.core.model.Model`, a :class:`PoincareMap`): its ``iterate``."""
+    return as_map(system).iterate(y0, n, params, transient=transient)
 
 
 @dataclass(frozen=True)
@@ -110,7 +196,7 @@ class Returns:
 
 
 class PoincareMap:
-    r"""The first-return map of a flow to a hyperplane, as a map-like system.
+    r"""The first-return map of a flow to a hyperplane: a map :class:`~dynsys.core.system.System`.
 
     Parameters
     ----------
@@ -119,19 +205,24 @@ class PoincareMap:
     section
         The hyperplane and crossing direction (``terminal`` is ignored).
     params
-        Default parameters for :meth:`iterate`.
+        The map's own parameters: the defaults of every method.  A mapping given to a
+        method overrides them.
     max_return_time
         Give up on an orbit when no crossing occurs within this time (the
         state then has no image; the remaining outputs are NaN).
     integrator
         Keyword arguments for :func:`dynsys.integration.drivers.integrate` (``method``,
-        ``rtol``, ``atol``, ``dt``, ``bound``...).
+        ``rtol``, ``atol``, ``dt``, ``bound``...); default ``rtol=1e-10``, ``atol=1e-12``.
 
     Notes
     -----
     The state of the map is the full state of the flow at the crossing (it
     satisfies :math:`n\cdot y = c`), so ``dim`` equals the flow's dimension and
-    all flow-level tools (naming, plotting) apply to its points.
+    all flow-level tools (naming, plotting) apply to its points; ``states``,
+    ``state_names`` and ``param_names`` are the flow's.  As a
+    :class:`~dynsys.core.system.System` it has ``kind == "map"``, :meth:`param_vector`,
+    :meth:`step`, :meth:`iterate` and :meth:`step_with_jacobian`, and no compiled kernels
+    of its own (a step is an integration of the flow's).
     """
 
     kind = "map"
@@ -144,31 +235,50 @@ class PoincareMap:
             raise ModelError(f"{model.name!r} is already a map")
         if not isinstance(section, Hyperplane):
             raise TypeError(f"section must be a Hyperplane, got {type(section).__name__}")
-        section.normal_vector(model)  # validates
         self.model = model
         self.section = replace(section, terminal=0)
+        self.normal = section.normal_vector(model)  # validates
         self.params = model.param_vector(params)
         self.max_return_time = check_span(positive("max_return_time", max_return_time), None,
                                           "max_return_time")
         self.integrator = {"rtol": 1e-10, "atol": 1e-12, **integrator}
         self.dim = model.dim
+        self.states = model.states
         self.state_names = model.state_names
+        self.param_names = model.param_names
         self.name = f"Poincaré map of {model.name}"
 
     def __repr__(self) -> str:
         return f"<PoincareMap of {self.model.name!r} on {self.section}>"
 
+    def _with_defaults(self, params: Params) -> Params:
+        """``params`` with the map's own parameters for ``None`` and under a mapping."""
+        if params is None:
+            return self.params
+        if isinstance(params, Mapping):
+            return {**dict(zip(self.param_names, self.params.tolist())), **params}
+        return params
+
+    def param_vector(self, params: Params = None) -> np.ndarray:
+        """One parameter point: the map's own parameters, overridden by a mapping (or a full
+        vector), as :meth:`~dynsys.core.model.Model.param_vector` checks them."""
+        return self.model.param_vector(self._with_defaults(params))
+
+    def batch_inputs(self, y0: Any, params: Params = None) -> tuple[np.ndarray, np.ndarray, bool]:
+        """:func:`~dynsys.integration.inputs.batch_inputs` of the flow with the map's
+        parameters as defaults."""
+        return batch_inputs(self.model, y0, self._with_defaults(params))
+
     def crossings(self, y0: np.ndarray, n: int, params: Params = None, *,
                   transient: int = 0) -> Returns:
         """Crossings ``transient + 1 ... transient + n`` of the orbits from ``y0 (k, dim)``."""
-        p = self.params if params is None else params
         n, transient = check_iterations(n, transient, minimum=0)
         total = transient + n
         # one spare event: a start on the section (to rounding) may register at t ~ 0
         sec = replace(self.section, terminal=total + 1)
-        traj = integrate(self.model, y0, (0.0, (total + 1) * self.max_return_time), p,
-                         t_eval=np.empty(0), events=sec, max_events=total + 1,
-                         **self.integrator)
+        traj = integrate(self.model, y0, (0.0, (total + 1) * self.max_return_time),
+                         self._with_defaults(params), t_eval=np.empty(0), events=sec,
+                         max_events=total + 1, **self.integrator)
         t_all, y_all = traj.t_events[:, 0], traj.y_events[:, 0]
         spurious = t_all[:, 0] <= _T_START
         t = np.where(spurious[:, None], t_all[:, 1:], t_all[:, :-1])[:, transient:total]
@@ -176,44 +286,6 @@ class PoincareMap:
         found = np.minimum(traj.n_events[:, 0], total + 1) - spurious
         return Returns(t=t, y=y, count=np.clip(np.minimum(found, total) - transient, 0, None),
                        status=traj.status)
-
-    @cached_property
-    def _tangent_map(self) -> PoincareMap:
-        """The same section for the tangent system (normal padded with zeros)."""
-        n = self.dim
-        normal = self.section.normal_vector(self.model)
-        sec = replace(self.section, normal=tuple(np.concatenate([normal, np.zeros(n * n)])))
-        return PoincareMap(self.model.tangent(), sec, self.params,
-                           max_return_time=self.max_return_time, **self.integrator)
-
-    def step_with_jacobian(self, y: np.ndarray, params: Params = None
-                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        r"""One return from each row of ``y (k, dim)`` with the Jacobian of the map.
-
-        .. math:: DP(x) = \Bigl(I - \frac{f(y)\,n^{\mathsf T}}{n\cdot f(y)}\Bigr)\Phi(\tau),
-                  \qquad y = P(x) = \varphi_\tau(x),
-
-        with :math:`\Phi` the monodromy over the return time :math:`\tau`, from the
-        variational equations (``model.tangent()``) integrated to the crossing; the
-        projection removes the component along the flow that the variable return
-        time absorbs [1]_.  One eigenvalue of :math:`DP` is 0 (the normal direction).
-
-        Returns
-        -------
-        tau, images, jacobians
-            ``(k,)``, ``(k, dim)``, ``(k, dim, dim)``; NaN where no return occurred.
-        """
-        n = self.dim
-        normal = self.section.normal_vector(self.model)
-        y = np.atleast_2d(np.asarray(y, dtype=float))
-        aug = np.concatenate([y, np.broadcast_to(np.eye(n).ravel(), (y.shape[0], n * n))], axis=1)
-        ret = self._tangent_map.crossings(aug, 1, params)
-        images = ret.y[:, 0, :n]
-        phi = ret.y[:, 0, n:].reshape(-1, n, n)
-        p = self.params if params is None else self.model.param_vector(params)
-        f = self.model.compiled.eval_rhs(0.0, np.nan_to_num(images), p).reshape(-1, n)
-        proj = np.eye(n) - f[:, :, None] * normal[None, None, :] / (f @ normal)[:, None, None]
-        return ret.t[:, 0], images, proj @ phi
 
     def iterate(self, y0: np.ndarray, n: int, params: Params = None, *,
                 transient: int = 0) -> np.ndarray:
@@ -226,83 +298,62 @@ class PoincareMap:
             return np.concatenate([y0[:, None, :], ret.y], axis=1)
         return ret.y
 
+    def step(self, y: np.ndarray, params: Params = None) -> np.ndarray:
+        """The first return :math:`P(y)` ``(k, dim)`` of each row of ``y``; NaN if none."""
+        return self.iterate(y, 1, params)[:, 1]
 
-@dataclass(frozen=True)
-class MapExponents(Result):
-    r"""Lyapunov exponents of a map-like system (per iterate).
+    @cached_property
+    def _stepping(self) -> Stepping:
+        """The checked integrator options of the compiled tangent returns."""
+        options = dict(self.integrator)
+        if options.pop("backend", "numba") != "numba":
+            raise ValueError("the tangent returns of a Poincaré map run on the compiled engine "
+                             "only; build it without backend='scipy'")
+        return stepping(**options)
 
-    Attributes
-    ----------
-    exponents, error
-        ``(k, dim)``, decreasing, and standard errors from ``blocks`` block means.
-    mean_return_time
-        For a Poincaré map, the mean return time per trajectory ``(k,)``:
-        ``exponents / mean_return_time`` are the flow's exponents (the
-        non-trivial ones; the flow's zero exponent has no counterpart, and the
-        map's last exponent is :math:`-\infty`, the direction off the section).
-        ``None`` for a discrete model.
-    """
+    @cached_property
+    def _tangent(self) -> CompiledModel:
+        return self.model.tangent().compiled
 
-    exponents: np.ndarray = None  # type: ignore[assignment]
-    error: np.ndarray = None  # type: ignore[assignment]
-    mean_return_time: np.ndarray | None = None
+    def _return_args(self, bound: float = math.inf) -> tuple:
+        """The leading arguments of :func:`_tangent_return` (types :data:`RETURN_ARG_TYPES`):
+        kernels, integrator settings, section, and the smaller of ``bound`` and the map's."""
+        s = self._stepping
+        return (self.model.compiled.rhs, self._tangent.rhs, self.dim, s.code, s.dt, s.rtol,
+                s.atol, s.h0, s.hmax, s.max_steps, self.normal, self.section.offset,
+                self.section.direction, s.n_sub, self.max_return_time, min(bound, s.bound))
 
+    def step_with_jacobian(self, y: np.ndarray, params: Params = None
+                           ) -> tuple[np.ndarray, np.ndarray]:
+        r"""One return from each row of ``y (k, dim)`` with the Jacobian of the map.
 
-def map_exponents(system: Model | PoincareMap, y0: np.ndarray, n: int, params: Params = None,
-                  *, transient: int = 0, blocks: int = 10) -> MapExponents:
-    r"""Lyapunov exponents of a discrete :class:`~dynsys.core.model.Model` or a
-    :class:`PoincareMap`.
+        .. math:: DP(x) = \Bigl(I - \frac{f(y)\,n^{\mathsf T}}{n\cdot f(y)}\Bigr)\Phi(\tau),
+                  \qquad y = P(x) = \varphi_\tau(x),
 
-    Models go to :func:`dynsys.analysis.lyapunov.lyapunov_spectrum` (compiled tangent map).
-    A Poincaré map is advanced one return at a time for the whole batch
-    (:meth:`PoincareMap.step_with_jacobian`), the tangent basis re-orthonormalised
-    by a QR decomposition after every return (Benettin *et al.* 1980):
-    :math:`\lambda_i = rac1n\sum_j \ln|R^{(j)}_{ii}|`.
+        with :math:`\Phi` the monodromy over the return time :math:`\tau`, from the
+        variational equations (``model.tangent()``) integrated to the crossing; the
+        projection removes the component along the flow that the variable return
+        time absorbs [1]_.  One eigenvalue of :math:`DP` is 0 (eigenvector :math:`f`, off
+        the section); at a fixed point the others are the non-trivial Floquet multipliers
+        of the periodic orbit.  One compiled call for the batch (:func:`_tangent_return`).
 
-    Parameters
-    ----------
-    system
-        A map model or a Poincaré map.
-    y0
-        Initial states ``(k, dim)`` (or one state).
-    n, transient
-        Iterates measured, after ``transient`` discarded.
-    blocks
-        Number of blocks for the standard error.
-    """
-    y = np.atleast_2d(np.asarray(y0, dtype=float))
-    n, transient = check_iterations(n, transient, minimum=2)
-    blocks = limits.check_count("blocks", blocks, n, minimum=2)
-    if isinstance(system, Model):
-        from dynsys.analysis.lyapunov import lyapunov_spectrum
-
-        res = lyapunov_spectrum(system, y, params, T=n, transient=transient, blocks=blocks)
-        return MapExponents(meta=res.meta, exponents=res.exponents, error=res.error)
-    if not isinstance(system, PoincareMap):
-        raise TypeError(f"expected a map Model or a PoincareMap, got {type(system).__name__}")
-    if transient:
-        y = system.iterate(y, 0, params, transient=transient)[:, 0]
-    k, d = y.shape
-    q = np.broadcast_to(np.eye(d), (k, d, d)).copy()
-    logs = np.empty((n, k, d))
-    tau = np.empty((n, k))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for j in range(n):
-            tau[j], y, dp = system.step_with_jacobian(y, params)
-            q, r = np.linalg.qr(dp @ q)
-            logs[j] = np.log(np.abs(np.diagonal(r, axis1=1, axis2=2)))
-        lam = logs.mean(axis=0)
-        ends = np.array_split(np.arange(n), blocks)
-        est = np.array([logs[e].mean(axis=0) for e in ends])
-        err = est.std(axis=0, ddof=1) / np.sqrt(blocks)
-    order = np.argsort(-np.nan_to_num(lam, nan=-np.inf), axis=1)
-    return MapExponents(
-        meta=make_meta("QR (Benettin) on the Poincaré map", system.model.param_dict(
-            system.params if params is None else params), n=n, transient=transient,
-            blocks=blocks),
-        exponents=np.take_along_axis(lam, order, 1), error=np.take_along_axis(err, order, 1),
-        mean_return_time=tau.mean(axis=0),
-    )
+        Returns
+        -------
+        images, jacobians
+            ``(k, dim)`` and ``(k, dim, dim)``; NaN where no return occurred.
+        """
+        Y0, P, _ = self.batch_inputs(y, params)
+        k, n = Y0.shape
+        Y = np.concatenate([Y0, np.broadcast_to(np.eye(n).ravel(), (k, n * n))], axis=1)
+        clock = np.zeros((k, 2))
+        status = np.empty(k, dtype=np.int64)
+        args = self._return_args()
+        if k == 1:  # no parallel region for one orbit (see dynsys.integration.drivers._run)
+            status[0] = _tangent_return(*args, P[0], Y[0], clock[0])
+        else:
+            _tangent_return_batch(*args, P, Y, clock, status)
+        Y[status != SUCCESS] = np.nan
+        return Y[:, :n], Y[:, n:].reshape(k, n, n)
 
 
 def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
@@ -346,7 +397,7 @@ class OrbitDiagram(Result):
 
 
 def orbit_diagram(
-    system: Model | MapLike,
+    system: System,
     parameter: str,
     values: Sequence[float] | np.ndarray,
     y0: np.ndarray,
@@ -356,13 +407,13 @@ def orbit_diagram(
     n_keep: int = 200,
     coordinate: int | str = 0,
 ) -> OrbitDiagram:
-    r"""Orbit (bifurcation) diagram of a discrete model or a Poincaré map over one parameter.
+    r"""Orbit (bifurcation) diagram of a map system over one parameter.
 
     Parameters
     ----------
     system
-        A map :class:`~dynsys.core.model.Model` or any :class:`MapLike`
-        (e.g. a :class:`PoincareMap`).
+        Any map :class:`~dynsys.core.system.System`: a map :class:`~dynsys.core.model.Model`
+        or a :class:`PoincareMap`.
     parameter, values
         The swept parameter and its values; all values run as one batch.
     y0
@@ -378,27 +429,26 @@ def orbit_diagram(
     -------
     OrbitDiagram
     """
-    model = system if isinstance(system, Model) else system.model  # type: ignore[attr-defined]
+    system = as_map(system)
     vals = np.asarray(values, dtype=float).ravel()
     if vals.size == 0 or not np.all(np.isfinite(vals)):
         raise ValueError(f"values of {parameter!r} must be finite and not empty")
     limits.check_count("parameter values", vals.size, limits.MAX_GRID_POINTS)
     n_keep, n_transient = check_iterations(n_keep, n_transient)
     sweep = {**(params or {}), parameter: vals}
-    p = np.array([model.param_vector({k: (v[i] if k == parameter else v)
-                                      for k, v in sweep.items()}) for i in range(vals.size)])
+    p = np.array([system.param_vector({k: (v[i] if k == parameter else v)
+                                       for k, v in sweep.items()}) for i in range(vals.size)])
+    names = system.state_names
     if isinstance(coordinate, str):
-        if coordinate not in model.state_names:
-            raise ModelError(f"unknown state {coordinate!r}; states of {model.name!r}: "
-                             f"{', '.join(model.state_names)}")
-        j = model.state_names.index(coordinate)
+        if coordinate not in names:
+            raise ModelError(f"unknown state {coordinate!r}; states: {', '.join(names)}")
+        j = names.index(coordinate)
     else:
-        j = limits.check_count("coordinate", coordinate, model.dim - 1)
-    y = np.broadcast_to(np.asarray(y0, dtype=float), (vals.size, model.dim))
-    orbit = map_orbit(system, y, n_keep - 1, p, transient=n_transient)
+        j = limits.check_count("coordinate", coordinate, system.dim - 1)
+    y = np.broadcast_to(np.asarray(y0, dtype=float), (vals.size, system.dim))
+    orbit = system.iterate(y, n_keep - 1, p, transient=n_transient)
     return OrbitDiagram(
-        meta=make_meta("orbit diagram", model.param_dict(p[0]), n_transient=n_transient,
-                       n_keep=n_keep, system=repr(system)),
-        parameter=parameter, values=vals, points=orbit[:, :, j],
-        coordinate=model.state_names[j],
+        meta=make_meta("orbit diagram", dict(zip(system.param_names, p[0].tolist())),
+                       n_transient=n_transient, n_keep=n_keep, system=repr(system)),
+        parameter=parameter, values=vals, points=orbit[:, :, j], coordinate=names[j],
     )

@@ -263,6 +263,12 @@ class Model:
     ModelError
         If the model is ill-formed (see :func:`ODE`); derived models (e.g.
         :meth:`tangent`) are validated the same way but not size-limited.
+
+    Notes
+    -----
+    A model is a :class:`~dynsys.core.system.System`: flows and maps have ``kind``, ``dim``,
+    ``state_names``, ``param_names``, :meth:`param_vector` and the compiled kernels
+    (:attr:`compiled`); maps also :meth:`step`, :meth:`iterate` and :meth:`step_with_jacobian`.
     """
 
     name: str
@@ -520,6 +526,8 @@ class Model:
 
         def call(t: float, y: np.ndarray) -> np.ndarray:
             y = np.asarray(y, dtype=float)
+            if y.ndim == 1:  # one state: every entry is a scalar (the solve_ivp hot path)
+                return np.array(f(t, y, p), dtype=float).reshape(shape)
             vals = np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in f(t, y, p)])
             return np.array(vals).reshape(shape + y.shape[1:])
 
@@ -535,6 +543,15 @@ class Model:
     def numpy_jac(self, params: Mapping[str, float] | np.ndarray | None = None) -> Callable:
         """A NumPy callable ``J(t, y) -> (dim, dim)`` array (``(dim, dim, k)`` for a batch)."""
         return self._numpy_callable(self._np_jac, params, (self.dim, self.dim))
+
+    @cached_property
+    def _np_obs(self) -> Callable[..., Any]:
+        return self._lambdified(sp.Matrix([e for _, e in self.observables]))
+
+    def numpy_observables(self, params: Mapping[str, float] | np.ndarray | None = None
+                          ) -> Callable:
+        """A NumPy callable ``obs(t, y) -> (n_obs,)`` of the :attr:`observables`, in order."""
+        return self._numpy_callable(self._np_obs, params, (len(self.observables),))
 
     # ---------------------------------------------------------- derivations
     def with_defaults(self, **values: float) -> Model:
@@ -568,6 +585,37 @@ class Model:
             citation=self.citation,
             description=f"Variational equations of {self.name}.",
         )
+
+    # -------------------------------------------- a map as a System (dynsys.core.system)
+    def iterate(self, y0: Any, n: int, params: Any = None, *, transient: int = 0) -> np.ndarray:
+        """Maps: orbits ``(k, n + 1, dim)`` by :func:`dynsys.integration.drivers.iterate`
+        (NaN after an orbit diverges); a flow is refused with a ``ValueError``."""
+        from dynsys.integration.drivers import iterate  # integration builds on this module
+
+        return iterate(self, y0, n, params, transient=transient).y
+
+    def step(self, y: Any, params: Any = None) -> np.ndarray:
+        """Maps: the image :math:`f(0, y; p)` ``(k, dim)`` of each row of ``y``."""
+        return self.iterate(y, 1, params)[:, 1]
+
+    def step_with_jacobian(self, y: Any, params: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        r"""Maps: images ``(k, dim)`` and Jacobians :math:`J(y)` ``(k, dim, dim)``.
+
+        One step of the :meth:`tangent` map from :math:`Q = I`, for which
+        :math:`Q_1 = J(y_0)`.
+        """
+        if self.kind != "map":
+            raise ModelError(f"model {self.name!r} is a flow; step_with_jacobian is for maps "
+                             "(a PoincareMap of the flow is one)")
+        n = self.dim
+        y = np.atleast_2d(self.state_vector(y))
+        q = np.broadcast_to(np.eye(n).ravel(), (y.shape[0], n * n))
+        out = self._tangent.step(np.concatenate([y, q], axis=1), params)
+        return out[:, :n], out[:, n:].reshape(-1, n, n)
+
+    @cached_property
+    def _tangent(self) -> Model:
+        return self.tangent()
 
 
 _StatesArg = Iterable[str | sp.Symbol | State]

@@ -20,13 +20,17 @@ Requested work is bounded before it starts: a fixed-step run costs at most
 :data:`~dynsys.core.limits.MAX_STEPS` iterations
 (:func:`~dynsys.integration.inputs.check_span`).  The compiled cores are private:
 :func:`integrate` and :func:`iterate` are their checked entry points.
+
+``integrate(..., backend="scipy")`` runs the same validated batch on
+:func:`scipy.integrate.solve_ivp` instead (:mod:`dynsys.integration.scipy_drivers`), the
+independent check of the compiled engine, and returns the same :class:`Trajectory`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -38,6 +42,7 @@ from dynsys.core.model import Model
 from dynsys.integration.events import Event, EventArrays, event_arrays
 from dynsys.integration.inputs import (
     batch_inputs,
+    check_backend,
     check_iterations,
     check_span,
     non_negative,
@@ -60,7 +65,7 @@ from dynsys.integration.steps import (
 )
 from dynsys.integration.trajectory import Trajectory, provenance
 
-__all__ = ["integrate", "iterate"]
+__all__ = ["Stepping", "integrate", "iterate", "stepping"]
 
 _METHODS = {"rk4": RK4, "dopri5": DOPRI5}
 
@@ -277,6 +282,68 @@ def _check_output(what: str, *shape: int) -> None:
                                 f"limit of {_MAX_OUTPUT} (2 GiB)")
 
 
+class Stepping(NamedTuple):
+    """Checked settings of the compiled trajectory core :func:`_integrate_core`."""
+
+    code: int  #: :data:`~dynsys.integration.steps.RK4` or :data:`~dynsys.integration.steps.DOPRI5`
+    dt: float  #: RK4 step (0 for DOPRI5)
+    rtol: float
+    atol: float
+    h0: float  #: DOPRI5 first step (0: automatic)
+    hmax: float
+    max_steps: int
+    n_sub: int  #: interior samples per step for event location
+    bound: float  #: bound on ``max|y_i|`` (``inf``: none)
+
+
+def stepping(
+    method: str = "dopri5",
+    dt: float | None = None,
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+    *,
+    first_step: float | None = None,
+    max_step: float = math.inf,
+    max_steps: int | None = None,
+    event_subdivisions: int = 4,
+    bound: float | None = None,
+) -> Stepping:
+    """The integrator options of :func:`integrate` (same names and defaults), checked.
+
+    Also the check for compiled callers of the trajectory core, e.g. the Poincaré map's
+    tangent returns (:class:`~dynsys.analysis.poincare.PoincareMap`).
+
+    Raises
+    ------
+    ValueError, TypeError
+        For an unknown method, a missing or superfluous ``dt``, a tolerance, step or count
+        out of range.
+    """
+    if method not in _METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {sorted(_METHODS)}")
+    code = _METHODS[method]
+    if code == RK4:
+        if dt is None:
+            raise ValueError("method='rk4' needs a step size dt")
+        dt = positive("dt", dt)
+    elif dt is not None:
+        raise ValueError("dt applies to method='rk4'; DOPRI5 uses rtol/atol, first_step, max_step")
+    rtol = positive("rtol", rtol)
+    if rtol < 10 * _EPS:
+        raise ValueError(f"rtol={rtol:g} is below 10 machine epsilons")
+    if max_steps is None:
+        max_steps = 2**62 if code == RK4 else limits.DEFAULT_MAX_STEPS
+    return Stepping(
+        code=code, dt=dt or 0.0, rtol=rtol, atol=non_negative("atol", atol),
+        h0=0.0 if first_step is None else positive("first_step", first_step),
+        hmax=math.inf if max_step == math.inf else positive("max_step", max_step),
+        max_steps=limits.check_count("max_steps", max_steps, 2**62, minimum=1),
+        n_sub=limits.check_count("event_subdivisions", event_subdivisions, _MAX_SUBDIVISIONS,
+                                 minimum=1),
+        bound=_bound(bound),
+    )
+
+
 def integrate(
     model: Model,
     y0: Any,
@@ -295,6 +362,7 @@ def integrate(
     bound: float | None = None,
     first_step: float | None = None,
     max_step: float = math.inf,
+    backend: str = "numba",
 ) -> Trajectory:
     r"""Integrate a flow, batched over initial conditions and parameter points.
 
@@ -339,11 +407,17 @@ def integrate(
         ``max|y_i| > bound``.
     first_step, max_step
         DOPRI5 initial step (default: automatic) and maximum step.
+    backend
+        ``"numba"`` (the compiled engine) or ``"scipy"``: :func:`scipy.integrate.solve_ivp` with
+        ``DOP853`` at ``rtol``/``atol`` for either ``method``, one trajectory after the other
+        (:mod:`dynsys.integration.scipy_drivers`; ``event_subdivisions`` does not apply).
 
     Returns
     -------
     Trajectory
-        Always batched: ``y`` has shape ``(k, n_t, dim)``.
+        Always batched: ``y`` has shape ``(k, n_t, dim)``.  ``meta["backend"]`` names the
+        engine; on SciPy ``meta["solver"]`` is ``"DOP853"``, ``rtol``/``atol`` are recorded for
+        either method and ``n_rejected`` is ``None`` (not reported by ``solve_ivp``).
 
     Raises
     ------
@@ -356,31 +430,18 @@ def integrate(
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     if model.kind != "ode":
         raise ValueError(f"model {model.name!r} is a map; use dynsys.iterate")
-    if method not in _METHODS:
-        raise ValueError(f"unknown method {method!r}; choose one of {sorted(_METHODS)}")
+    scipy = check_backend(backend) == "scipy"
     try:
         t0, t1 = (float(v) for v in t_span)
     except (TypeError, ValueError):
         raise ValueError(f"t_span must be a pair (t0, t1) of numbers, got {t_span!r}") from None
     if not (math.isfinite(t0) and math.isfinite(t1)) or t1 <= t0:
         raise ValueError(f"t_span must be finite with t1 > t0, got {t_span!r}")
-    code = _METHODS[method]
-    if code == RK4:
-        if dt is None:
-            raise ValueError("method='rk4' needs a step size dt")
-        dt = positive("dt", dt)
-    elif dt is not None:
-        raise ValueError("dt applies to method='rk4'; DOPRI5 uses rtol/atol, first_step, max_step")
-    check_span(t1 - t0, dt, "integrate")
+    code, dt, rtol, atol, h0, hmax, max_steps, n_sub, bnd = stepping(
+        method, dt, rtol, atol, first_step=first_step, max_step=max_step, max_steps=max_steps,
+        event_subdivisions=event_subdivisions, bound=bound)
+    check_span(t1 - t0, dt if code == RK4 else None, "integrate")
     Y0, P, _ = batch_inputs(model, y0, params)
-    dt = dt or 0.0
-    rtol = positive("rtol", rtol)
-    atol = non_negative("atol", atol)
-    if rtol < 10 * _EPS:
-        raise ValueError(f"rtol={rtol:g} is below 10 machine epsilons")
-    h0 = 0.0 if first_step is None else positive("first_step", first_step)
-    hmax = math.inf if max_step == math.inf else positive("max_step", max_step)
-    bnd = _bound(bound)
     if t_eval is None:
         if code == RK4:
             n = max(1, math.ceil((t1 - t0) / dt * (1 - 1e-12)))
@@ -395,17 +456,11 @@ def integrate(
             raise ValueError("t_eval must be finite and non-decreasing")
         if te.size and (te[0] < t0 or te[-1] > t1):
             raise ValueError(f"t_eval must lie within t_span = ({t0:g}, {t1:g})")
-    if max_steps is None:
-        max_steps = 2**62 if code == RK4 else limits.DEFAULT_MAX_STEPS
-    max_steps = limits.check_count("max_steps", max_steps, 2**62, minimum=1)
-    n_sub = limits.check_count("event_subdivisions", event_subdivisions, _MAX_SUBDIVISIONS,
-                               minimum=1)
     max_events = limits.check_count("max_events", max_events, _MAX_OUTPUT, minimum=1)
     ev: EventArrays = event_arrays(model, events)
     k, n, m = Y0.shape[0], model.dim, ev.c.size
     _check_output("output samples (pass a coarser t_eval)", k, te.size, n)
     _check_output("stored events (lower max_events)", k, m, max_events, n + 1)
-    cm = model.compiled
     out = np.full((k, te.size, n), np.nan)
     ev_t = np.full((k, m, max_events), np.nan)
     ev_y = np.full((k, m, max_events, n), np.nan)
@@ -413,10 +468,18 @@ def integrate(
     y_end = np.empty((k, n))
     info_i = np.zeros((k, 4), dtype=np.int64)
     info_f = np.zeros((k, 2))
-    args = (cm.rhs, cm.obs, cm.n_obs, code, t0, t1, Y0, P, te, float(dt), rtol, float(atol), h0,
-            hmax, max_steps, bnd, ev.normal, ev.obs, ev.c, ev.direction, ev.terminal, n_sub, out,
-            ev_t, ev_y, ev_cnt, y_end, info_i, info_f)
-    _run(_integrate_batch, _integrate_core, args, batched=(6, 7, 22, 23, 24, 25, 26, 27, 28))
+    if scipy:
+        from dynsys.integration.scipy_drivers import SOLVER, integrate_batch
+
+        integrate_batch(model, (t0, t1), Y0, P, te, ev, out, ev_t, ev_y, ev_cnt, y_end, info_i,
+                        info_f, rtol=rtol, atol=float(atol), first_step=h0 or None,
+                        max_step=hmax, max_steps=max_steps, bound=bnd)
+    else:
+        cm = model.compiled
+        args = (cm.rhs, cm.obs, cm.n_obs, code, t0, t1, Y0, P, te, float(dt), rtol, float(atol),
+                h0, hmax, max_steps, bnd, ev.normal, ev.obs, ev.c, ev.direction, ev.terminal,
+                n_sub, out, ev_t, ev_y, ev_cnt, y_end, info_i, info_f)
+        _run(_integrate_batch, _integrate_core, args, batched=(6, 7, 22, 23, 24, 25, 26, 27, 28))
     status = info_i[:, 0].copy()
     return Trajectory(
         t=te, y=out, status=status, message=_messages(status, info_f[:, 0]),
@@ -425,11 +488,12 @@ def integrate(
         t_events=ev_t, y_events=ev_y, n_events=ev_cnt,
         meta={
             "model": model.name, "kind": "ode", "method": method, "t_span": (t0, t1),
-            "dt": dt if code == RK4 else None,
-            "rtol": rtol if code == DOPRI5 else None, "atol": float(atol) if code == DOPRI5
-            else None, "bound": bound, "events": tuple(repr(e) for e in ev.events),
-            "n_accepted": info_i[:, 2].tolist(), "n_rejected": info_i[:, 3].tolist(),
-            **provenance(),
+            "dt": dt if code == RK4 and not scipy else None,
+            "rtol": rtol if code == DOPRI5 or scipy else None,
+            "atol": float(atol) if code == DOPRI5 or scipy else None, "bound": bound,
+            "events": tuple(repr(e) for e in ev.events), "n_accepted": info_i[:, 2].tolist(),
+            "n_rejected": None if scipy else info_i[:, 3].tolist(), "backend": backend,
+            **({"solver": SOLVER} if scipy else {}), **provenance(),
         },
     )
 

@@ -9,6 +9,8 @@ Everything here runs before any compiled code, so bad input fails with a clear `
 * :func:`positive` and :func:`non_negative` check scalar options (steps, tolerances, times);
 * :func:`check_span` and :func:`check_iterations` bound the work a run may request
   (:mod:`dynsys.core.limits`);
+* :func:`check_backend` checks the ``backend`` argument (:data:`BACKENDS`) of the integrators and
+  analyses: the compiled engine, or SciPy as its independent check;
 * :func:`check_array` checks a work array handed to a compiled kernel, and
   :func:`python_entry` builds the checked public face of a compiled kernel (the low-level API
   of :mod:`dynsys.integration.steps` and :func:`dynsys.analysis.lyapunov.gram_schmidt`).
@@ -28,8 +30,10 @@ from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 
 __all__ = [
+    "BACKENDS",
     "batch_inputs",
     "check_array",
+    "check_backend",
     "check_iterations",
     "check_span",
     "non_negative",
@@ -130,6 +134,26 @@ def positive(name: str, value: Any) -> float:
 def non_negative(name: str, value: Any) -> float:
     """``value`` as a finite float ``>= 0``, or ``ValueError`` naming ``name``."""
     return _finite(name, value, positive=False)
+
+
+#: Engines behind the one interface: ``"numba"`` (the compiled kernels, default) and ``"scipy"``
+#: (:func:`scipy.integrate.solve_ivp` and :func:`scipy.optimize.root` on the model's NumPy
+#: callables; see :mod:`dynsys.integration.scipy_drivers`).
+BACKENDS = ("numba", "scipy")
+
+
+def check_backend(backend: Any, model: Model | None = None) -> str:
+    """``backend`` if it is one of :data:`BACKENDS`, else ``ValueError`` listing them.
+
+    With ``model`` given, the run needs a flow on the SciPy backend (it integrates with
+    :func:`scipy.integrate.solve_ivp`; maps iterate on the compiled engine only).
+    """
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if backend == "scipy" and model is not None and model.kind != "ode":
+        raise ValueError(f"backend='scipy' integrates flows with solve_ivp; {model.name!r} is a "
+                         "map, use backend='numba'")
+    return backend
 
 
 def check_span(span: float, dt: float | None = None, what: str = "integration") -> float:

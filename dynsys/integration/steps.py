@@ -26,7 +26,7 @@ processes):
     and a step is accepted when :math:`\mathrm{err}\le 1`.
 
 This module holds the method codes (:data:`RK4`, :data:`DOPRI5`), the status codes of a
-trajectory (:data:`SUCCESS` … :data:`MAX_STEPS`, :data:`STATUS_MESSAGES`), the Dormand–Prince
+trajectory (:data:`SUCCESS` … :data:`NO_RETURN`, :data:`STATUS_MESSAGES`), the Dormand–Prince
 tableau and PI-controller constants, and the compiled steps built on them.  The trajectory
 drivers are :mod:`dynsys.integration.drivers`; events are located on the steps' interpolants by
 :mod:`dynsys.integration.location`.
@@ -74,6 +74,7 @@ __all__ = [
     "DOPRI5",
     "LEFT_BOUND",
     "MAX_STEPS",
+    "NO_RETURN",
     "RK4",
     "STATUS_MESSAGES",
     "SUCCESS",
@@ -102,12 +103,15 @@ TERMINAL_EVENT = 1
 DIVERGED = -1
 LEFT_BOUND = -2
 MAX_STEPS = -3
+#: an orbit of a Poincaré map that did not return to its section within ``max_return_time``
+NO_RETURN = -4
 STATUS_MESSAGES = {
     SUCCESS: "success: reached the end of the time span",
     TERMINAL_EVENT: "success: a terminal event occurred",
     DIVERGED: "diverged: non-finite state or step-size underflow (finite-time blow-up)",
     LEFT_BOUND: "diverged: the state left the bound max|y_i| <= bound",
     MAX_STEPS: "failed: maximum number of steps reached",
+    NO_RETURN: "failed: no return to the section within max_return_time",
 }
 
 

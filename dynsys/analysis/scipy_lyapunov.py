@@ -1,0 +1,104 @@
+r"""The SciPy backend of :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum`: Benettin on solve_ivp.
+
+``lyapunov_spectrum(..., backend="scipy")`` validates its input and builds the variational
+system :math:`(y, Q, s)` exactly as on the compiled engine (``Q`` the tangent basis,
+:math:`\dot Q = J(y)\,Q`, and :math:`\dot s = \operatorname{tr}J` for the sum rule), then
+:func:`lyapunov_batch` integrates it with :func:`scipy.integrate.solve_ivp` on the model's NumPy
+callables (:func:`dynsys.integration.scipy_drivers.solve`, ``DOP853`` at ``rtol``/``atol``)
+from one renormalisation time to the next, re-orthonormalising :math:`Q` after each by a
+Householder QR decomposition (:func:`numpy.linalg.qr`, signs fixed so that
+:math:`R_{ii} > 0`) where the compiled engine uses modified Gram–Schmidt:
+
+.. math:: \lambda_i \approx \frac1T \sum_{\text{renorm}} \ln R_{ii}
+          \qquad\text{[Benettin et al. 1980]} .
+
+The same renormalisation times, transient, bound and step limit apply, and the arrays filled
+are those of the compiled kernel, so the result (exponents, block error bars, running
+estimates, trace average, statuses) is built by the same code of
+:mod:`dynsys.analysis.lyapunov`.  Flows only (maps have no ``solve_ivp``).  The layout of the
+SciPy backend is described in :mod:`dynsys.integration.scipy_drivers`.
+
+References
+----------
+G. Benettin, L. Galgani, A. Giorgilli and J.-M. Strelcyn, "Lyapunov characteristic exponents
+for smooth dynamical systems and for Hamiltonian systems; a method for computing all of them",
+*Meccanica* 15, 9-30 (1980).
+
+G. H. Golub and C. F. Van Loan, *Matrix Computations*, 4th ed., Johns Hopkins (2013),
+sec. 5.2 (QR factorisation).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dynsys.core.model import Model
+from dynsys.integration.scipy_drivers import solve
+from dynsys.integration.steps import LEFT_BOUND, SUCCESS
+
+if TYPE_CHECKING:
+    from dynsys.analysis.lyapunov import _Run
+
+__all__ = ["lyapunov_batch"]
+
+
+def lyapunov_batch(model: Model, variational: Model, run: _Run, Y0: np.ndarray, P: np.ndarray,
+                   cum: np.ndarray, total: np.ndarray, y_end: np.ndarray, info_i: np.ndarray,
+                   info_f: np.ndarray) -> None:
+    r"""Benettin/QR spectra of the batch ``Y0``, ``P`` into the compiled kernel's arrays.
+
+    Parameters
+    ----------
+    model, variational
+        The flow (dimension ``n``) and its variational system (state ``[y, Q row-major]``,
+        then the accumulator :math:`s` if it has ``n + n*n + 1`` states).
+    run
+        The validated settings of :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum`
+        (transient, ``n_int`` intervals of ``renorm``, tolerances, bound, step limit, record
+        stride).
+    Y0, P
+        Batch ``(b, n)`` and ``(b, n_params)``.
+    cum, total, y_end, info_i, info_f
+        As for the compiled kernel, per trajectory: every ``stride`` intervals the cumulative
+        :math:`\sum\ln R_{ii}` (``(b, n_rec, n)``, pre-filled NaN); the final sums; the last
+        good state; ``[status, nfev]``; ``[sum of s, time measured]``.
+    """
+    n = model.dim
+    has_acc = variational.dim > n + n * n
+    opts = {"rtol": run.rtol, "atol": run.atol, "max_step": run.hmax,
+            "max_steps": run.max_steps}
+    for i, (y0, p) in enumerate(zip(Y0, P)):
+        t, y, status, nfev = run.t0, y0, SUCCESS, 0
+        if run.transient > 0:
+            res = solve(model.numpy_rhs(p), (t, t + run.transient), y0, bound=run.bound, **opts)
+            t, y, status, nfev = res.t, res.y, res.status, res.nfev
+        Y = np.concatenate([y, np.eye(n).ravel(), np.zeros(int(has_acc))])
+        f_var = variational.numpy_rhs(p)
+        t_start, acc, j = t, 0.0, 0
+        total[i] = 0.0
+        while status == SUCCESS and j < run.n_int:
+            res = solve(f_var, (t, t_start + (j + 1) * run.renorm), Y, **opts)
+            nfev += res.nfev
+            Y = res.y.copy()
+            status = res.status
+            if status == SUCCESS and np.max(np.abs(Y[:n])) > run.bound:
+                status = LEFT_BOUND
+            if status != SUCCESS:
+                break
+            t = res.t
+            q, r = np.linalg.qr(Y[n:n + n * n].reshape(n, n))
+            d = np.diagonal(r)
+            with np.errstate(divide="ignore"):  # a vanishing column gives -inf, as compiled
+                total[i] += np.log(np.abs(d))
+            Y[n:n + n * n] = (q * np.sign(d)).ravel()
+            if has_acc:
+                acc += Y[-1]
+                Y[-1] = 0.0
+            j += 1
+            if j % run.stride == 0 and j // run.stride <= cum.shape[1]:
+                cum[i, j // run.stride - 1] = total[i]
+        y_end[i] = Y[:n]
+        info_i[i] = status, nfev
+        info_f[i] = acc, t - t_start
