@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.equilibria import find_equilibria, linear_type
+from dynsys.analysis.equilibria import NONE_FOUND, find_equilibria, linear_type
 from dynsys.core.model import ODE, Map
 from dynsys.models.classic import henon_map, lorenz
 
@@ -75,7 +75,8 @@ def test_no_root_is_reported_not_invented() -> None:
     # x' = x^2 + 1 has no real equilibrium: every seed must fail, none may be reported
     x = sp.Symbol("x", real=True)
     res = find_equilibria(ODE("no root", [x], [x**2 + 1]), n_seeds=16)
-    assert res.status == 1 and len(res) == 0 and res.n_converged == 0
+    assert res.status == NONE_FOUND and not res.success and len(res) == 0
+    assert res.n_converged == 0
     assert sum(res.failures.values()) == 16
     assert "0 distinct" in res.message
 

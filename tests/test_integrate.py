@@ -362,7 +362,7 @@ def test_result_provenance_and_xarray(oscillator):
     traj = integrate(oscillator, [[1.0, 0.0], [0.0, 1.0]], (0, 1), {"omega": 2.0},
                      method="rk4", dt=0.1)
     assert traj.meta["method"] == "rk4" and traj.meta["dt"] == 0.1
-    assert {"dynsys", "numpy", "numba"} <= set(traj.meta)
+    assert {"dynsys", "numpy", "numba"} <= set(traj.meta["versions"])
     ds = traj.to_xarray()
     assert ds["y"].dims == ("ic", "time", "state")
     assert list(ds["state"].values) == ["x", "v"]

@@ -166,7 +166,7 @@ def test_k_exponents_and_result_api():
     assert res.exponents.shape == (1, 2) and res.running.shape[2] == 2
     d = res.to_dict()
     assert d["params"][0]["rho"] == 28.0 and d["meta"]["k"] == 2
-    assert {"dynsys", "numpy", "numba"} <= set(res.meta)
+    assert {"dynsys", "numpy", "numba"} <= set(res.meta["versions"])
     # the plot draws, per exponent, its running estimate against t_running and a horizontal
     # line at the final value (exact comparisons: the arrays reach matplotlib unchanged)
     ax = res.plot()

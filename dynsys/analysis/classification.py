@@ -30,8 +30,8 @@ larger single basin, then the lower IC index).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -39,9 +39,12 @@ from scipy.spatial import cKDTree
 from dynsys.analysis.detection import Attractor, DetectOptions, detect, failed_trajectory
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
-from dynsys.core.results import Result, jsonable, make_meta, new_axis
+from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
+
+if TYPE_CHECKING:
+    import xarray
 
 __all__ = ["AttractorReport", "Classification", "Namer", "classify", "generic_name"]
 
@@ -102,6 +105,9 @@ class Classification(Result):
         The name with the largest total basin fraction.
     initial_conditions
         The ICs used ``(n_ics, dim)``.
+    status, message
+        Per initial condition ``(n_ics,)``: the :attr:`Attractor.status` and message of the
+        attractor it reached (negative for divergent and unresolved trajectories).
     """
 
     params: Mapping[str, float] = field(default_factory=dict)
@@ -118,11 +124,25 @@ class Classification(Result):
         """Total basin fraction of the attractors named ``state``."""
         return float(sum(a.basin_fraction for a in self.attractors if a.state == state))
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"params": dict(self.params), "state": self.state,
-                "attractors": [a.to_dict() for a in self.attractors],
-                "initial_conditions": jsonable(self.initial_conditions),
-                "meta": jsonable(self.meta)}
+    def to_xarray(self) -> xarray.Dataset:
+        """An :class:`xarray.Dataset` over ``ic``: ``y0(ic, state)``, the index ``attractor``
+        into :attr:`attractors`, its ``name`` and ``kind``, and ``status``."""
+        import xarray as xr
+
+        index = np.empty(len(self.initial_conditions), dtype=np.int64)
+        for j, a in enumerate(self.attractors):
+            index[list(a.ics)] = j
+        return xr.Dataset(
+            {
+                "y0": (("ic", "state"), self.initial_conditions),
+                "attractor": ("ic", index),
+                "name": ("ic", np.array([self.attractors[j].state for j in index], dtype=str)),
+                "kind": ("ic", np.array([self.attractors[j].kind for j in index], dtype=str)),
+                "status": ("ic", self.status),
+            },
+            coords={"ic": np.arange(len(index)), "state": list(self.meta["state_names"])},
+            attrs=flat_attrs(self.meta),
+        )
 
     def _copies(self) -> list[list[AttractorReport]]:
         """Attractors grouped into symmetric copies: same name, period and exponents (within
@@ -306,8 +326,11 @@ def classify(
         y_start, status, messages = ics, np.zeros(len(ics), dtype=int), ("",) * len(ics)
     found = detect(model, y_start, p, options=opts, spectrum=spectrum, backend=backend)
     groups: list[tuple[Attractor, list[int]]] = []
+    reached: list[Attractor] = []  # per initial condition
     for i, a in enumerate(found):
-        a = failed_trajectory(ics[i], int(status[i]), messages[i]) or a
+        failed = failed_trajectory(ics[i], int(status[i]), messages[i])
+        a = a if failed is None else replace(failed, meta=a.meta)
+        reached.append(a)
         for rep, members in groups:
             if _same(rep, a, same_tol):
                 members.append(i)
@@ -332,5 +355,6 @@ def classify(
                        same_tol=same_tol, options=jsonable(opts),
                        state_names=list(model.state_names), backend=backend),
         params=model.param_dict(p), attractors=tuple(reports), state=state,
-        initial_conditions=ics,
+        initial_conditions=ics, status=np.array([a.status for a in reached], dtype=np.int64),
+        message=tuple(a.message for a in reached),
     )

@@ -58,11 +58,11 @@ from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
 from dynsys.analysis.poincare import PoincareMap, principal_section
 from dynsys.core import limits
 from dynsys.core.model import Model
-from dynsys.core.results import jsonable
+from dynsys.core.results import Result, jsonable, make_meta
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import check_backend, check_span, non_negative, positive
-from dynsys.integration.steps import MAX_STEPS, SUCCESS
+from dynsys.integration.steps import DIVERGED, MAX_STEPS, SUCCESS
 
 __all__ = [
     "ATTRACTOR_KINDS", "Attractor", "DetectOptions", "detect", "failed_trajectory",
@@ -144,7 +144,7 @@ class DetectOptions:
 
 
 @dataclass(frozen=True)
-class Attractor:
+class Attractor(Result):
     r"""What one trajectory settled on.
 
     Attributes
@@ -172,8 +172,13 @@ class Attractor:
         exponents are exact consequences of an equilibrium or orbit).
     frequencies
         The two frequencies :math:`(f_1, f_2)` of a quasi-periodic attractor.
+    status
+        ``0``, or for a ``divergent`` or ``unresolved`` trajectory the integrator's negative
+        code of :mod:`dynsys.integration.steps` (the type is ``kind``, not ``status``).
     message
         How the decision was made.
+    meta
+        Parameters, :class:`DetectOptions` and backend of :func:`detect`.
     """
 
     kind: str
@@ -189,26 +194,11 @@ class Attractor:
     lyapunov: np.ndarray = field(default_factory=lambda: np.empty(0))
     lyapunov_error: np.ndarray | None = None
     frequencies: tuple[float, float] | None = None
-    message: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        """The numbers of the attractor type (samples omitted)."""
-        d: dict[str, Any] = {"kind": self.kind, "point": jsonable(self.point),
-                             "lyapunov": jsonable(self.lyapunov), "message": self.message}
-        if self.lyapunov_error is not None:
-            d["lyapunov_error"] = jsonable(self.lyapunov_error)
-        if self.equilibrium is not None:
-            d["equilibrium"] = self.equilibrium.to_dict()
-        for name in ("orbit", "parent"):
-            orb = getattr(self, name)
-            if orb is not None:
-                d[name] = {k: jsonable(getattr(orb, k)) for k in
-                           ("point", "period", "multipliers", "stability", "status", "message")}
-        if self.period_k is not None:
-            d["period_k"] = self.period_k
-        if self.frequencies is not None:
-            d["frequencies"] = list(self.frequencies)
-        return d
+        """Every field but the samples and section points, and ``success``."""
+        return {k: v for k, v in super().to_dict().items()
+                if k not in ("samples", "sample_dt", "section_points", "section_times")}
 
 
 def repetition_period(points: np.ndarray, tol: float, max_period: int) -> int | None:
@@ -276,7 +266,7 @@ def failed_trajectory(y: np.ndarray, status: int, message: str) -> Attractor | N
     if status >= SUCCESS:
         return None
     kind = "unresolved" if status == MAX_STEPS else "divergent"
-    return Attractor(kind, y, message=message)
+    return Attractor(kind, y, status=status, message=message)
 
 
 def _samples(model: Model, y: np.ndarray, p: np.ndarray, opts: DetectOptions,
@@ -376,7 +366,7 @@ def detect(
         if out[i] is not None:
             continue
         if not np.all(np.isfinite(s)):
-            out[i] = Attractor("divergent", y[i], message="trajectory diverged")
+            out[i] = Attractor("divergent", y[i], status=DIVERGED, message="trajectory diverged")
             continue
         scale = 1.0 + np.max(np.abs(s))
         extent = float(np.max(np.ptp(s, axis=0)))
@@ -407,7 +397,10 @@ def detect(
             a = out[i]
             assert a is not None
             out[i] = _irregular(model, a, lam[j], err[j], params, opts, section, backend)
-    return [a for a in out if a is not None]
+    meta = make_meta("sampling, section repetition, Lyapunov spectrum",
+                     dict(zip(model.param_names, np.asarray(params).tolist())),
+                     model=model.name, options=jsonable(opts), backend=backend)
+    return [replace(a, meta=meta) for a in out if a is not None]
 
 
 def _irregular(model: Model, a: Attractor, lam: np.ndarray, err: np.ndarray,

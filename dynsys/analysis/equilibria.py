@@ -53,7 +53,7 @@ import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -63,15 +63,20 @@ from dynsys.analysis.poincare import PoincareMap
 from dynsys.core import limits
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.model import Model, ModelError
-from dynsys.core.results import Result, make_meta, new_axis
+from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import System
 from dynsys.integration.inputs import check_backend, non_negative, positive
+from dynsys.integration.steps import SUCCESS
+
+if TYPE_CHECKING:
+    import xarray
 
 __all__ = [
     "EQUILIBRIUM_TYPES",
     "EquilibriaResult",
     "Equilibrium",
     "NEWTON_MESSAGES",
+    "NONE_FOUND",
     "equilibrium_at",
     "find_equilibria",
     "linear_type",
@@ -85,6 +90,9 @@ EQUILIBRIUM_TYPES = (
 )
 
 #: Newton status code -> message.
+#: :attr:`EquilibriaResult.status` when no seed converged to a verified equilibrium
+NONE_FOUND = -1
+
 NEWTON_MESSAGES = {
     0: "converged",
     1: "maximum number of Newton iterations reached",
@@ -407,7 +415,7 @@ def wrap_angles(model: Model, y: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Equilibrium:
+class Equilibrium(Result):
     r"""An equilibrium (flow) or fixed point (map) with its linearisation.
 
     Attributes
@@ -426,6 +434,9 @@ class Equilibrium:
         :math:`\lVert F(y^*)\rVert_\infty`.
     n_hits
         How many seeds converged to it.
+    status, message, meta
+        As for every :class:`~dynsys.core.results.Result`; a verified equilibrium has
+        ``status == 0``.
     """
 
     point: np.ndarray
@@ -449,16 +460,8 @@ class Equilibrium:
             return np.sort(ev.real if self.kind == "ode" else np.log(np.abs(ev)))[::-1]
 
     def to_dict(self) -> dict[str, Any]:
-        from dynsys.core.results import jsonable
-
-        return {
-            "point": jsonable(self.point),
-            "eigenvalues": jsonable(self.eigenvalues),
-            "type": self.type,
-            "stable": self.stable,
-            "residual": jsonable(self.residual),
-            "n_hits": self.n_hits,
-        }
+        """Every field, ``success`` and ``stable``."""
+        return {**super().to_dict(), "stable": self.stable}
 
 
 def equilibrium_at(model: Model | System, point: np.ndarray, params: np.ndarray, *,
@@ -487,7 +490,10 @@ def equilibrium_at(model: Model | System, point: np.ndarray, params: np.ndarray,
     return Equilibrium(
         point=np.array(point, dtype=np.float64), eigenvalues=ev, eigenvectors=vec,
         type=linear_type(ev, model.kind, type_tol), residual=float(residual),
-        kind=model.kind, n_hits=n_hits,
+        kind=model.kind, n_hits=n_hits, message="equilibrium" if model.kind == "ode"
+        else "fixed point",
+        meta=make_meta("linearisation", dict(zip(model.param_names, np.asarray(params).tolist())),
+                       type_tol=type_tol, t=t),
     )
 
 
@@ -505,7 +511,7 @@ class EquilibriaResult(Result):
     failures
         Reason -> count for seeds that did not converge.
     status
-        0 if at least one equilibrium was found, 1 otherwise.
+        0 if at least one equilibrium was found, :data:`NONE_FOUND` otherwise.
     message
         Human-readable summary.
     """
@@ -514,8 +520,6 @@ class EquilibriaResult(Result):
     n_seeds: int = 0
     n_converged: int = 0
     failures: Mapping[str, int] = field(default_factory=dict)
-    status: int = 1
-    message: str = ""
 
     def __len__(self) -> int:
         return len(self.equilibria)
@@ -527,6 +531,30 @@ class EquilibriaResult(Result):
     def stable(self) -> tuple[Equilibrium, ...]:
         """The asymptotically stable equilibria."""
         return tuple(e for e in self.equilibria if e.stable)
+
+    def to_xarray(self) -> xarray.Dataset:
+        """An :class:`xarray.Dataset` over ``equilibrium``: ``point(equilibrium, state)``,
+        complex ``eigenvalues(equilibrium, eigen)``, ``type``, ``stable``, ``residual`` and
+        ``n_hits``."""
+        import xarray as xr
+
+        names = list(self.meta["state_names"])
+        dim, eqs = len(names), self.equilibria
+        return xr.Dataset(
+            {
+                "point": (("equilibrium", "state"),
+                          np.array([e.point for e in eqs], dtype=float).reshape(-1, dim)),
+                "eigenvalues": (("equilibrium", "eigen"),
+                                np.array([e.eigenvalues for e in eqs],
+                                         dtype=complex).reshape(-1, dim)),
+                "type": ("equilibrium", np.array([e.type for e in eqs], dtype=str)),
+                "stable": ("equilibrium", np.array([e.stable for e in eqs], dtype=bool)),
+                "residual": ("equilibrium", np.array([e.residual for e in eqs], dtype=float)),
+                "n_hits": ("equilibrium", np.array([e.n_hits for e in eqs], dtype=np.int64)),
+            },
+            coords={"equilibrium": np.arange(len(eqs)), "state": names},
+            attrs=flat_attrs(self.meta),
+        )
 
     def plot(self, ax: Any = None, dims: tuple[int, int] = (0, 1)) -> Any:
         """Scatter the equilibria in the plane of state indices ``dims`` (filled = stable)."""
@@ -658,5 +686,5 @@ def find_equilibria(
                        xtol=xtol, max_iter=max_iter, dedup_tol=dedup_tol, seed=seed,
                        state_names=list(model.state_names), backend=backend),
         equilibria=tuple(eqs), n_seeds=len(roots), n_converged=n_ok, failures=failures,
-        status=0 if eqs else 1, message=message,
+        status=SUCCESS if eqs else NONE_FOUND, message=message,
     )

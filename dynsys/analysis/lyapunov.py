@@ -65,8 +65,8 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numba
 import numpy as np
@@ -77,6 +77,7 @@ from dynsys.analysis.poincare import RETURN_ARG_TYPES, PoincareMap, _tangent_ret
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model, State
+from dynsys.core.results import Result, flat_attrs, make_meta
 from dynsys.integration.drivers import _run
 from dynsys.integration.inputs import (
     batch_inputs,
@@ -97,7 +98,9 @@ from dynsys.integration.steps import (
     _initial_step,
     check_state,
 )
-from dynsys.integration.trajectory import provenance
+
+if TYPE_CHECKING:
+    import xarray
 
 __all__ = [
     "LyapunovResult",
@@ -405,7 +408,7 @@ def kaplan_yorke(exponents: Sequence[float] | np.ndarray) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class LyapunovResult:
+class LyapunovResult(Result):
     r"""Lyapunov spectra of a batch of trajectories (``b`` of them, ``k`` exponents each).
 
     Attributes
@@ -429,7 +432,8 @@ class LyapunovResult:
         exponents of the full spectrum sum to it.  NaN for maps of dimension > 4 and for
         Poincaré maps (:math:`\det DP = 0`).
     status, message
-        Per trajectory, as in :class:`~dynsys.integration.trajectory.Trajectory`.
+        Per trajectory ``(b,)``, the codes of :mod:`dynsys.integration.steps` as in
+        :class:`~dynsys.integration.trajectory.Trajectory` (``>= 0`` is success).
     y_final, params
         Final states ``(b, dim)`` and parameters ``(b, n_params)``.
     state_names, param_names, meta
@@ -448,39 +452,44 @@ class LyapunovResult:
     running: np.ndarray
     kaplan_yorke: np.ndarray
     trace_average: np.ndarray
-    status: np.ndarray
-    message: tuple[str, ...]
     y_final: np.ndarray
     params: np.ndarray
     state_names: tuple[str, ...]
     param_names: tuple[str, ...]
-    meta: dict[str, Any] = field(default_factory=dict)
     return_time: np.ndarray | None = None
 
-    @property
-    def success(self) -> np.ndarray:
-        """Boolean ``(b,)``."""
-        return self.status >= 0
-
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable summary (no running estimates)."""
+        """JSON-serialisable summary (no running estimates; parameters by name)."""
+        d = super().to_dict()
+        for name in ("t_running", "running", "y_final"):
+            del d[name]
+        d["params"] = [dict(zip(self.param_names, row)) for row in self.params.tolist()]
+        return d
 
-        def clean(a: np.ndarray) -> Any:
-            return [[None if not math.isfinite(v) else float(v) for v in row]
-                    for row in np.atleast_2d(a)]
+    def to_xarray(self) -> xarray.Dataset:
+        """An :class:`xarray.Dataset` over ``ic``: ``exponents(ic, exponent)``, their errors,
+        ``running(ic, time, exponent)``, Kaplan–Yorke dimension, status and parameters."""
+        import xarray as xr
 
-        return {
-            "exponents": clean(self.exponents),
-            "error": clean(self.error),
-            "kaplan_yorke": clean(self.kaplan_yorke[:, None]),
-            "trace_average": clean(self.trace_average[:, None]),
-            "status": self.status.tolist(),
-            "message": list(self.message),
-            "return_time": None if self.return_time is None else clean(self.return_time[:, None]),
-            "params": [dict(zip(self.param_names, row)) for row in self.params.tolist()],
-            "meta": {k: (v if isinstance(v, int | float | str | bool) or v is None else str(v))
-                     for k, v in self.meta.items()},
-        }
+        per_ic = {"kaplan_yorke": self.kaplan_yorke, "trace_average": self.trace_average,
+                  "status": self.status,
+                  **({} if self.return_time is None else {"return_time": self.return_time})}
+        return xr.Dataset(
+            {
+                "exponents": (("ic", "exponent"), self.exponents),
+                "error": (("ic", "exponent"), self.error),
+                "spread": (("ic", "exponent"), self.spread),
+                "running": (("ic", "time", "exponent"), self.running),
+                **{k: ("ic", v) for k, v in per_ic.items()},
+                "y_final": (("ic", "state"), self.y_final),
+                "params": (("ic", "param"), self.params),
+            },
+            coords={"ic": np.arange(self.exponents.shape[0]),
+                    "exponent": np.arange(1, self.exponents.shape[1] + 1),
+                    "time": self.t_running, "state": list(self.state_names),
+                    "param": list(self.param_names)},
+            attrs=flat_attrs(self.meta),
+        )
 
     def plot(self, ic: int = 0, ax: Any = None) -> Any:
         """Running estimates of trajectory ``ic`` against time, with final ± error bands."""
@@ -602,14 +611,14 @@ class TangentSystem:
             kaplan_yorke=np.array([kaplan_yorke(e) for e in exps]), trace_average=trace,
             status=status, message=messages, y_final=y_end, params=P,
             state_names=model.state_names, param_names=model.param_names,
-            meta={"model": model.name, "kind": model.kind, "method": run.method,
-                  "dt": None if adaptive or is_map else run.dt, "backend": backend,
-                  "rtol": run.rtol if adaptive else None, "atol": run.atol if adaptive else None,
-                  "T": run.T, "transient": run.transient, "renorm": run.renorm,
-                  "k": kk, "blocks": run.blocks, "max_steps": run.max_steps if adaptive else None,
-                  "nfev": info_i[:, 1].tolist(), **provenance(),
-                  **({"section": repr(model.section), "integrator": dict(model.integrator)}
-                     if return_map else {})},
+            meta=make_meta(
+                run.method, model=model.name, kind=model.kind,
+                dt=None if adaptive or is_map else run.dt, backend=backend,
+                rtol=run.rtol if adaptive else None, atol=run.atol if adaptive else None,
+                T=run.T, transient=run.transient, renorm=run.renorm, k=kk, blocks=run.blocks,
+                max_steps=run.max_steps if adaptive else None, nfev=info_i[:, 1].tolist(),
+                **({"section": repr(model.section), "integrator": dict(model.integrator)}
+                   if return_map else {})),
             return_time=return_time,
         )
 

@@ -56,8 +56,15 @@ from dynsys.integration.inputs import (
     non_negative,
     positive,
 )
+from dynsys.integration.steps import SUCCESS
 
-__all__ = ["PeriodicOrbit", "find_periodic_orbit", "floquet_stability"]
+__all__ = ["INTEGRATION_FAILED", "NOT_CONVERGED", "PeriodicOrbit", "find_periodic_orbit",
+           "floquet_stability"]
+
+#: :attr:`PeriodicOrbit.status` codes (``0`` converged): Newton did not converge (the numbers
+#: are the last iterate and must not be trusted), and the integration or iteration failed
+NOT_CONVERGED = -1
+INTEGRATION_FAILED = -2
 
 Params = Mapping[str, float] | Sequence[float] | np.ndarray | None
 
@@ -95,8 +102,8 @@ class PeriodicOrbit(Result):
     stability
         See :func:`floquet_stability`.
     status
-        0 converged; 1 Newton did not converge (then the numbers are the last
-        iterate and must not be trusted); 2 integration failed.
+        0 converged; :data:`NOT_CONVERGED` Newton did not converge (then the numbers are the
+        last iterate and must not be trusted); :data:`INTEGRATION_FAILED` integration failed.
     message, n_iter, residual
         Diagnostics: :math:`\lVert G\rVert_\infty` at the end.
     kind
@@ -108,15 +115,9 @@ class PeriodicOrbit(Result):
     multipliers: np.ndarray = None  # type: ignore[assignment]
     trivial: int | None = None
     stability: str = "unknown"
-    status: int = 1
-    message: str = ""
     n_iter: int = 0
     residual: float = float("nan")
     kind: str = "ode"
-
-    @property
-    def success(self) -> bool:
-        return self.status == 0
 
     @property
     def lyapunov(self) -> np.ndarray:
@@ -174,13 +175,13 @@ def _flow_orbit(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: fl
         tr = integrate(tangent, np.concatenate([x, eye]), (0.0, T), p, t_eval=np.empty(0),
                        **integ)
         if tr.status[0] < 0:
-            return x, T, phi, 2, f"integration failed: {tr.message[0]}", it, res
+            return x, T, phi, INTEGRATION_FAILED, f"integration failed: {tr.message[0]}", it, res
         yT = tr.y_final[0, :n]
         phi = tr.y_final[0, n:].reshape(n, n)
         r = np.concatenate([_wrap(model, yT - x), [normal @ x - c]])
         res = float(np.max(np.abs(r)))
         if res <= tol:
-            return x, T, phi, 0, "converged", it, res
+            return x, T, phi, SUCCESS, "converged", it, res
         jac = np.zeros((n + 1, n + 1))
         jac[:n, :n] = phi - np.eye(n)
         jac[:n, n] = model.compiled.eval_rhs(T, yT, p)
@@ -189,8 +190,9 @@ def _flow_orbit(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: fl
         x = x + step[:n]
         T = T + step[n]
         if not (np.all(np.isfinite(x)) and np.isfinite(T) and T > 0):
-            return x, T, phi, 1, "Newton left the domain (non-finite state or period <= 0)", it, res
-    return x, T, phi, 1, f"no convergence in {max_iter} Newton steps", max_iter, res
+            return (x, T, phi, NOT_CONVERGED,
+                    "Newton left the domain (non-finite state or period <= 0)", it, res)
+    return x, T, phi, NOT_CONVERGED, f"no convergence in {max_iter} Newton steps", max_iter, res
 
 
 def _map_orbit(model: Model, x: np.ndarray, k: int, p: np.ndarray, tol: float,
@@ -203,18 +205,18 @@ def _map_orbit(model: Model, x: np.ndarray, k: int, p: np.ndarray, tol: float,
     for it in range(1, max_iter + 1):
         tr = iterate(tangent, np.concatenate([x, eye]), k, p)
         if tr.status[0] < 0:
-            return x, dfk, 2, f"iteration failed: {tr.message[0]}", it, res
+            return x, dfk, INTEGRATION_FAILED, f"iteration failed: {tr.message[0]}", it, res
         yk = tr.y_final[0, :n]
         dfk = tr.y_final[0, n:].reshape(n, n)
         r = _wrap(model, yk - x)
         res = float(np.max(np.abs(r)))
         if res <= tol:
-            return x, dfk, 0, "converged", it, res
+            return x, dfk, SUCCESS, "converged", it, res
         try:
             x = x + np.linalg.solve(dfk - np.eye(n), -r)
         except np.linalg.LinAlgError:
-            return x, dfk, 1, "singular Jacobian Df^k - I", it, res
-    return x, dfk, 1, f"no convergence in {max_iter} Newton steps", max_iter, res
+            return x, dfk, NOT_CONVERGED, "singular Jacobian Df^k - I", it, res
+    return x, dfk, NOT_CONVERGED, f"no convergence in {max_iter} Newton steps", max_iter, res
 
 
 def find_periodic_orbit(
@@ -273,7 +275,7 @@ def find_periodic_orbit(
     Returns
     -------
     PeriodicOrbit
-        ``status != 0`` when Newton failed; never a silently wrong orbit.
+        ``status < 0`` when Newton failed; never a silently wrong orbit.
     """
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
@@ -314,7 +316,8 @@ def find_periodic_orbit(
         ret = pm.crossings(x[None, :], n_returns + 1, transient=0)
         if ret.count[0] < n_returns + 1:
             return PeriodicOrbit(meta=meta, point=x, multipliers=np.full(model.dim, np.nan + 0j),
-                                 status=2, message="the orbit does not return to the section",
+                                 status=INTEGRATION_FAILED,
+                                 message="the orbit does not return to the section",
                                  kind="ode")
         x = ret.y[0, 0]
         period = float(ret.t[0, n_returns] - ret.t[0, 0])

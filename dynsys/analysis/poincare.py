@@ -38,7 +38,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -47,13 +47,16 @@ from numba import prange, types
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model, ModelError
-from dynsys.core.results import Result, make_meta, new_axis
+from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import Params, System, as_map
 from dynsys.integration.drivers import Stepping, _integrate_core, integrate, stepping
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import batch_inputs, check_iterations, check_span, positive
 from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8
 from dynsys.integration.steps import NO_RETURN, SUCCESS, TERMINAL_EVENT, check_state
+
+if TYPE_CHECKING:
+    import xarray
 
 __all__ = [
     "OrbitDiagram",
@@ -177,22 +180,50 @@ def map_orbit(system: System, y0: np.ndarray, n: int, params: Params = None, *,
 
 
 @dataclass(frozen=True)
-class Returns:
+class Returns(Result):
     """Crossings of a section: times ``(k, n)`` and states ``(k, n, dim)``, NaN-padded.
 
-    ``status`` are the integrator's codes per orbit (``>= 0`` success), and
-    ``count`` the number of crossings found per orbit.
+    ``status`` and ``message`` are the integrator's per orbit (codes of
+    :mod:`dynsys.integration.steps`, ``>= 0`` success), ``count`` the number of crossings
+    found per orbit; ``meta["state_names"]`` labels the states.
     """
 
     t: np.ndarray
     y: np.ndarray
     count: np.ndarray
-    status: np.ndarray
 
     @property
     def return_times(self) -> np.ndarray:
         """Times between successive crossings, ``(k, n - 1)``."""
         return np.diff(self.t, axis=1)
+
+    def to_xarray(self) -> xarray.Dataset:
+        """An :class:`xarray.Dataset` with ``t(ic, crossing)``, ``y(ic, crossing, state)``,
+        ``count(ic)`` and ``status(ic)``."""
+        import xarray as xr
+
+        return xr.Dataset(
+            {
+                "t": (("ic", "crossing"), self.t),
+                "y": (("ic", "crossing", "state"), self.y),
+                "count": ("ic", self.count),
+                "status": ("ic", self.status),
+            },
+            coords={"ic": np.arange(self.t.shape[0]), "crossing": np.arange(self.t.shape[1]),
+                    "state": list(self.meta["state_names"])},
+            attrs=flat_attrs(self.meta),
+        )
+
+    def plot(self, ax: Any = None, dims: tuple[int, int] = (0, 1)) -> Any:
+        """Scatter the crossings of every orbit in the plane of state indices ``dims``."""
+        ax = new_axis(ax)
+        i, j = dims
+        for orbit in self.y:
+            ax.plot(orbit[:, i], orbit[:, j], ".", ms=2)
+        names = self.meta["state_names"]
+        ax.set_xlabel(names[i])
+        ax.set_ylabel(names[j])
+        return ax
 
 
 class PoincareMap:
@@ -285,7 +316,12 @@ class PoincareMap:
         y = np.where(spurious[:, None, None], y_all[:, 1:], y_all[:, :-1])[:, transient:total]
         found = np.minimum(traj.n_events[:, 0], total + 1) - spurious
         return Returns(t=t, y=y, count=np.clip(np.minimum(found, total) - transient, 0, None),
-                       status=traj.status)
+                       status=traj.status, message=traj.message,
+                       meta=make_meta("section crossings", model=self.model.name,
+                                      section=repr(self.section), n=n, transient=transient,
+                                      max_return_time=self.max_return_time,
+                                      integrator=dict(self.integrator),
+                                      state_names=list(self.state_names)))
 
     def iterate(self, y0: np.ndarray, n: int, params: Params = None, *,
                 transient: int = 0) -> np.ndarray:

@@ -36,9 +36,10 @@ from typing import Any
 import numpy as np
 from scipy.optimize import root
 
-from dynsys.analysis.periodic import _wrap
+from dynsys.analysis.periodic import INTEGRATION_FAILED, NOT_CONVERGED, _wrap
 from dynsys.core.model import Model
 from dynsys.integration.drivers import integrate
+from dynsys.integration.steps import SUCCESS
 
 __all__ = ["shoot"]
 
@@ -74,7 +75,7 @@ def shoot(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: float, p
     -------
     x, T, phi, status, message, n_iter, residual
         As for the compiled shooting of :mod:`dynsys.analysis.periodic`: status 0 converged,
-        1 not converged (or the period left ``T > 0``), 2 integration failed; ``phi`` is the
+        ``NOT_CONVERGED`` (or the period left ``T > 0``), ``INTEGRATION_FAILED``; ``phi`` is the
         monodromy matrix at the returned point, ``n_iter`` the evaluations of :math:`G`.
     """
     tangent = model.tangent()
@@ -85,11 +86,12 @@ def shoot(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: float, p
     def residual(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xz, Tz = z[:n], float(z[n])
         if not (np.all(np.isfinite(z)) and Tz > 0):
-            raise _Stop(1, "the solver left the domain (non-finite state or period <= 0)")
+            raise _Stop(NOT_CONVERGED,
+                        "the solver left the domain (non-finite state or period <= 0)")
         tr = integrate(tangent, np.concatenate([xz, eye.ravel()]), (0.0, Tz), p,
                        t_eval=np.empty(0), **integ)
         if tr.status[0] < 0:
-            raise _Stop(2, f"integration failed: {tr.message[0]}")
+            raise _Stop(INTEGRATION_FAILED, f"integration failed: {tr.message[0]}")
         yT, phi = tr.y_final[0, :n], tr.y_final[0, n:].reshape(n, n)
         g = np.concatenate([_wrap(model, yT - xz), [normal @ xz - c]])
         dg = np.zeros((n + 1, n + 1))
@@ -107,7 +109,7 @@ def shoot(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: float, p
     except _Stop as stop:
         status, message = stop.args
     else:
-        status = 0 if last["res"] <= tol else 1
-        message = "converged" if status == 0 else f"no convergence: {sol.message}"
+        status = SUCCESS if last["res"] <= tol else NOT_CONVERGED
+        message = "converged" if status == SUCCESS else f"no convergence: {sol.message}"
     z = last["z"]
     return z[:n], float(z[n]), last["phi"], status, message, last["calls"], last["res"]

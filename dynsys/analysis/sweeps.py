@@ -83,6 +83,7 @@ import xarray as xr
 
 from dynsys.core import limits
 from dynsys.core.outputs import OutputLock
+from dynsys.core.results import version_attrs
 
 __all__ = ["SweepError", "plot_categorical", "read_header", "resumes", "sweep"]
 
@@ -531,14 +532,11 @@ def sweep(
             results[i] = res
             if progress:
                 print(f"\rsweep: {len(results)}/{len(points)}", end="", file=sys.stderr)
-    import dynsys
-
     attrs = {
         "grid": json.dumps(header["grid"]),
         "fixed": json.dumps(header["fixed"]),
         "seed": json.dumps(seed),  # text: NetCDF-3 attributes hold no int64
-        "dynsys_version": dynsys.__version__,
-        "numpy_version": np.__version__,
+        **version_attrs(),
         "store": "" if store is None else str(store),
         "sweep_checksum": header["checksum"],
     }

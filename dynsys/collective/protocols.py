@@ -30,10 +30,11 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from dynsys.core.results import version_attrs
+
 from .box import Box
 from .deformable import check_dt
 from .observables import profiles, vicsek_observables
-from .results import versions
 from .rng import check_seed
 from .simulation import CollectiveModel, State, run_attrs, simulate, state_digest, steps_of
 from .state import VicsekState
@@ -145,7 +146,7 @@ def density_ramp(
     rho = np.array(densities)
     direction = np.concatenate([[0.0], np.sign(np.diff(rho))])
     data = {k: ("stage", np.array([row[k] for row in rows])) for k in rows[0] if k != "rho"}
-    attrs = {**plan["attrs"], "relax_time": relax_time, "n": state.n, **versions()}
+    attrs = {**plan["attrs"], "relax_time": relax_time, "n": state.n, **version_attrs()}
     return xr.Dataset(data, coords={"rho": ("stage", rho), "direction": ("stage", direction)},
                       attrs=attrs)
 
@@ -233,7 +234,7 @@ def band_collision(model: Vicsek, state: VicsekState, t_form: float, t_after: fl
     centres = profiles(state.r, state.v, state.box, bins, axis)[0]
     attrs: dict[str, Any] = {**run_attrs(model, seed, dt), "t_reverse": t_reverse,
                              "bands_before": json.dumps(bands_before),
-                             "reversed_particles": reversed_count, **versions()}
+                             "reversed_particles": reversed_count, **version_attrs()}
     return xr.Dataset(
         {"density": (("time", "x"), np.array(dens)), "velocity": (("time", "x"), np.array(vel)),
          "phi_v": ("time", np.array(phis))},

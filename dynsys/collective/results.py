@@ -11,7 +11,8 @@ Layout of a simulation result ``ds``:
   ``box_lx``/``box_ly`` per frame (the box changes under compression);
 * ``attrs``: model name, every parameter as ``param_<name>``, ``seed``, ``dt``,
   ``noise`` convention, integration scheme, the number of ``steps`` integrated, the
-  ``run_digest`` of the run's plan and the dynsys/numpy/numba/xarray versions.
+  ``run_digest`` of the run's plan and the package versions ``<package>_version`` of
+  :func:`dynsys.core.results.versions`.
 
 Files ending in ``.zarr`` are written with Zarr (if installed), anything else as
 NetCDF through SciPy (``engine="scipy"``, no extra dependency). :func:`save` writes
@@ -22,18 +23,17 @@ checkpoint can be lost (see :mod:`dynsys.core.outputs`).
 
 from __future__ import annotations
 
-import importlib.metadata
 import os
 import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 import xarray as xr
 
 from dynsys.core.outputs import OutputError, OutputLock, check_output, write_atomic
+from dynsys.core.results import version_attrs
 
 from .box import Box
 from .state import ParticleState, VicsekState
@@ -44,16 +44,6 @@ _DIMS = {
     "S": ("frame", "particle", "component"),
     "theta": ("frame", "particle"),
 }
-
-
-def versions() -> dict[str, str]:
-    """Versions of dynsys and its numerical dependencies (provenance attributes)."""
-    try:
-        dynsys_version = importlib.metadata.version("dynsys")
-    except importlib.metadata.PackageNotFoundError:
-        dynsys_version = "unknown"
-    return {"dynsys_version": dynsys_version, "numpy_version": np.__version__,
-            "numba_version": numba.__version__, "xarray_version": xr.__version__}
 
 
 def build_dataset(records: dict[str, list[float]], record_times: list[float],
@@ -74,7 +64,7 @@ def build_dataset(records: dict[str, list[float]], record_times: list[float],
         coords["axis"] = ["x", "y"]
     if "S" in frames:
         coords["component"] = ["xx", "xy"]
-    return xr.Dataset(data, coords=coords, attrs={**attrs, **versions()})
+    return xr.Dataset(data, coords=coords, attrs={**attrs, **version_attrs()})
 
 
 def snapshot(state: ParticleState | VicsekState) -> dict[str, np.ndarray]:

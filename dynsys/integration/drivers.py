@@ -39,6 +39,7 @@ from numba import prange, types
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE
 from dynsys.core.model import Model
+from dynsys.core.results import make_meta
 from dynsys.integration.events import Event, EventArrays, event_arrays
 from dynsys.integration.inputs import (
     batch_inputs,
@@ -63,7 +64,7 @@ from dynsys.integration.steps import (
     _interpolate,
     check_state,
 )
-from dynsys.integration.trajectory import Trajectory, provenance
+from dynsys.integration.trajectory import Trajectory
 
 __all__ = ["Stepping", "integrate", "iterate", "stepping"]
 
@@ -486,15 +487,15 @@ def integrate(
         nfev=info_i[:, 1].copy(), t_final=info_f[:, 0].copy(), y_final=y_end, params=P,
         state_names=model.state_names, param_names=model.param_names,
         t_events=ev_t, y_events=ev_y, n_events=ev_cnt,
-        meta={
-            "model": model.name, "kind": "ode", "method": method, "t_span": (t0, t1),
-            "dt": dt if code == RK4 and not scipy else None,
-            "rtol": rtol if code == DOPRI5 or scipy else None,
-            "atol": float(atol) if code == DOPRI5 or scipy else None, "bound": bound,
-            "events": tuple(repr(e) for e in ev.events), "n_accepted": info_i[:, 2].tolist(),
-            "n_rejected": None if scipy else info_i[:, 3].tolist(), "backend": backend,
-            **({"solver": SOLVER} if scipy else {}), **provenance(),
-        },
+        meta=make_meta(
+            method, model=model.name, kind="ode", t_span=(t0, t1),
+            dt=dt if code == RK4 and not scipy else None,
+            rtol=rtol if code == DOPRI5 or scipy else None,
+            atol=float(atol) if code == DOPRI5 or scipy else None, bound=bound,
+            events=tuple(repr(e) for e in ev.events), n_accepted=info_i[:, 2].tolist(),
+            n_rejected=None if scipy else info_i[:, 3].tolist(), backend=backend,
+            **({"solver": SOLVER} if scipy else {}),
+        ),
     )
 
 
@@ -554,6 +555,6 @@ def iterate(
         t=np.arange(n_out, dtype=float) * every, y=out, status=status,
         message=_messages(status, t_final), nfev=info_i[:, 1].copy(), t_final=t_final,
         y_final=y_end, params=P, state_names=model.state_names, param_names=model.param_names,
-        meta={"model": model.name, "kind": "map", "method": "iterate", "n": n,
-              "transient": transient, "every": every, "bound": bound, **provenance()},
+        meta=make_meta("iterate", model=model.name, kind="map", n=n, transient=transient,
+                       every=every, bound=bound),
     )

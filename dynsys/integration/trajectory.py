@@ -2,8 +2,7 @@
 
 :func:`~dynsys.integration.drivers.integrate` and :func:`~dynsys.integration.drivers.iterate`
 return a :class:`Trajectory`, always batched over initial conditions and parameter points.
-:func:`provenance` gives the library versions recorded in its ``meta`` (and in that of
-:class:`~dynsys.analysis.lyapunov.LyapunovResult`).
+It follows the result contract of :class:`~dynsys.core.results.Result`.
 """
 
 from __future__ import annotations
@@ -12,26 +11,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import numba
 import numpy as np
 
+from dynsys.core.results import Result, flat_attrs
 from dynsys.integration.steps import DIVERGED, LEFT_BOUND
 
 if TYPE_CHECKING:
     import xarray
 
-__all__ = ["Trajectory", "provenance"]
-
-
-def provenance() -> dict[str, str]:
-    """Versions of dynsys, NumPy and numba, for result metadata."""
-    import dynsys
-
-    return {"dynsys": dynsys.__version__, "numpy": np.__version__, "numba": numba.__version__}
+__all__ = ["Trajectory"]
 
 
 @dataclass(frozen=True, eq=False)
-class Trajectory:
+class Trajectory(Result):
     r"""Result of ``integrate`` or ``iterate`` of :mod:`dynsys.integration.drivers` (batched).
 
     Attributes
@@ -41,8 +33,8 @@ class Trajectory:
     y
         States ``(k, n_t, dim)``; NaN after a trajectory stopped.
     status, message
-        Per-trajectory status code (see :data:`~dynsys.integration.steps.STATUS_MESSAGES`;
-        ``>= 0`` is success) and message.
+        Per-trajectory status code ``(k,)`` (see
+        :data:`~dynsys.integration.steps.STATUS_MESSAGES`; ``>= 0`` is success) and messages.
     nfev
         Right-hand side evaluations per trajectory.
     t_final, y_final
@@ -55,13 +47,11 @@ class Trajectory:
     state_names, param_names
         Labels.
     meta
-        Method, tolerances, step, model name, versions.
+        Method, tolerances, step, model name, versions (:func:`~dynsys.core.results.make_meta`).
     """
 
     t: np.ndarray
     y: np.ndarray
-    status: np.ndarray
-    message: tuple[str, ...]
     nfev: np.ndarray
     t_final: np.ndarray
     y_final: np.ndarray
@@ -71,12 +61,6 @@ class Trajectory:
     t_events: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 0)))
     y_events: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 0, 0)))
     n_events: np.ndarray = field(default_factory=lambda: np.empty((0, 0), dtype=np.int64))
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def success(self) -> np.ndarray:
-        """Boolean ``(k,)``: trajectory reached ``t_span[1]`` or a terminal event."""
-        return self.status >= 0
 
     @property
     def diverged(self) -> np.ndarray:
@@ -92,8 +76,6 @@ class Trajectory:
         """An :class:`xarray.Dataset` with ``y(ic, time, state)``, status and parameters."""
         import xarray as xr
 
-        attrs = {k: (str(v) if isinstance(v, dict | tuple | list) or v is None else v)
-                 for k, v in self.meta.items()}
         return xr.Dataset(
             {
                 "y": (("ic", "time", "state"), self.y),
@@ -104,7 +86,7 @@ class Trajectory:
             },
             coords={"time": self.t, "state": list(self.state_names),
                     "param": list(self.param_names), "ic": np.arange(self.y.shape[0])},
-            attrs=attrs,
+            attrs=flat_attrs(self.meta),
         )
 
     def plot(self, vars: Sequence[str | int] | None = None, ic: int | Sequence[int] | None = None,
