@@ -1,9 +1,10 @@
 r"""Attractor classification: which attractors exist at a parameter point, and their basins.
 
-:func:`classify` runs ``n_ics`` seeded initial conditions through a transient
-(one batched compiled integration), lets :func:`dynsys.analysis.detection.detect` decide
-what each trajectory settled on, merges trajectories that reached the same
-attractor, and returns a :class:`Classification` whose attractors carry
+:func:`classify` hands ``n_ics`` seeded initial conditions to
+:func:`dynsys.analysis.detection.detect`, which runs them through the transient and the
+sampled window (one batched compiled integration) and decides what each trajectory settled
+on, merges trajectories that reached the same attractor, and returns a :class:`Classification`
+whose attractors carry
 
 * a generic type (:data:`dynsys.analysis.detection.ATTRACTOR_KINDS`) and its numbers:
   equilibrium values and eigenvalues, period and Floquet multipliers, the
@@ -30,17 +31,16 @@ larger single basin, then the lower IC index).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dynsys.analysis.detection import Attractor, DetectOptions, detect, failed_trajectory
+from dynsys.analysis.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
-from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
 
 if TYPE_CHECKING:
@@ -314,23 +314,10 @@ def classify(
     if ics.ndim != 2:
         raise ModelError(f"ics must have shape (k, {model.dim}), got {ics.shape}")
     limits.check_count("initial conditions (ics)", ics.shape[0], limits.MAX_ICS, minimum=1)
-    if model.kind == "map":
-        tr = iterate(model, ics, 1, p, transient=transient, bound=opts.bound)
-        y_start, status, messages = tr.y_final, tr.status, tr.message
-    elif transient > 0:
-        tr = integrate(model, ics, (0.0, transient), p, t_eval=np.empty(0), rtol=opts.rtol,
-                       atol=opts.atol, bound=opts.bound, max_steps=opts.max_steps,
-                       backend=backend)
-        y_start, status, messages = tr.y_final, tr.status, tr.message
-    else:
-        y_start, status, messages = ics, np.zeros(len(ics), dtype=int), ("",) * len(ics)
-    found = detect(model, y_start, p, options=opts, spectrum=spectrum, backend=backend)
+    reached = detect(model, ics, p, transient=transient, options=opts, spectrum=spectrum,
+                     backend=backend)  # per initial condition
     groups: list[tuple[Attractor, list[int]]] = []
-    reached: list[Attractor] = []  # per initial condition
-    for i, a in enumerate(found):
-        failed = failed_trajectory(ics[i], int(status[i]), messages[i])
-        a = a if failed is None else replace(failed, meta=a.meta)
-        reached.append(a)
+    for i, a in enumerate(reached):
         for rep, members in groups:
             if _same(rep, a, same_tol):
                 members.append(i)

@@ -105,8 +105,9 @@ class DetectOptions:
     rtol, atol, bound
         Integrator tolerances and divergence bound.
     max_steps
-        Step limit of each integration (per trajectory); reaching it makes the
-        trajectory ``unresolved``, not ``divergent``.
+        Step limit of each integration (per trajectory; the transient and the sampled window
+        are one integration); reaching it makes the trajectory ``unresolved``, not
+        ``divergent``.
 
     All values are checked on construction (``ValueError``/``TypeError``).
     """
@@ -269,13 +270,16 @@ def failed_trajectory(y: np.ndarray, status: int, message: str) -> Attractor | N
     return Attractor(kind, y, status=status, message=message)
 
 
-def _samples(model: Model, y: np.ndarray, p: np.ndarray, opts: DetectOptions,
+def _samples(model: Model, y: np.ndarray, p: np.ndarray, opts: DetectOptions, transient: float,
              backend: str) -> tuple:
-    """Post-transient samples ``(k, m, dim)``, sample spacing, final states, status, messages."""
+    """The one batched run of every trajectory: ``transient``, then the sampled window.
+
+    Returns the samples ``(k, m, dim)``, their spacing, the end states, status and messages.
+    """
     if model.kind == "map":
-        tr = iterate(model, y, int(opts.window), p, bound=opts.bound)
+        tr = iterate(model, y, int(opts.window), p, transient=int(transient), bound=opts.bound)
         return tr.y, 1.0, tr.y_final, tr.status, tr.message
-    t_eval = np.arange(0.0, opts.window + 0.5 * opts.sample_dt, opts.sample_dt)
+    t_eval = transient + np.arange(0.0, opts.window + 0.5 * opts.sample_dt, opts.sample_dt)
     tr = integrate(model, y, (0.0, t_eval[-1]), p, t_eval=t_eval, rtol=opts.rtol, atol=opts.atol,
                    bound=opts.bound, max_steps=opts.max_steps, backend=backend)
     return tr.y, opts.sample_dt, tr.y_final, tr.status, tr.message
@@ -292,23 +296,33 @@ def _equilibrium(model: Model, y: np.ndarray, p: np.ndarray, samples: np.ndarray
                      message=f"samples collapsed to a point; {eq.type}")
 
 
-def _periodic(model: Model, pts: np.ndarray, k: int, p: np.ndarray, section: Hyperplane | None,
-              opts: DetectOptions, samples: np.ndarray, dt: float, backend: str) -> Attractor:
-    kw: dict[str, Any] = {"period": k} if model.kind == "map" else {
-        "section": section, "n_returns": k, "rtol": min(opts.rtol, 1e-10), "atol": opts.atol,
-        "backend": backend}
-    orbit = find_periodic_orbit(model, pts[0], p, tol=1e-7, **kw)
+def _periodic(model: Model, pts: np.ndarray, times: np.ndarray | None, k: int, p: np.ndarray,
+              section: Hyperplane | None, opts: DetectOptions, samples: np.ndarray, dt: float,
+              backend: str) -> Attractor:
+    """Shoot the period-``k`` orbit (and a flip parent) from the detection's section crossings.
+
+    The period guesses come from the crossing times (flows), so no return is integrated again.
+    """
+    def shoot(y0: np.ndarray, n: int) -> PeriodicOrbit:
+        if model.kind == "map":
+            return find_periodic_orbit(model, y0, p, tol=1e-7, period=n)
+        assert times is not None
+        return find_periodic_orbit(model, y0, p, tol=1e-7, period=(times[k] - times[0]) * n / k,
+                                   section=section, n_returns=n, rtol=min(opts.rtol, 1e-10),
+                                   atol=opts.atol, backend=backend)
+
+    orbit = shoot(pts[0], k)
     if not orbit.success:
-        return Attractor("unknown", pts[0], samples, dt, section_points=pts, period_k=k,
-                         orbit=orbit, message=f"period-{k} repetition, but {orbit.message}")
+        return Attractor("unknown", pts[0], samples, dt, section_points=pts, section_times=times,
+                         period_k=k, orbit=orbit,
+                         message=f"period-{k} repetition, but {orbit.message}")
     parent = None
     if k % 2 == 0:
-        half = find_periodic_orbit(model, 0.5 * (pts[0] + pts[k // 2]), p, tol=1e-7,
-                                   **({"period": k // 2} if model.kind == "map" else
-                                      {**kw, "n_returns": k // 2}))
+        half = shoot(0.5 * (pts[0] + pts[k // 2]), k // 2)
         parent = half if half.success and half.flip else None
-    return Attractor("periodic", orbit.point, samples, dt, section_points=pts, period_k=k,
-                     orbit=orbit, parent=parent, lyapunov=orbit.lyapunov,
+    return Attractor("periodic", orbit.point, samples, dt, section_points=pts,
+                     section_times=times, period_k=k, orbit=orbit, parent=parent,
+                     lyapunov=orbit.lyapunov,
                      message=f"{k} distinct section point(s); orbit {orbit.stability}"
                      + (f"; parent period-{k // 2} orbit has a multiplier below -1"
                         if parent is not None else ""))
@@ -319,21 +333,30 @@ def detect(
     y: np.ndarray,
     params: np.ndarray,
     *,
+    transient: float = 0.0,
     options: DetectOptions | None = None,
     section: Hyperplane | None = None,
     spectrum: Any = None,
     backend: str = "numba",
 ) -> list[Attractor]:
-    r"""Classify the attractor reached from each state in ``y (k, dim)`` (already past a transient).
+    r"""Classify the attractor reached from each state in ``y (k, dim)``.
+
+    Each trajectory is run once, in one batched integration (or iteration): ``transient``, then
+    the sampled window.  Its record (samples, the section crossings that continue from its end
+    state, the end state) is handed through the tests and refinements below; a trajectory the
+    integrator stopped is ``divergent`` or ``unresolved`` and nothing more is computed for it.
 
     Parameters
     ----------
     model
         Flow or map.
     y
-        Post-transient states, one per trajectory.
+        Initial states, one per trajectory.
     params
         Parameter vector.
+    transient
+        Time (flows) or iterations (maps, an integer) run before the window; ``transient``
+        plus ``options.window`` is checked by :func:`~dynsys.integration.inputs.check_span`.
     options
         :class:`DetectOptions`.
     section
@@ -357,7 +380,8 @@ def detect(
     backend = check_backend(backend, model)
     spectrum = spectrum or partial(_default_spectrum, backend=backend)
     y = np.atleast_2d(np.asarray(y, dtype=float))
-    samples, dt, y_end, status, messages = _samples(model, y, params, opts, backend)
+    check_span(transient + opts.window, None, "detection transient and window")
+    samples, dt, y_end, status, messages = _samples(model, y, params, opts, transient, backend)
     out: list[Attractor | None] = [None] * y.shape[0]
     irregular: list[tuple[int, np.ndarray]] = []
     for i in range(y.shape[0]):
@@ -386,7 +410,7 @@ def detect(
             times = ret.t[0, :int(ret.count[0])]
         k = repetition_period(pts, opts.repeat_tol * extent, opts.max_period)
         if k is not None:
-            out[i] = _periodic(model, pts, k, params, sec, opts, s, dt, backend)
+            out[i] = _periodic(model, pts, times, k, params, sec, opts, s, dt, backend)
         else:
             out[i] = Attractor("unknown", s[-1], s, dt, section_points=pts, section_times=times)
             irregular.append((i, y_end[i]))
@@ -449,7 +473,8 @@ def _slow_convergence(model: Model, a: Attractor, lam: np.ndarray, zero: np.ndar
         sec = section or principal_section(a.samples, direction=1)
         pts = a.section_points
         if pts.shape[0] >= 2:
-            per = _periodic(model, pts, 1, params, sec, opts, a.samples, a.sample_dt, backend)
+            per = _periodic(model, pts, a.section_times, 1, params, sec, opts, a.samples,
+                            a.sample_dt, backend)
             if per.kind == "periodic" and per.orbit is not None and \
                     per.orbit.stability == "stable":
                 return replace(per, message="slow convergence to a stable cycle; "
@@ -460,15 +485,23 @@ def _slow_convergence(model: Model, a: Attractor, lam: np.ndarray, zero: np.ndar
 def _torus_points(model: Model, a: Attractor, params: np.ndarray, opts: DetectOptions,
                   section: Hyperplane | None,
                   backend: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """``opts.n_torus`` section points (iterates for maps) continuing from the attractor."""
+    """``opts.n_torus`` section points (maps: iterates after the first), the detection's
+    continued from the last of them (or from the attractor's point when there are none)."""
+    pts, times = a.section_points, a.section_times
+    n = opts.n_torus + (model.kind == "map")
+    if pts.shape[0] >= n:
+        return pts[:n], None if times is None else times[:n]
+    start = pts[-1] if pts.shape[0] else a.point
     if model.kind == "map":
-        return iterate(model, a.point, opts.n_torus, params).y[0], None
+        return np.concatenate([pts[:-1], iterate(model, start, n - pts.shape[0],
+                                                 params).y[0]]), None
     sec = section or principal_section(a.samples, direction=1)
     ret = PoincareMap(model, sec, params, max_return_time=opts.window, rtol=opts.rtol,
                       atol=opts.atol, max_steps=opts.max_steps,
-                      backend=backend).crossings(a.point[None, :], opts.n_torus)
+                      backend=backend).crossings(start[None, :], n - pts.shape[0])
     c = int(ret.count[0])
-    return ret.y[0, :c], ret.t[0, :c]
+    t0 = times[-1] if times is not None and times.size else 0.0
+    return np.concatenate([pts, ret.y[0, :c]]), np.concatenate([times, t0 + ret.t[0, :c]])
 
 
 def _default_spectrum(model: Model, y0: np.ndarray, params: np.ndarray,

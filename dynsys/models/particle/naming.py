@@ -61,7 +61,6 @@ import numpy as np
 
 from dynsys.analysis.detection import Attractor
 from dynsys.core.model import Model
-from dynsys.integration.drivers import integrate
 
 from .reduced import reduced_particle
 
@@ -110,14 +109,14 @@ def loop_winding(xy: np.ndarray) -> float:
     return float(np.sum(np.angle(z[1:] / z[:-1])) / (2 * np.pi))
 
 
-def _cycle_winding(model: Model, attractor: Attractor, params: np.ndarray) -> float:
+def _cycle_winding(model: Model, attractor: Attractor) -> float:
+    """Winding about :math:`s = 0` of the :math:`(X, Y)` loop of a period-1 cycle: one period of
+    the detection's samples (already on the cycle), so nothing is integrated again."""
     orbit = attractor.orbit
     assert orbit is not None
-    t = np.linspace(0.0, orbit.period, 4001)
-    tr = integrate(model, orbit.point, (0.0, orbit.period), params, t_eval=t, rtol=1e-10,
-                   atol=1e-12)
+    m = int(np.ceil(orbit.period / attractor.sample_dt))
     ix, iy = model.state_names.index("X"), model.state_names.index("Y")
-    return loop_winding(tr.y[0][:, [ix, iy]])
+    return loop_winding(attractor.samples[:m + 1, [ix, iy]])
 
 
 def particle_state(attractor: Attractor, model: Model, params: np.ndarray) -> str:
@@ -157,6 +156,6 @@ def particle_state(attractor: Attractor, model: Model, params: np.ndarray) -> st
     if kind == "periodic" and attractor.orbit is not None:
         if (attractor.period_k or 1) >= 2:
             return "period_doubled"
-        winds = abs(_cycle_winding(model, attractor, params)) >= 0.5
+        winds = abs(_cycle_winding(model, attractor)) >= 0.5
         return "quasi_periodic_II" if winds else "quasi_periodic_I"
     return kind
