@@ -6,10 +6,10 @@ Implementations:
 * ``dynsys rk4``      :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`, RK4, dt = 0.01, QR every
   10 steps;
 * ``dynsys rk4 generic`` the same through the generic compiled kernel (``_lyapunov_core``,
-  the model's kernels called through function pointers), i.e. with the per-model fused RK4
-  loop of the generated module (``dynsys.core.compile._TEMPLATE``, the variational right-hand
-  side inlined) switched off: what ``dynsys rk4`` measured before that loop; bit-identical
-  exponents;
+  the model's kernels called through function pointers), i.e. with the per-model loops of the
+  generated modules (``dynsys.core.compile._TEMPLATE``: each module's straight-line RK4 step,
+  stages in registers, for the transient and the variational equations) switched off;
+  bit-identical exponents;
 * ``dynsys rk4 1thr`` the same in a process started with ``NUMBA_NUM_THREADS=1`` (tests whether
   numba's thread pool matters for a single trajectory);
 * ``dynsys dopri5``   the same with DOPRI5, rtol = 1e-8, atol = 1e-10, QR every 0.1;

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -154,3 +155,64 @@ def test_fused_lyapunov_loop_is_in_the_module_lazy_and_cached_on_disk(tmp_path):
     runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, check=True).stdout.split() for _ in range(2)]
     assert runs == [["0", "1", "0", "True"], ["0", "1", "1", "True"]]
+
+
+def test_template_loops_refuse_arrays_that_do_not_match_the_module_dimension():
+    """The template's loops index by the module's ``_DIM`` (a constant) and the kernels do no
+    bounds checks, so each loop first compares every state-sized array it is given with
+    ``_DIM`` and returns False, untouched, on a mismatch; with matching arrays ``rk4_run``
+    integrates (x' = -x: x(1) = e^-1 to RK4's global error at dt = 0.01, 8.4e-11 relative,
+    checked at 1e-10)."""
+    u = sp.Symbol("u", real=True)
+    c = ODE("decay", [u], [-u]).compiled
+    p, ctl = np.empty(0), np.zeros(6)
+    y = np.array([1.0])
+    assert c.rk4_run(0.0, 1.0, y, p, 0.01, ctl, 10**6)
+    assert y[0] == pytest.approx(math.exp(-1.0), rel=1e-10)
+    assert y[0] != math.exp(-1.0)  # it is RK4, not the exact solution
+    assert ctl[4] == 1.0 and ctl[2] == 400.0  # 100 steps, 4 evaluations each
+    assert not c.rk4_run(0.0, 1.0, y, p, 0.01, ctl, 99)  # the step limit
+    for yy in (np.ones(2), np.ones(0)):
+        before = yy.copy()
+        assert not c.rk4_run(0.0, 1.0, yy, p, 0.01, ctl, 10**6)
+        np.testing.assert_array_equal(yy, before)
+    # u' = -u is not variational equations with accumulator (_DIM = 1 is not n + n*n + 1)
+    z = np.zeros(1)
+    assert not c.lyapunov_rk4(0.0, np.ones(1), p, 1, 0.1, 0.01, 10, 1, np.zeros((1, 1)),
+                              z, z.copy(), np.zeros(2, np.int64), np.zeros(2), np.empty(1),
+                              np.empty(1), ctl)
+
+
+def test_generated_rk4_step_equals_the_shared_rk4_step_bit_for_bit():
+    """Each module's straight-line ``rk4_step`` (the stages of its ``rhs`` renamed, not
+    re-derived) does the arithmetic of ``dynsys.integration.steps.rk4_step`` on the compiled
+    ``rhs`` exactly: equal to the last bit (no tolerance), here on a model with the time, a
+    parameter, math functions, common subexpressions and an identically zero component (the
+    kernel's ``out[:] = 0.0``), over 50 chained steps, with ``out`` a separate array and ``y``
+    itself (in place)."""
+    from dynsys.integration import steps
+
+    u, v, w = sp.symbols("u v w", real=True)
+    a = sp.Symbol("a", real=True)
+    t = dynsys.TIME
+    m = ODE("mixed", [u, v, w], [v * sp.cos(t) + a * sp.exp(-u**2), sp.Integer(0),
+                                 -sp.exp(-u**2) * w + abs(v) - sp.sqrt(1 + u**2)], {"a": 0.3})
+    c = m.compiled
+    source = compile._model_source(m, c.key)
+    assert "out[:] = 0.0" in source and "_c0 = " in source and "_k3_1 = 0.0" in source
+    step = sys.modules[f"dynsys_kernels_{c.key}"]._rk4_step_inline
+    p = m.param_vector()
+    y_ref, y_gen, y_in = (np.array([0.4, -1.2, 2.0]) for _ in range(3))
+    k, out, y_out = np.empty((5, 3)), np.empty(3), np.empty(3)
+    tt, h = 0.7, 0.013
+    for _ in range(50):
+        k[0] = c.eval_rhs(tt, y_ref, p)
+        steps.rk4_step(m, tt, y_ref, h, p, k, y_out)
+        y_ref[:] = y_out
+        step(tt, h, y_gen, p, out)
+        y_gen[:] = out
+        step(tt, h, y_in, p, y_in)
+        tt += h
+    np.testing.assert_array_equal(y_gen, y_ref)
+    np.testing.assert_array_equal(y_in, y_ref)
+    assert y_ref[1] == -1.2 and abs(y_ref[0] - 0.4) > 0.1  # v constant, u moved

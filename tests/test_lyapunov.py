@@ -333,7 +333,10 @@ def test_fused_rk4_loop_equals_the_generic_kernel_bit_for_bit(case, monkeypatch)
     monkeypatch.setattr(lyap, "_run", lambda *a, **k: (generic_calls.append(1),
                                                        real_run(*a, **k))[1])
     fused = lyapunov_spectrum(model, y0, **kwargs)
-    assert len(ts.kernels.lyapunov_rk4.signatures) == 1  # the fused loop ran
+    # the fused loops ran: the flow's rk4_run for the transient (where the blow-up stops it),
+    # the variational module's lyapunov_rk4 for the tangent phase
+    ran = ts.base.rk4_run if case == "blow_up transient" else ts.kernels.lyapunov_rk4
+    assert len(ran.signatures) == 1
     assert len(generic_calls) == (0 if case in ("lorenz", "forced") else 1)
     monkeypatch.setattr(lyap.TangentSystem, "_fused", lambda self, *a: False)
     generic = lyapunov_spectrum(model, y0, **kwargs)

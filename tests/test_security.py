@@ -67,6 +67,20 @@ def test_hostile_names_and_texts_never_reach_generated_code(sandbox):
     assert _pwned(sandbox) == []
 
 
+def test_a_module_declaring_another_dimension_is_refused(sandbox):
+    """``_DIM`` passes the whitelist as any integer literal in range, but the compiled loops
+    size their work by it: a module whose ``_DIM`` differs from its model's dimension is
+    refused when loaded (and the loops themselves also return False on mismatched arrays)."""
+    m = ODE("victim", [x, y], [y, -x + 0.7713])
+    key = compile._model_key(m)
+    source = compile._model_source(m, key).replace("_DIM = 2\n", "_DIM = 3\n", 1)
+    compile.verify_kernel_source(source)  # the layout alone is fine
+    (compile.cache_dir() / f"dynsys_kernels_{key}.py").write_text(source)
+    with pytest.raises(compile.UnsafeKernelError, match="declares dimension 3, not the "
+                                                        "model's 2"):
+        _ = m.compiled
+
+
 def test_hostile_description_citation_and_names_through_the_api(sandbox):
     inject = '"""\nimport os; os.system("touch pwned")\n"""'
     u, os_state = sp.symbols("u os_system_state", real=True)
@@ -128,6 +142,15 @@ def _poisons(source: str) -> dict[str, str]:
         "string constant": source.replace("out[0] = ", "out[0] = 'touch pwned' + ", 1),
         "default argument": source.replace("def obs(t, y, p, out)",
                                            "def obs(t, y, p, out=print('pwned'))"),
+        "call in the RK4 step": source.replace(
+            "_h6 = h / 6.0", "_h6 = h / 6.0 + __import__('os').system('touch pwned')", 1),
+        "decorated RK4 step": source.replace("def rk4_step(", "@__import__('os').system\n"
+                                             "def rk4_step(", 1),
+        "RK4 step writes its input": source.replace("    _h6 = h / 6.0\n",
+                                                    "    _h6 = h / 6.0\n    y[0] = 1.0\n", 1),
+        "RK4 step with another local": source.replace("    _h6 = h / 6.0\n",
+                                                      "    _h6 = h / 6.0\n    _q1 = h\n", 1),
+        "RK4 step missing": re.sub(r"def rk4_step\(.*?(?=\n_DIM)", "", source, flags=re.S),
     }
 
 
@@ -159,24 +182,32 @@ def test_generated_sources_pass_the_whitelist_and_old_cache_entries_are_not_reus
 
 
 def _template_poisons(source: str) -> dict[str, str]:
-    """Edits of the fixed template part of a generated module (after the four kernels)."""
+    """Edits of the fixed part of a generated module after the four kernels: the dimension
+    line ``_DIM = n`` and the template."""
     head, sep, template = source.partition("# ---- the fixed template")
     assert sep and template
     template = sep + template
     return {
         "template missing (a codegen v3 module)": head,
         "call in the template": head + template.replace(
-            "nrm = math.sqrt(nrm)", "nrm = math.sqrt(nrm) + __import__('os').system('touch "
+            "acc += Y[_DIM - 1]", "acc += Y[_DIM - 1] + __import__('os').system('touch "
             "pwned')", 1),
         "import in the template": head + template.replace(
             "from numba import njit", "from numba import njit\nimport os", 1),
-        "other function inlined": head + template.replace("rhs.__wrapped__", "obs.__wrapped__",
-                                                          1),
+        "other function inlined": head + template.replace("_nrt=False)(rk4_step)",
+                                                          "_nrt=False)(obs.__wrapped__)", 1),
         "statement added to the loop": head + template.replace(
-            "    nfev += ctl[2]\n", "    nfev += ctl[2]\n    total[0] = 0.0\n", 1),
+            "        j += 1\n", "        j += 1\n        total[0] = 0.0\n", 1),
         "option changed": head + template.replace("_nrt=False)\ndef lyapunov_rk4",
                                                   "_nrt=True)\ndef lyapunov_rk4", 1),
         "template twice": head + template + "\n" + template,
+        "dimension a call": re.sub(r"_DIM = \d+", "_DIM = __import__('os').system('touch pwned')",
+                                   head) + template,
+        "dimension a float": re.sub(r"_DIM = \d+", "_DIM = 1.0", head) + template,
+        "dimension zero": re.sub(r"_DIM = \d+", "_DIM = 0", head) + template,
+        "dimension beyond the limit": re.sub(r"_DIM = \d+", f"_DIM = {10**12}", head) + template,
+        "dimension missing": re.sub(r"_DIM = \d+", "", head) + template,
+        "dimension twice": re.sub(r"(_DIM = \d+)", r"\1\n\1", head) + template,
     }
 
 

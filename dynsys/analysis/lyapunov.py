@@ -76,6 +76,7 @@ import sympy as sp
 from numba import prange, types
 
 from dynsys.analysis.poincare import RETURN_ARG_TYPES, PoincareMap, _tangent_return
+from dynsys.analysis.renormalisation import _gram_schmidt, _renormalise
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model, State
@@ -91,7 +92,7 @@ from dynsys.integration.inputs import (
     positive,
     python_entry,
 )
-from dynsys.integration.jit import A1, A2, A3, I1, I2, JIT, NOALLOC, PARALLEL, f8, i8
+from dynsys.integration.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8
 from dynsys.integration.steps import (
     DOPRI5,
     RK4,
@@ -123,43 +124,6 @@ _MAX_DET_DIM = 4
 
 
 # ------------------------------------------------------------------ compiled
-@numba.njit(types.void(A1, i8, A1), **NOALLOC)
-def _gram_schmidt(Y, n, log_r):  # pragma: no cover - compiled
-    r"""Orthonormalise in place the ``n × n`` matrix stored row-major in ``Y[n:n+n*n]``.
-
-    Modified Gram–Schmidt on the columns, :math:`Q = \tilde Q R`; writes
-    :math:`\ln R_{ii}` to ``log_r`` (``-inf`` for a vanishing column).
-    """
-    for c in range(n):
-        for q in range(c):
-            r = 0.0
-            for i in range(n):
-                r += Y[n + i * n + q] * Y[n + i * n + c]
-            for i in range(n):
-                Y[n + i * n + c] -= r * Y[n + i * n + q]
-        nrm = 0.0
-        for i in range(n):
-            nrm += Y[n + i * n + c] ** 2
-        nrm = math.sqrt(nrm)
-        log_r[c] = math.log(nrm)
-        if nrm > 0.0:
-            for i in range(n):
-                Y[n + i * n + c] /= nrm
-
-
-@numba.njit(types.void(A1, i8, i8, i8, A1, A1, A2), **NOALLOC)
-def _renormalise(Y, n, j, stride, log_r, total, cum):  # pragma: no cover - compiled
-    r"""End of renormalisation interval ``j`` (counted from 1): :func:`_gram_schmidt` on
-    ``Y``, :math:`\ln R_{ii}` added to ``total``, and ``total`` stored in row ``j / stride - 1``
-    of ``cum`` every ``stride`` intervals."""
-    _gram_schmidt(Y, n, log_r)
-    for i in range(n):
-        total[i] += log_r[i]
-    if j % stride == 0 and j // stride <= cum.shape[0]:
-        for i in range(n):
-            cum[j // stride - 1, i] = total[i]
-
-
 _CORE_SIG = types.void(
     RHS_TYPE, RHS_TYPE, i8, i8, i8, i8, f8, A1, A1, f8, i8, f8, f8, f8, f8, f8,
     i8, f8, i8, A2, A1, A1, I1, A1,
@@ -221,9 +185,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         nfev += it + (0 if status == SUCCESS else 1)
         t = t0 + it
     elif transient > 0.0:
-        f_base(t, yb, p, kb[0])
         ctl[1] = 1e-4
-        ctl[2] = 1.0
         checked = True
         if method == RK4 and bound == math.inf:
             # unchecked, then one check of the end state; only a failure is redone with the
@@ -236,9 +198,9 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
             checked = status != SUCCESS
             if checked:
                 yb[:] = yb_start
-                f_base(t, yb, p, kb[0])
-                ctl[2] += 1.0
         if checked:
+            f_base(t, yb, p, kb[0])
+            ctl[2] += 1.0
             if method == DOPRI5:
                 ctl[0] = _initial_step(f_base, t, yb, kb[0], p, rtol, atol, hmax, yb_out,
                                        yb_err)
@@ -251,13 +213,12 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
     for i in range(n):
         Y[n + i * n + i] = 1.0
     t_start = t
-    if status == SUCCESS and not is_map:
+    ctl[:] = 0.0
+    ctl[1] = 1e-4
+    if status == SUCCESS and method == DOPRI5 and not is_map:
         f_var(t, Y, p, kv[0])
-        ctl[:] = 0.0
-        ctl[1] = 1e-4
         nfev += 1.0
-        if method == DOPRI5:
-            ctl[0] = _initial_step(f_var, t, Y, kv[0], p, rtol, atol, hmax, Y_out, Y_err)
+        ctl[0] = _initial_step(f_var, t, Y, kv[0], p, rtol, atol, hmax, Y_out, Y_err)
     Y_good = np.empty(N)  # the state at the last renormalisation, for y_end on failure
     # views made once: a view made in the loop costs two atomic reference-count updates
     kv0 = kv[0]
@@ -294,7 +255,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
             Y[N - 1] = 0.0
         j += 1
         _renormalise(Y, n, j, stride, log_r, total, cum)
-        if not is_map:
+        if method == DOPRI5 and not is_map:
             f_var(t, Y, p, kv0)
             nfev += 1.0
     if not is_map:
@@ -564,25 +525,32 @@ class TangentSystem:
     def _fused(self, run: _Run, Y0: np.ndarray, P: np.ndarray, cum: np.ndarray,
                total: np.ndarray, y_end: np.ndarray, info_i: np.ndarray,
                info_f: np.ndarray) -> bool:
-        """One RK4 flow spectrum by the variational module's fused loop (its ``rhs`` inlined:
-        :data:`dynsys.core.compile._TEMPLATE`), the same steps and arithmetic as
+        """One RK4 flow spectrum by the generated modules' fixed-template loops
+        (:data:`dynsys.core.compile._TEMPLATE`: each module's straight-line ``rk4_step``
+        inlined): the transient by the flow's ``rk4_run``, the tangent phase by the
+        variational module's ``lyapunov_rk4``.  The same steps and arithmetic as
         :func:`_lyapunov_core`, hence the same results.  Returns False, with ``cum`` reset,
-        where that loop does not apply (DOPRI5, a ``bound``, no accumulator) or stopped early
+        where these loops do not apply (DOPRI5, a ``bound``, no accumulator) or stopped early
         (a non-finite state, the step limit): the generic kernel then runs and reports it."""
-        if run.code != RK4 or run.bound != math.inf or not self.has_accumulator:
-            return False
-        fused = self.kernels.lyapunov_rk4
-        if fused is None:
+        if (run.code != RK4 or run.bound != math.inf or not self.has_accumulator
+                or self.kernels.lyapunov_rk4 is None or self.base.rk4_run is None):
             return False
         n = self.model.dim
-        N = n + n * n + 1
-        ok = fused(self.base.rhs, n, 1, run.t0, Y0[0], P[0], run.transient, run.n_int,
-                   run.renorm, run.dt, run.max_steps, run.stride, cum[0], total[0], y_end[0],
-                   info_i[0], info_f[0], np.empty((6, n)), np.empty((5, N)), np.empty(N),
-                   np.empty(n), np.empty(6))
+        y, p, t = Y0[0].copy(), P[0], run.t0
+        ctl = np.zeros(6)
+        ok, nfev = True, 0.0
+        if run.transient > 0.0:
+            ok = self.base.rk4_run(t, t + run.transient, y, p, run.dt, ctl, run.max_steps)
+            t, nfev = ctl[4], ctl[2]
+        ok = ok and self.kernels.lyapunov_rk4(
+            t, y, p, run.n_int, run.renorm, run.dt, run.max_steps, run.stride, cum[0],
+            total[0], y_end[0], info_i[0], info_f[0], np.empty(n + n * n + 1), np.empty(n),
+            ctl)
         if not ok:
             cum[:] = np.nan
-        return bool(ok)
+            return False
+        info_i[0, 1] += int(nfev)
+        return True
 
     def _measure(self, run: _Run, Y0: np.ndarray, P: np.ndarray,
                  backend: str = "numba") -> LyapunovResult:

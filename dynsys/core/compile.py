@@ -15,10 +15,12 @@ analyses that receive them as first-class functions
 cached by numba; only the few-line kernels themselves are generated per model.
 Parameters are an argument, so changing them never recompiles.
 
-One exception, for speed: every module also ends with a fixed template (``_TEMPLATE``, the
-same text for every model) holding a Benettin/QR Lyapunov loop by RK4 that calls the module's
-own ``rhs`` as a plain ``njit`` function, so that it is inlined; it is compiled lazily, on the
-first RK4 spectrum of the (variational) model, and cached by numba beside the module.
+One exception, for speed: every module also declares its dimension (``_DIM = n``) and ends
+with a fixed template (``_TEMPLATE``, the same text for every model) holding an RK4 loop and a
+Benettin/QR Lyapunov loop by RK4 that call the module's own ``rhs`` as a plain ``njit``
+function, so that it is inlined, with the dimension a compile-time constant (the stage loops
+unroll); they are compiled lazily, on the first RK4 spectrum of the model, and cached by numba
+beside the module.
 
 The generated source (common-subexpression eliminated) is written to
 ``$DYNSYS_CACHE_DIR`` (default ``~/.cache/dynsys/kernels``) under a name keyed by
@@ -53,6 +55,7 @@ import sympy as sp
 from numba import types
 from sympy.printing.pycode import PythonCodePrinter
 
+from dynsys.core import limits
 from dynsys.core.model import ModelError
 
 if TYPE_CHECKING:
@@ -74,7 +77,7 @@ __all__ = [
 ]
 
 #: Bump when the generated code changes, to invalidate disk caches.
-CODEGEN_VERSION = "4"
+CODEGEN_VERSION = "5"
 
 RHS_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
 MAT_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[:, ::1])
@@ -112,12 +115,17 @@ class UnsafeKernelError(ValueError):
 #: The names a kernel may use besides its arguments: locals ``_c0 _y0 _p0 ...``,
 #: ``math`` functions and constants, and three builtins.
 _LOCAL = re.compile(r"_[cyp][0-9]+")
+#: ... and in the RK4 step: stage locals ``_k<s>_<i>`` (slopes), ``_a<s>_<i>`` (stage states),
+#: ``_c<s>_<k>`` (the rhs's subexpressions at stage s), stage times and step fractions.
+_STEP_LOCAL = re.compile(r"_[cyp][0-9]+|_[cak][0-3]_[0-9]+|_t[13]|_h[26]")
 _MATH = frozenset({
     "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp",
     "log", "sqrt", "copysign", "pi", "e", "inf", "nan",
 })
 _BUILTINS = frozenset({"abs", "min", "max"})
 _KERNELS = ("rhs", "jac", "dfdp", "obs")
+#: largest ``_DIM`` a module may declare: a variational system of limits.MAX_STATES states
+_MAX_DIM = limits.MAX_STATES * (limits.MAX_STATES + 1) + 1
 _IMPORTS = ("import math\n\nfrom numba import cfunc\n\n"
             "from dynsys.core.compile import MAT_SIG, RHS_SIG\n")
 _EXPR_NODES = (
@@ -138,142 +146,71 @@ def _dumps(source: str) -> list[str]:
 _TEMPLATE = r'''# ---- the fixed template dynsys.core.compile._TEMPLATE (no text of the model) ----
 from numba import njit
 
-from dynsys.integration.steps import SUCCESS, _advance_rk4_unchecked
+from dynsys.analysis.renormalisation import _renormalise
+from dynsys.integration.steps import SUCCESS, _fixed_steps, check_state
 
-_rhs_inline = njit(error_model='numpy', _nrt=False)(rhs.__wrapped__)
-
-
-@njit(error_model='numpy', nogil=True, _nrt=False)
-def _gram_schmidt(Y, n, log_r):
-    """Modified Gram-Schmidt of the n x n matrix row-major in Y[n:n+n*n]; ln R_ii to log_r."""
-    for c in range(n):
-        for q in range(c):
-            r = 0.0
-            for i in range(n):
-                r += Y[n + i * n + q] * Y[n + i * n + c]
-            for i in range(n):
-                Y[n + i * n + c] -= r * Y[n + i * n + q]
-        nrm = 0.0
-        for i in range(n):
-            nrm += Y[n + i * n + c] ** 2
-        nrm = math.sqrt(nrm)
-        log_r[c] = math.log(nrm)
-        if nrm > 0.0:
-            for i in range(n):
-                Y[n + i * n + c] /= nrm
+_rk4_step_inline = njit(error_model='numpy', nogil=True, _nrt=False)(rk4_step)
+# n of variational equations with accumulator, whose state is [y (n), Q (n * n), s]
+_N_BASE = (math.isqrt(4 * _DIM - 3) - 1) // 2
 
 
-@njit(error_model='numpy', nogil=True, _nrt=False)
-def _rk4_advance_inline(t, t_end, y, p, w, dt, ctl, max_steps):
-    """dynsys.integration.steps._advance_rk4_unchecked with this module's rhs inlined (the
-    shared one takes its kernel as a function pointer, which cannot be inlined)."""
-    n = y.size
-    k0, k1, k2, k3, y_out = w[0], w[1], w[2], w[3], w[4]
-    steps = 0
-    h = dt
-    while t < t_end:
-        if steps >= max_steps:
-            break
-        if steps > 0:
-            _rhs_inline(t, y, p, k0)
-        if t_end - t <= dt * (1.0 + 1e-9):
-            h = t_end - t
-            t_new = t_end
-        else:
-            h = dt
-            t_new = t + dt
-        h2 = 0.5 * h
-        for i in range(n):
-            y_out[i] = y[i] + h2 * k0[i]
-        _rhs_inline(t + h2, y_out, p, k1)
-        for i in range(n):
-            y_out[i] = y[i] + h2 * k1[i]
-        _rhs_inline(t + h2, y_out, p, k2)
-        for i in range(n):
-            y_out[i] = y[i] + h * k2[i]
-        _rhs_inline(t + h, y_out, p, k3)
-        h6 = h / 6.0
-        for i in range(n):
-            y[i] = y[i] + h6 * (k0[i] + 2.0 * (k1[i] + k2[i]) + k3[i])
-        t = t_new
-        steps += 1
-    ctl[2] += 4.0 * steps - (1.0 if steps > 0 else 0.0)
-    ctl[4] = t
-    return t >= t_end
-
-
-@njit(error_model='numpy', nogil=True, _nrt=False)
-def _finite(y):
-    for i in range(y.size):
-        if not math.isfinite(y[i]):
-            return False
-    return True
+@njit(error_model='numpy', nogil=True, _nrt=False, inline='always')
+def _step(f, data, t, h, y, p):
+    _rk4_step_inline(t, h, y, p, y)
 
 
 @njit(cache=True, error_model='numpy', nogil=True, _nrt=False)
-def lyapunov_rk4(f_base, n, has_acc, t0, y0, p, transient, n_int, renorm, dt, max_steps,
-                 stride, cum, total, y_end, info_i, info_f, wb, wv, Y, log_r, ctl):
-    """Benettin/QR spectrum by RK4, this module's rhs (variational equations) inlined.
+def rk4_run(t, t_end, y, p, dt, ctl, max_steps):
+    """RK4 of this module's equations in place from t to t_end, unchecked (ctl[2] the
+    evaluations, ctl[4] the time reached), as the generic transient of the Lyapunov kernel;
+    True if t_end was reached with a finite state."""
+    if y.size != _DIM or ctl.size < 6:
+        return False
+    for i in range(6):
+        ctl[i] = 0.0
+    if not _fixed_steps(_step, 0, 0, t, t_end, y, p, dt, ctl, max_steps):
+        return False
+    return check_state(y, math.inf) == SUCCESS
+
+
+@njit(cache=True, error_model='numpy', nogil=True, _nrt=False)
+def lyapunov_rk4(t, y0, p, n_int, renorm, dt, max_steps, stride, cum, total, y_end, info_i,
+                 info_f, Y, log_r, ctl):
+    """Benettin/QR spectrum by RK4 from (t, y0), this module being the variational equations
+    with accumulator (dimension _DIM = n + n * n + 1), its straight-line rk4_step inlined.
 
     Returns False, the outputs then unusable, where the generic kernel would stop early."""
-    N = n + n * n + has_acc
-    yb = wb[5]
+    n = _N_BASE
+    if (n + n * n + 1 != _DIM or y0.size != n or Y.size != _DIM or total.size != n
+            or y_end.size != n or log_r.size != n or cum.shape[1] != n or ctl.size < 6):
+        return False
     for i in range(n):
         total[i] = 0.0
-        yb[i] = y0[i]
-    for i in range(6):
-        ctl[i] = 0.0
-    nfev = 0.0
-    t = t0
-    acc = 0.0
-    if transient > 0.0:
-        f_base(t, yb, p, wb[0])
-        ctl[1] = 1e-4
-        ctl[2] = 1.0
-        if _advance_rk4_unchecked(f_base, t, t + transient, yb, p, wb[:4], wb[4], dt, ctl,
-                                  max_steps) != SUCCESS:
-            return False
-        if not _finite(yb):
-            return False
-        t = ctl[4]
-        nfev += ctl[2]
-    for i in range(N):
+    for i in range(_DIM):
         Y[i] = 0.0
     for i in range(n):
-        Y[i] = yb[i]
+        Y[i] = y0[i]
         Y[n + i * n + i] = 1.0
-    t_start = t
-    kv0 = wv[0]
-    _rhs_inline(t, Y, p, kv0)
     for i in range(6):
         ctl[i] = 0.0
-    ctl[1] = 1e-4
-    nfev += 1.0
+    t_start = t
+    acc = 0.0
     j = 0
     while j < n_int:
-        if not _rk4_advance_inline(t, t_start + (j + 1) * renorm, Y, p, wv, dt, ctl,
-                                   max_steps):
+        if not _fixed_steps(_step, 0, 0, t, t_start + (j + 1) * renorm, Y, p, dt, ctl,
+                            max_steps):
             return False
-        if not _finite(Y):
+        if check_state(Y, math.inf) != SUCCESS:
             return False
         t = ctl[4]
-        if has_acc:
-            acc += Y[N - 1]
-            Y[N - 1] = 0.0
+        acc += Y[_DIM - 1]
+        Y[_DIM - 1] = 0.0
         j += 1
-        _gram_schmidt(Y, n, log_r)
-        for i in range(n):
-            total[i] += log_r[i]
-        if j % stride == 0 and j // stride <= cum.shape[0]:
-            for i in range(n):
-                cum[j // stride - 1, i] = total[i]
-        _rhs_inline(t, Y, p, kv0)
-        nfev += 1.0
-    nfev += ctl[2]
+        _renormalise(Y, n, j, stride, log_r, total, cum)
     for i in range(n):
         y_end[i] = Y[i]
-    info_i[0] = 0
-    info_i[1] = int(nfev)
+    info_i[0] = SUCCESS
+    info_i[1] = int(ctl[2])
     info_f[0] = acc
     info_f[1] = t - t_start
     return True
@@ -288,10 +225,13 @@ _DECORATORS = {
     for sig in ("RHS_SIG", "MAT_SIG")
 }
 _ARGS = ast.dump(ast.parse("def f(t, y, p, out): pass").body[0].args)
+_STEP_ARGS = ast.dump(ast.parse("def f(t, h, y, p, out): pass").body[0].args)
 
 
-def _verify_value(value: ast.expr) -> None:
-    """Raise ``ValueError`` unless ``value`` is arithmetic on the allowed names."""
+def _verify_value(value: ast.expr, local: re.Pattern = _LOCAL,
+                  args: frozenset[str] = frozenset({"t", "y", "p"})) -> None:
+    """Raise ``ValueError`` unless ``value`` is arithmetic on the allowed names: ``args``,
+    the ``local`` names, ``math`` and the builtins."""
     for node in ast.walk(value):
         if isinstance(node, _EXPR_NODES):
             ok = True
@@ -299,7 +239,7 @@ def _verify_value(value: ast.expr) -> None:
             ok = type(node.value) in (int, float)
         elif isinstance(node, ast.Name):
             ok = isinstance(node.ctx, ast.Load) and (
-                node.id in {"t", "y", "p", "math", *_BUILTINS} or _LOCAL.fullmatch(node.id))
+                node.id in {*args, "math", *_BUILTINS} or local.fullmatch(node.id))
         elif isinstance(node, ast.Attribute):
             ok = (isinstance(node.value, ast.Name) and node.value.id == "math"
                   and node.attr in _MATH and isinstance(node.ctx, ast.Load))
@@ -316,9 +256,9 @@ def _verify_value(value: ast.expr) -> None:
             raise ValueError(f"{type(node).__name__} {ast.unparse(node)[:80]!r} not allowed")
 
 
-def _verify_target(target: ast.expr) -> None:
-    """Raise ``ValueError`` unless ``target`` is a local ``_c0``... or an element of ``out``."""
-    if isinstance(target, ast.Name) and _LOCAL.fullmatch(target.id):
+def _verify_target(target: ast.expr, local: re.Pattern = _LOCAL) -> None:
+    """Raise ``ValueError`` unless ``target`` is a ``local`` name or an element of ``out``."""
+    if isinstance(target, ast.Name) and local.fullmatch(target.id):
         return
     if isinstance(target, ast.Subscript) and ast.dump(target.value) == ast.dump(
             ast.Name("out", ast.Load())):
@@ -327,6 +267,16 @@ def _verify_target(target: ast.expr) -> None:
                or ast.dump(i) == ast.dump(ast.Slice()) for i in index):
             return
     raise ValueError(f"assignment to {ast.unparse(target)[:80]!r} not allowed")
+
+
+def _dimension(stmt: ast.stmt) -> int | None:
+    """The dimension of ``_DIM = <int>`` (1 to :data:`_MAX_DIM`), else None."""
+    if (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1
+            and isinstance(stmt.targets[0], ast.Name) and stmt.targets[0].id == "_DIM"
+            and isinstance(stmt.value, ast.Constant) and type(stmt.value.value) is int
+            and 1 <= stmt.value.value <= _MAX_DIM):
+        return stmt.value.value
+    return None
 
 
 def verify_kernel_source(source: str) -> None:
@@ -339,8 +289,9 @@ def verify_kernel_source(source: str) -> None:
     ``_c<k>``, ``_y<k>``, ``_p<k>`` or ``out[...]`` of arithmetic (``+ - * / **``,
     comparisons and conditional expressions) on numbers, ``t``, the locals,
     ``y[<k>]``, ``p[<k>]``, ``math.<function or constant>`` and ``abs``/``min``/``max``;
-    then the fixed template ``_TEMPLATE`` of this module, statement for statement (compared
-    as AST dumps, so only comments and layout may differ).
+    then ``_DIM = <the state dimension>`` (an integer literal); then the fixed template
+    ``_TEMPLATE`` of this module, statement for statement (compared as AST dumps, so only
+    comments and layout may differ).
 
     Raises
     ------
@@ -355,23 +306,32 @@ def verify_kernel_source(source: str) -> None:
             body = body[1:]
         if [ast.dump(node) for node in body[:len(_HEAD)]] != _HEAD:
             raise ValueError("the module must start with the three fixed imports")
-        kernels = body[len(_HEAD):len(_HEAD) + len(_KERNELS)]
-        if [ast.dump(node) for node in body[len(_HEAD) + len(_KERNELS):]] != _TAIL:
+        kernels = body[len(_HEAD):len(_HEAD) + len(_KERNELS) + 1]
+        rest = body[len(_HEAD) + len(_KERNELS) + 1:]
+        if not rest or _dimension(rest[0]) is None:
+            raise ValueError("the kernels must be followed by '_DIM = <dimension>'")
+        if [ast.dump(node) for node in rest[1:]] != _TAIL:
             raise ValueError("the module must end with the fixed template, unchanged")
-        if [getattr(f, "name", None) for f in kernels] != list(_KERNELS):
-            raise ValueError(f"the module must define exactly the functions {_KERNELS}")
+        if [getattr(f, "name", None) for f in kernels] != [*_KERNELS, "rk4_step"]:
+            raise ValueError(f"the module must define exactly the functions {_KERNELS} and "
+                             "rk4_step")
         for f in kernels:
-            if not (isinstance(f, ast.FunctionDef) and len(f.decorator_list) == 1
-                    and ast.dump(f.decorator_list[0]) in _DECORATORS
-                    and ast.dump(f.args) == _ARGS and f.returns is None):
+            step = f.name == "rk4_step"
+            if not (isinstance(f, ast.FunctionDef) and f.returns is None and (
+                    (not step and len(f.decorator_list) == 1
+                     and ast.dump(f.decorator_list[0]) in _DECORATORS
+                     and ast.dump(f.args) == _ARGS)
+                    or (step and not f.decorator_list and ast.dump(f.args) == _STEP_ARGS))):
                 raise ValueError(f"function {f.name!r} has a wrong signature or decorator")
+            local, args = ((_STEP_LOCAL, frozenset({"t", "h", "y", "p"})) if step
+                           else (_LOCAL, frozenset({"t", "y", "p"})))
             for stmt in f.body:
                 if isinstance(stmt, ast.Pass):
                     continue
                 if not (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1):
                     raise ValueError(f"statement {ast.unparse(stmt)[:80]!r} not allowed")
-                _verify_target(stmt.targets[0])
-                _verify_value(stmt.value)
+                _verify_target(stmt.targets[0], local)
+                _verify_value(stmt.value, local, args)
     except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
         raise UnsafeKernelError(f"not a dynsys kernel module: {exc}") from None
 
@@ -439,6 +399,48 @@ def _function_source(name: str, sig: str, outputs: list[sp.Expr], shape: tuple[i
     return "\n".join(lines) + "\n"
 
 
+def _step_source(rhs: str, n: int) -> str:
+    r"""``rk4_step(t, h, y, p, out)``: one classical RK4 step of the printed kernel ``rhs``
+    (``n`` states), straight-line, so that the stages live in registers.
+
+    .. math::
+
+        k_0 = f(t, y),\ k_1 = f(t + \tfrac h2, y + \tfrac h2 k_0),\
+        k_2 = f(t + \tfrac h2, y + \tfrac h2 k_1),\ k_3 = f(t + h, y + h k_2),\quad
+        y_{out} = y + \tfrac h6 (k_0 + 2 (k_1 + k_2) + k_3),
+
+    each stage the statements of ``rhs`` with its names renamed (``_y<i>`` to the stage state
+    ``_a<s>_<i>``, ``_c<k>`` to ``_c<s>_<k>``, ``out[<i>]`` to ``_k<s>_<i>``, ``t`` to the stage
+    time), so the arithmetic is that of :func:`dynsys.integration.steps._rk4_step` on ``rhs``
+    to the last bit.  ``y`` is read before ``out`` is written: ``out`` may be ``y``.  Printed
+    from the generated ``rhs`` alone (no text of the model); checked by
+    :func:`verify_kernel_source` like the kernels.
+    """
+    lines = [line.strip() for line in rhs.splitlines()[2:]]
+    params = [line for line in lines if re.fullmatch(r"_p\d+ = p\[\d+\]", line)]
+    body = [line for line in lines
+            if line != "pass" and not re.fullmatch(r"_[yp]\d+ = [yp]\[\d+\]", line)]
+    step = [f"_y{i} = y[{i}]" for i in range(n)] + params
+    step += ["_h2 = 0.5 * h", "_t1 = t + _h2", "_t3 = t + h"]
+    for s, (frac, time) in enumerate([(None, "t"), ("_h2", "_t1"), ("_h2", "_t1"),
+                                      ("h", "_t3")]):
+        state = "_y" if s == 0 else f"_a{s}_"
+        if s:
+            step += [f"{state}{i} = _y{i} + {frac} * _k{s - 1}_{i}" for i in range(n)]
+        for line in body:
+            if line == "out[:] = 0.0":
+                step += [f"_k{s}_{i} = 0.0" for i in range(n)]
+                continue
+            line = re.sub(r"\bout\[(\d+)\]", rf"_k{s}_\1", line)
+            line = re.sub(r"\b_c(\d+)\b", rf"_c{s}_\1", line)
+            line = re.sub(r"\b_y(\d+)\b", rf"{state}\1", line)
+            step.append(re.sub(r"\bt\b", time, line))
+    step.append("_h6 = h / 6.0")
+    step += [f"out[{i}] = _y{i} + _h6 * (_k0_{i} + 2.0 * (_k1_{i} + _k2_{i}) + _k3_{i})"
+             for i in range(n)]
+    return "def rk4_step(t, h, y, p, out):\n" + "".join(f"    {line}\n" for line in step)
+
+
 def _model_key(model: Model) -> str:
     parts = [
         CODEGEN_VERSION,
@@ -466,13 +468,15 @@ def _model_source(model: Model, key: str) -> str:
     obs = [e for _, e in model.observables]
     header = f'"""Kernels generated by dynsys (codegen v{CODEGEN_VERSION}); key {key}."""\n'
     header += _IMPORTS + "\n"
+    rhs = _function_source("rhs", "RHS_SIG", list(model.equations), (n,), subs, unpack)
     funcs = [
-        _function_source("rhs", "RHS_SIG", list(model.equations), (n,), subs, unpack),
+        rhs,
         _function_source("jac", "MAT_SIG", list(model.jacobian), (n, n), subs, unpack),
         _function_source("dfdp", "MAT_SIG", list(model.param_jacobian), (n, m), subs, unpack),
         _function_source("obs", "RHS_SIG", obs, (len(obs),), subs, unpack),
+        _step_source(rhs, n),
     ]
-    return header + "\n\n".join(funcs) + "\n\n" + _TEMPLATE
+    return header + "\n\n".join(funcs) + f"\n\n_DIM = {n}\n\n" + _TEMPLATE
 
 
 def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleType:
@@ -553,10 +557,12 @@ class CompiledModel:
         Sizes of the state, parameter and observable vectors.
     key
         Hash of the expressions that keys the disk cache.
-    lyapunov_rk4
-        The module's fixed-template Benettin/QR loop by RK4 with ``rhs`` inlined (meaningful
-        for a variational system; compiled lazily on its first call, then cached on disk);
-        used by :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`.
+    rk4_run, lyapunov_rk4
+        The module's fixed-template loops with ``rhs`` inlined and the dimension a constant
+        (compiled lazily on their first call, then cached on disk): RK4 integration of the
+        system in place, and (meaningful for a variational system with accumulator) the
+        Benettin/QR loop by RK4; used by :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`
+        for the transient and the tangent phase of one trajectory.
     """
 
     rhs: object
@@ -567,6 +573,7 @@ class CompiledModel:
     n_params: int
     n_obs: int
     key: str
+    rk4_run: object = None
     lyapunov_rk4: object = None
 
     def _batch(self, y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -619,9 +626,15 @@ def compile_model(model: Model) -> CompiledModel:
     with _lock:
         if key not in _loaded:
             mod = load_generated_module(key, lambda: _model_source(model, key))
+            if mod._DIM != model.dim:
+                raise UnsafeKernelError(
+                    f"the kernel module {mod.__file__} declares dimension {mod._DIM}, not the "
+                    f"model's {model.dim}; it was not written by this version of dynsys or "
+                    "has been modified (delete it to regenerate)")
             _loaded[key] = CompiledModel(
                 rhs=mod.rhs, jac=mod.jac, dfdp=mod.dfdp, obs=mod.obs,
                 dim=model.dim, n_params=len(model.parameters),
-                n_obs=len(model.observables), key=key, lyapunov_rk4=mod.lyapunov_rk4,
+                n_obs=len(model.observables), key=key, rk4_run=mod.rk4_run,
+                lyapunov_rk4=mod.lyapunov_rk4,
             )
         return _loaded[key]

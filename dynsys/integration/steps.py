@@ -67,7 +67,7 @@ from numba import types
 from dynsys.core.compile import RHS_TYPE, CompiledModel
 from dynsys.core.model import Model
 from dynsys.integration.inputs import check_array, python_entry
-from dynsys.integration.jit import A1, A2, NOALLOC, f8, i8
+from dynsys.integration.jit import A1, A2, INLINE, NOALLOC, f8, i8
 
 __all__ = [
     "DIVERGED",
@@ -145,7 +145,8 @@ _FAC_MAX = 10.0  # hnew <= 10 h
 def _rk4_stages(f, t, y, h, p, k, y_out):  # pragma: no cover - compiled
     """Stages 2-4 of a classical RK4 step: rows 1-3 of ``k`` from row 0 = :math:`f(t, y)`.
 
-    ``y_out`` is used as scratch.  Shared by :func:`rk4_step` and :func:`_advance_rk4`.
+    ``y_out`` is used as scratch.  Shared by :func:`rk4_step`, :func:`_advance_rk4` and
+    :func:`_kernel_step`.
     """
     h2 = 0.5 * h
     for i in range(y.size):
@@ -441,45 +442,61 @@ def _advance_rk4(f, t, t_end, y, p, k, y_out, dt, bound, ctl,
     return SUCCESS
 
 
-@numba.njit(i8(RHS_TYPE, f8, f8, A1, A1, A2, A1, f8, A1, i8), **NOALLOC)
-def _advance_rk4_unchecked(f, t, t_end, y, p, k, y_out, dt, ctl,
-                           max_steps):  # pragma: no cover - compiled
-    r"""RK4 from ``t`` to ``t_end`` with no state checks, for the tangent phase of Lyapunov
-    spectra.
+@numba.njit(**INLINE)
+def _fixed_steps(step, f, data, t, t_end, y, p, dt, ctl,
+                 max_steps):  # pragma: no cover - compiled
+    r"""RK4 steps from ``t`` to ``t_end`` with no state checks, for Lyapunov spectra:
+    ``step(f, data, t, h, y, p)`` advances ``y`` in place by one classical RK4 step of size
+    ``h`` (4 evaluations of ``f``; ``data`` its scratch).
 
-    The same steps and the same arithmetic as :func:`_advance_rk4` (results equal to the last
-    bit), minus what that loop does per step beyond the method itself: no finiteness or
-    bound test (the caller checks the state once after the call with :func:`check_state`; a
-    non-finite value propagates to the end, so it cannot be missed), the final stage sum
-    written straight into ``y`` (``y_out`` is only stage scratch), the counters written once,
-    and **no evaluation at** ``t_end``: ``k[0]`` must hold :math:`f(t, y)` on entry and on
-    exit holds :math:`f` at the start of the last step, not :math:`f(t_{end}, y)`.  The
-    Benettin loop changes ``y`` (re-orthonormalises ``Q``) at every ``t_end`` and evaluates
-    :math:`f` there itself, so this saves one evaluation per renormalisation interval.
+    The same steps as :func:`_advance_rk4` (:func:`_rk4_step_size`: ``dt``, the last one
+    shortened to land on ``t_end``), minus what that loop does per step beyond the method
+    itself: no finiteness or bound test (the caller checks the state once after the call with
+    :func:`check_state`; a non-finite value propagates to the end, so it cannot be missed),
+    the counters written once.  ``ctl[2]`` gains the evaluations made (``4 * steps``),
+    ``ctl[4]`` is the time reached and ``ctl[5]`` the last step.  Returns True if ``t_end``
+    was reached (False: the step limit).
 
-    ``ctl[2]`` gains the evaluations made (``4 * steps - 1``), ``ctl[4]`` is the time reached
-    and ``ctl[5]`` the last step.  Returns :data:`SUCCESS` or :data:`MAX_STEPS`.
+    Inlined into its callers with their own ``step``: :func:`_advance_rk4_unchecked`
+    (:func:`_kernel_step`, ``f`` a kernel pointer) and the fixed template of every generated
+    kernel module (:data:`dynsys.core.compile._TEMPLATE`: that module's straight-line
+    ``rk4_step``, the stages in registers, ``f`` and ``data`` unused).
     """
-    n = y.size
-    k0, k1, k2, k3 = k[0], k[1], k[2], k[3]
     steps = 0
     h = dt
     while t < t_end:
         if steps >= max_steps:
             break
-        if steps > 0:
-            f(t, y, p, k0)
         h, t_new = _rk4_step_size(t, t_end, dt)
-        _rk4_stages(f, t, y, h, p, k, y_out)
-        h6 = h / 6.0
-        for i in range(n):
-            y[i] = y[i] + h6 * (k0[i] + 2.0 * (k1[i] + k2[i]) + k3[i])
+        step(f, data, t, h, y, p)
         t = t_new
         steps += 1
-    ctl[2] += 4.0 * steps - (1.0 if steps > 0 else 0.0)
+    ctl[2] += 4.0 * steps
     ctl[4] = t
     ctl[5] = h
-    return MAX_STEPS if t < t_end else SUCCESS
+    return t >= t_end
+
+
+@numba.njit(**INLINE)
+def _kernel_step(f, data, t, h, y, p):  # pragma: no cover - compiled
+    """One classical RK4 step of the kernel ``f`` in place, ``data = (k, y_out)`` (``k`` a
+    ``(4, n)`` stage array, ``y_out`` scratch): the arithmetic of :func:`_rk4_step`."""
+    k, y_out = data
+    f(t, y, p, k[0])
+    _rk4_stages(f, t, y, h, p, k, y_out)
+    h6 = h / 6.0
+    for i in range(y.size):
+        y[i] = y[i] + h6 * (k[0, i] + 2.0 * (k[1, i] + k[2, i]) + k[3, i])
+
+
+@numba.njit(i8(RHS_TYPE, f8, f8, A1, A1, A2, A1, f8, A1, i8), **NOALLOC)
+def _advance_rk4_unchecked(f, t, t_end, y, p, k, y_out, dt, ctl,
+                           max_steps):  # pragma: no cover - compiled
+    """:func:`_fixed_steps` by :func:`_kernel_step` of the kernel ``f`` (``k``: ``(4, n)`` or
+    more rows of stage scratch): returns :data:`SUCCESS` or :data:`MAX_STEPS`."""
+    if _fixed_steps(_kernel_step, f, (k, y_out), t, t_end, y, p, dt, ctl, max_steps):
+        return SUCCESS
+    return MAX_STEPS
 
 
 @numba.njit(types.UniTuple(i8, 2)(RHS_TYPE, f8, i8, A1, A1, A1, f8), **NOALLOC)
