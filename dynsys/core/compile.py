@@ -15,12 +15,12 @@ analyses that receive them as first-class functions
 cached by numba; only the few-line kernels themselves are generated per model.
 Parameters are an argument, so changing them never recompiles.
 
-One exception, for speed: every module also declares its dimension (``_DIM = n``) and ends
-with a fixed template (``_TEMPLATE``, the same text for every model) holding an RK4 loop and a
-Benettin/QR Lyapunov loop by RK4 that call the module's own ``rhs`` as a plain ``njit``
-function, so that it is inlined, with the dimension a compile-time constant (the stage loops
-unroll); they are compiled lazily, on the first RK4 spectrum of the model, and cached by numba
-beside the module.
+One exception, for speed: every module also holds ``rk4_step``, one classical RK4 step of
+its ``rhs`` written out straight-line (:func:`_step_source`: the stages in registers, the
+arithmetic of the shared RK4 step to the last bit), declares its dimension (``_DIM = n``),
+and ends with a fixed template (``_TEMPLATE``, the same text for every model) holding an RK4
+loop and a Benettin/QR Lyapunov loop by RK4 that inline that step; they are compiled lazily,
+on the first RK4 spectrum of the model, and cached by numba beside the module.
 
 The generated source (common-subexpression eliminated) is written to
 ``$DYNSYS_CACHE_DIR`` (default ``~/.cache/dynsys/kernels``) under a name keyed by
@@ -289,7 +289,10 @@ def verify_kernel_source(source: str) -> None:
     ``_c<k>``, ``_y<k>``, ``_p<k>`` or ``out[...]`` of arithmetic (``+ - * / **``,
     comparisons and conditional expressions) on numbers, ``t``, the locals,
     ``y[<k>]``, ``p[<k>]``, ``math.<function or constant>`` and ``abs``/``min``/``max``;
-    then ``_DIM = <the state dimension>`` (an integer literal); then the fixed template
+    then the undecorated ``rk4_step(t, h, y, p, out)`` of the same statements, with ``h``
+    and the stage locals ``_k<s>_<i>``, ``_a<s>_<i>``, ``_c<s>_<k>``, ``_t1``, ``_t3``,
+    ``_h2``, ``_h6`` besides; then ``_DIM = <the state dimension>`` (an integer literal,
+    1 to ``_MAX_DIM``); then the fixed template
     ``_TEMPLATE`` of this module, statement for statement (compared as AST dumps, so only
     comments and layout may differ).
 
