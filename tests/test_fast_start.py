@@ -55,3 +55,30 @@ def test_collective_cli_names_the_models_it_runs():
     from dynsys.collective import MODELS
 
     assert sorted(MODEL_NAMES) == sorted(MODELS)
+
+
+def test_batch_kernels_compile_only_when_a_batch_runs():
+    """The ``prange`` batch kernels (seconds of compilation each on a new machine) have fixed
+    signatures but are compiled on their first call (:func:`dynsys.integration.jit.lazy`):
+    importing the analyses and running one trajectory compiles none of them; a batch of two
+    compiles exactly the one it uses, and gives the same numbers as two single runs."""
+    code = (
+        "import numpy as np\n"
+        "from dynsys.analysis import equilibria, lyapunov, poincare\n"
+        "from dynsys.integration import drivers\n"
+        "from dynsys.models.classic import lorenz\n"
+        "ks = {'integrate': drivers._integrate_batch, 'iterate': drivers._iterate_batch,\n"
+        "      'lyapunov': lyapunov._lyapunov_batch, 'return_map': lyapunov._return_map_batch,\n"
+        "      'newton': equilibria._newton_batch, 'tangent': poincare._tangent_return_batch}\n"
+        "m = lorenz()\n"
+        "one = [lyapunov.lyapunov_spectrum(m, y, T=2.0, dt=0.01).exponents[0]\n"
+        "       for y in ([1.0, 1.0, 1.0], [2.0, 1.0, 1.0])]\n"
+        "print(sorted(k for k, f in ks.items() if f.signatures))\n"
+        "two = lyapunov.lyapunov_spectrum(m, [[1.0, 1.0, 1.0], [2.0, 1.0, 1.0]], T=2.0,\n"
+        "                                 dt=0.01).exponents\n"
+        "print(sorted(k for k, f in ks.items() if f.signatures))\n"
+        "print(np.array_equal(np.array(one), two))\n"
+    )
+    res = _fresh(code)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split("\n")[:3] == ["[]", "['lyapunov']", "True"]

@@ -66,6 +66,7 @@ from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import System
 from dynsys.integration.inputs import check_backend, non_negative, positive
+from dynsys.integration.jit import lazy
 from dynsys.integration.steps import SUCCESS
 
 if TYPE_CHECKING:
@@ -154,7 +155,7 @@ def _residual(rhs, t, x, p, is_map, out):  # pragma: no cover - compiled
     return nrm
 
 
-@numba.njit(
+@lazy(
     types.void(RHS_TYPE, MAT_TYPE, types.float64, types.float64[:, ::1], types.float64[::1],
                types.boolean, types.float64, types.float64, types.int64,
                types.int64[::1], types.int64[::1], types.float64[::1]),

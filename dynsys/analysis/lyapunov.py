@@ -92,7 +92,7 @@ from dynsys.integration.inputs import (
     positive,
     python_entry,
 )
-from dynsys.integration.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8
+from dynsys.integration.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.integration.steps import (
     DOPRI5,
     RK4,
@@ -267,7 +267,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
     info_f[1] = t - t_start
 
 
-@numba.njit(types.void(
+@lazy(types.void(
     RHS_TYPE, RHS_TYPE, i8, i8, i8, i8, f8, A2, A2, f8, i8, f8, f8, f8, f8, f8,
     i8, f8, i8, A3, A2, A2, I2, A2,
 ), **PARALLEL)
@@ -345,7 +345,7 @@ def _return_map_core(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_ste
     info_f[1] = j * renorm
 
 
-@numba.njit(types.void(*RETURN_ARG_TYPES, f8, A2, A2, i8, i8, i8, i8,
+@lazy(types.void(*RETURN_ARG_TYPES, f8, A2, A2, i8, i8, i8, i8,
                        A3, A2, A2, I2, A2),
             **PARALLEL)
 def _return_map_batch(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,

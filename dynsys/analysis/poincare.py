@@ -51,7 +51,7 @@ from dynsys.core.system import Params, System, as_map
 from dynsys.integration.drivers import Stepping, _integrate_core, integrate, stepping
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import batch_inputs, check_iterations, check_span, positive
-from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8
+from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8, lazy
 from dynsys.integration.steps import NO_RETURN, SUCCESS, TERMINAL_EVENT, check_state
 
 if TYPE_CHECKING:
@@ -158,7 +158,7 @@ def _tangent_return(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_step
     return status
 
 
-@numba.njit(types.void(*RETURN_ARG_TYPES, A2, A2, A2, I1), cache=True, error_model="numpy",
+@lazy(types.void(*RETURN_ARG_TYPES, A2, A2, A2, I1), cache=True, error_model="numpy",
             parallel=True)
 def _tangent_return_batch(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_steps, normal,
                           offset, direction, n_sub, max_return_time, bound, p, Y, clock,

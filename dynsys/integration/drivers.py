@@ -55,7 +55,7 @@ from dynsys.integration.inputs import (
     non_negative,
     positive,
 )
-from dynsys.integration.jit import A1, A2, A3, A4, I1, I2, JIT, PARALLEL, f8, i8
+from dynsys.integration.jit import A1, A2, A3, A4, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.integration.location import _event_value, _locate_events
 from dynsys.integration.steps import (
     _EPS,
@@ -198,7 +198,7 @@ def _integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol
     info_f[1] = ctl[5]
 
 
-@numba.njit(types.void(
+@lazy(types.void(
     RHS_TYPE, RHS_TYPE, i8, i8, f8, f8, A2, A2, A1, f8, f8, f8, f8, f8, i8, f8,
     A2, I1, A1, I1, I1, i8, A3, A3, A4, I2, A2, I2, A2,
 ), **PARALLEL)
@@ -262,7 +262,7 @@ def _iterate_core(f, n_iter, transient, every, y0, p, bound, out, y_end,
     info_i[2] = j
 
 
-@numba.njit(types.void(RHS_TYPE, i8, i8, i8, A2, A2, f8, A3, A2, I2),
+@lazy(types.void(RHS_TYPE, i8, i8, i8, A2, A2, f8, A3, A2, I2),
             **PARALLEL)
 def _iterate_batch(f, n_iter, transient, every, y0, p, bound, out, y_end,
                    info_i):  # pragma: no cover - compiled

@@ -15,16 +15,29 @@ types, and cached on disk:
 ``INLINE``
     Options of the small generic helpers inlined into their callers at numba IR level
     (no signature, no cache of their own: each caller compiles them with its own argument
-    types, e.g. a constant dimension or a plain ``njit`` right-hand side that then inlines).
+    types, e.g. the generated modules' own straight-line RK4 step).
 ``PARALLEL``
     Options of the ``prange`` batch functions (disk cache, NumPy error model, ``parallel``).
+:func:`lazy`
+    A decorator for those batch functions: the same explicit signature, compiled (or loaded
+    from the disk cache) on the first call instead of at import.  A batch of one trajectory
+    never reaches them (:func:`dynsys.integration.drivers._run` calls the serial core), and
+    compiling a ``prange`` function costs seconds, so a user who never runs a batch never pays
+    for it.
 """
 
 from __future__ import annotations
 
+import functools
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numba
 from numba import types
 
-__all__ = ["A1", "A2", "A3", "A4", "I1", "I2", "INLINE", "JIT", "NOALLOC", "PARALLEL", "f8", "i8"]
+__all__ = ["A1", "A2", "A3", "A4", "I1", "I2", "INLINE", "JIT", "NOALLOC", "PARALLEL",
+           "LazyKernel", "f8", "i8", "lazy"]
 
 f8 = types.float64
 i8 = types.int64
@@ -43,3 +56,40 @@ INLINE = {"inline": "always", "error_model": "numpy", "nogil": True, "_nrt": Fal
 #: The batch functions run one core call per trajectory in a ``prange`` loop.
 PARALLEL = {"cache": True, "error_model": "numpy", "parallel": True}
 
+
+
+_LAZY_LOCK = threading.Lock()
+
+
+class LazyKernel:
+    """A function compiled by ``numba.njit(signature, **options)`` on its first call.
+
+    Called from Python only (numba code cannot call it).  ``signatures`` is empty until the
+    first call, then that of the compiled dispatcher; ``py_func`` is the Python function.
+    """
+
+    def __init__(self, func: Callable[..., Any], signature: Any, options: dict) -> None:
+        functools.update_wrapper(self, func)
+        self.py_func = func
+        self._signature = signature
+        self._options = options
+        self._kernel: Any = None
+
+    def _compiled(self) -> Any:
+        if self._kernel is None:
+            with _LAZY_LOCK:
+                if self._kernel is None:
+                    self._kernel = numba.njit(self._signature, **self._options)(self.py_func)
+        return self._kernel
+
+    @property
+    def signatures(self) -> list:
+        return [] if self._kernel is None else self._kernel.signatures
+
+    def __call__(self, *args: Any) -> Any:
+        return self._compiled()(*args)
+
+
+def lazy(signature: Any, **options: Any) -> Callable[[Callable[..., Any]], LazyKernel]:
+    """Decorator: :class:`LazyKernel` of ``signature`` and ``options``."""
+    return lambda func: LazyKernel(func, signature, options)
