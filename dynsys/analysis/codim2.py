@@ -1,12 +1,14 @@
-r"""Two-parameter continuation of fold and Hopf bifurcations; codimension-2 points.
+r"""Two-parameter continuation of fold, Hopf and period-doubling bifurcations; codim-2 points.
 
 A fold (saddle-node) or Hopf point found on a one-parameter branch of equilibria of a flow
-:math:`\dot x = f(x; \alpha, \beta)` persists along a curve in the plane of two parameters.
+:math:`\dot x = f(x; \alpha, \beta)`, or a period doubling (flip) of one of its cycles,
+persists along a curve in the plane of two parameters.
 :func:`continue_bifurcation` follows that curve with the pseudo-arclength method of
 :mod:`dynsys.analysis.arclength`, using *minimally augmented systems* (Govaerts [1]_,
-Kuznetsov [2]_ sec. 10.2): the bifurcation condition is a scalar (fold) or two scalars (Hopf)
-obtained from a bordered linear system, so the unknowns are only the state, the parameters
-and, for Hopf, :math:`\kappa = \omega^2`.
+Kuznetsov [2]_ sec. 10.2): the bifurcation condition is a scalar (fold, period doubling) or
+two scalars (Hopf) obtained from a bordered linear system, so the unknowns are only the state
+(the initial point and period for cycles), the parameters and, for Hopf,
+:math:`\kappa = \omega^2`.
 
 Fold curves
     Unknowns :math:`(x, \alpha, \beta)`; equations :math:`f = 0`, :math:`g = 0` with
@@ -32,6 +34,18 @@ Hopf curves
     (:math:`\kappa > 0`: Hopf) or :math:`\pm\sqrt{-\kappa}` (:math:`\kappa < 0`: a neutral
     saddle); the curve passes smoothly through :math:`\kappa = 0`, the Bogdanov–Takens point.
     The two entries used are those that make the Jacobian of the system best conditioned.
+Period-doubling curves of cycles
+    Unknowns :math:`(x_0, T, \alpha, \beta)`; single shooting
+    :math:`\varphi_T(x_0) - x_0 = 0`, the phase condition :math:`f_k(x_0) = 0` and
+    :math:`g = 0` from the bordered system on :math:`M + I`, :math:`M = \partial_{x_0}
+    \varphi_T(x_0)` the monodromy matrix (:class:`_PeriodDoubling`, Kuznetsov [2]_
+    ch. 10):
+
+    .. math:: \begin{pmatrix} M + I & b\\ c^{\mathsf T} & 0\end{pmatrix}
+              \begin{pmatrix} v\\ g\end{pmatrix} = \begin{pmatrix}0\\1\end{pmatrix},
+
+    :math:`g = 0` exactly when :math:`M` has the multiplier :math:`-1`; the derivatives of
+    :math:`g` are central differences (:data:`PD_DIFFERENCE_STEP`).
 
 The borders are replaced by the current null vectors at every accepted point (the zero set
 of :math:`g`, :math:`G` does not depend on them), as in MatCont and BifurcationKit.
@@ -62,6 +76,32 @@ on Hopf curves
       over the eigenvalues other than the critical pair (reported only for a second pair
       :math:`\pm i\omega_2`, ``data["frequency2"]``).
 
+on period-doubling curves of cycles (:data:`PD_TESTS`)
+    BifurcationKit's R2, foldFlip and pdNS [4]_, the codimension-2 points of the flip of
+    the Poincaré map (Kuznetsov [2]_ ch. 9), with the Floquet multipliers :math:`\mu_i` of
+    :math:`M` (periodic QR, :func:`~dynsys.analysis.cycles.cycle_multipliers`) other than
+    the trivial one (nearest 1) and the critical one (nearest :math:`-1`):
+
+    * fold-flip (``"fold_flip"``, multipliers :math:`\{1, 1, -1\}`):
+      :math:`\psi_{LPPD} = \mathrm{Re}\prod_i(\mu_i - 1)`;
+    * strong 1:2 resonance (``"resonance_1_2"``, R2, :math:`\{1, -1, -1\}` with a Jordan
+      block): :math:`\psi_{R2} = \hat w\cdot\hat v`, the unit right and left null
+      vectors of :math:`M + I` from the bordered system (orthogonal exactly at a Jordan
+      block, as for Bogdanov–Takens points on fold curves).  It replaces
+      :math:`\prod_i(\mu_i + 1)`, which has the same zero but, the double multiplier
+      being defective, an error of order :math:`\sqrt{\varepsilon}` (about
+      :math:`10^{-5}` for the shooting's relative error :math:`\varepsilon = 10^{-10}`),
+      where :math:`\hat w\cdot\hat v` has one of order :math:`\varepsilon`;
+    * flip–Neimark–Sacker (``"flip_neimark_sacker"``, :math:`\{-1, e^{\pm i\theta}\}`):
+      :math:`\psi_{PDNS} = \mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` (reported only for a
+      complex pair, ``data["angle"]`` :math:`= \theta \in (0, \pi)`; a real pair with
+      :math:`\mu_i\mu_j = 1` is not a bifurcation).
+
+The generalised period doubling (GPD, :math:`\{1, -1\}` with a vanishing cubic
+coefficient of the flip normal form) is not detected: it needs the normal-form coefficient
+of the flip on the period-doubling curve (periodic normalisation, Kuznetsov et al. [5]_),
+which is not implemented.
+
 A located zero is reported only where the test is small compared with its values at the
 two neighbouring points (a sign change through a pole, e.g. of :math:`\ell_1` at a
 zero-Hopf point, is not a zero).
@@ -71,10 +111,18 @@ References
 .. [1] W. Govaerts, *Numerical Methods for Bifurcations of Dynamical Equilibria* (SIAM,
    2000), ch. 4 (minimally augmented systems for folds and Hopf points).
 .. [2] Yu. A. Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed. (Springer, 2004),
-   ch. 3 (first Lyapunov coefficient, eq. (3.20)), ch. 8 (codimension-2 bifurcations) and
-   ch. 10 (continuation of codimension-1 bifurcations, test functions).
+   ch. 3 (first Lyapunov coefficient, eq. (3.20)), ch. 8 (codimension-2 bifurcations of
+   equilibria), ch. 9 (codimension-2 bifurcations of fixed points of maps: the strong
+   resonances, fold-flip, flip–Neimark–Sacker) and ch. 10 (continuation of codimension-1
+   bifurcations, test functions).
 .. [3] A. Dhooge, W. Govaerts, Yu. A. Kuznetsov, "MATCONT: a MATLAB package for numerical
    bifurcation analysis of ODEs", *ACM Trans. Math. Softw.* 29 (2003) 141-164.
+.. [4] R. Veltz, BifurcationKit.jl documentation, "Continuation of Period-doubling (PD)
+   bifurcations of periodic orbits" (codimension-2 points R2, foldFlip, pdNS, gpd),
+   https://bifurcationkit.github.io/BifurcationKitDocs.jl/stable/PDContinuationPO/
+.. [5] Yu. A. Kuznetsov, W. Govaerts, E. J. Doedel, A. Dhooge, "Numerical periodic
+   normalization for codim 1 bifurcations of limit cycles", *SIAM J. Numer. Anal.* 43
+   (2005) 1407-1435.
 """
 
 from __future__ import annotations
@@ -96,13 +144,15 @@ if TYPE_CHECKING:
     from dynsys.core.model import Model
 
 __all__ = ["DEFAULT_OPTIONS", "FOLD_TESTS", "HOPF_TESTS", "PD_DIFFERENCE_STEP", "PD_OPTIONS",
-           "MultilinearForms",
+           "PD_TESTS", "MultilinearForms",
            "continue_bifurcation", "first_lyapunov_coefficient", "multilinear_forms"]
 
 #: The test functions on a fold curve, in order (the special-point types they locate).
 FOLD_TESTS = ("bogdanov_takens", "zero_hopf", "cusp")
 #: The test functions on a Hopf curve, in order.
 HOPF_TESTS = ("bogdanov_takens", "zero_hopf", "bautin", "hopf_hopf")
+#: The test functions on a period-doubling curve of cycles, in order.
+PD_TESTS = ("fold_flip", "resonance_1_2", "flip_neimark_sacker")
 
 #: Default continuation settings of two-parameter curves: smaller steps than for
 #: equilibrium branches, since codimension-2 points can lie close together (the two
@@ -110,8 +160,9 @@ HOPF_TESTS = ("bogdanov_takens", "zero_hopf", "bautin", "hopf_hopf")
 DEFAULT_OPTIONS: dict[str, float] = {"ds": 1e-3, "ds_max": 1e-2, "ds_min": 1e-9,
                                      "max_points": 2000}
 
-#: Default settings of period-doubling curves of cycles: no test functions are located on
-#: them, and the period (an unknown) of doubled cycles makes the curves long in arclength.
+#: Default settings of period-doubling curves of cycles: the period (an unknown) makes the
+#: curves long in arclength, and each Newton iteration costs about 2n + 8 integrations of the
+#: variational equations, so the steps are larger than for equilibria.
 PD_OPTIONS: dict[str, float] = {"ds": 1e-2, "ds_max": 0.1, "ds_min": 1e-9, "max_points": 2000}
 
 #: A located zero is kept when |test| there is at most this fraction of |test| at the
@@ -553,18 +604,23 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
                          param: str | None = None,
                          options: ArclengthOptions | None = None,
                          tests: bool = True) -> Branch:
-    r"""Follow a fold or Hopf point of equilibria in two parameters.
+    r"""Follow a fold or Hopf point of equilibria, or a period doubling of cycles, in two
+    parameters.
 
     Parameters
     ----------
     system
         A flow :class:`~dynsys.core.model.Model`.
     point
-        A ``"fold"`` or ``"hopf"`` :class:`~dynsys.analysis.branch.SpecialPoint` (from
-        :func:`~dynsys.analysis.continuation.continue_equilibrium`, or built by hand: its
-        ``state``, ``params`` and ``param`` need only be close; the start is corrected
-        with ``param2`` fixed).  For a Hopf point ``data["frequency"]`` is used if present,
-        else the eigenvalue pair nearest the imaginary axis.
+        A ``"fold"``, ``"hopf"`` or ``"period_doubling"``
+        :class:`~dynsys.analysis.branch.SpecialPoint` (from
+        :func:`~dynsys.analysis.continuation.continue_equilibrium` or
+        :func:`~dynsys.analysis.cycles.continue_cycle`, or built by hand: its ``state``,
+        ``params`` and ``param`` need only be close; the start is corrected with ``param2``
+        fixed).  For a Hopf point ``data["frequency"]`` is used if present, else the
+        eigenvalue pair nearest the imaginary axis.  A period doubling needs
+        ``data["period"]`` (and optionally ``data["phase"]``, the index of the state whose
+        derivative vanishes at ``state``; default the smallest component of :math:`f`).
     param2
         The second parameter.
     stop2
@@ -581,26 +637,35 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
         :data:`DEFAULT_OPTIONS` (:data:`PD_OPTIONS` for period doubling).
     tests
         Detect and locate the codimension-2 points (:data:`FOLD_TESTS`,
-        :data:`HOPF_TESTS`).
+        :data:`HOPF_TESTS`, :data:`PD_TESTS`).
 
     Returns
     -------
     Branch
-        ``kind`` ``"fold"`` or ``"hopf"``, ``parameter``/``parameter2``, their values, the
-        states, the eigenvalues of :math:`J` (sorted by decreasing real part) and
-        ``stable`` (all eigenvalues but the critical one or pair in the open left half
-        plane).  Special points: ``"bogdanov_takens"``, ``"zero_hopf"``, ``"cusp"`` (fold
-        curves), ``"bautin"`` (Hopf curves), each with ``params`` (both parameters) and
-        ``data`` (``param2``, and ``frequency`` for zero-Hopf points and points on Hopf
-        curves, ``first_lyapunov`` there).  ``meta["frequency"]`` holds
-        :math:`\omega = \sqrt\kappa` along a Hopf curve (NaN on its neutral-saddle part).
+        ``kind`` ``"fold"``, ``"hopf"`` or ``"period_doubling"``,
+        ``parameter``/``parameter2``, their values, the states, the eigenvalues of
+        :math:`J` (sorted by decreasing real part; for period doubling the Floquet
+        multipliers by decreasing modulus, and ``period``) and ``stable`` (all eigenvalues
+        but the critical one or pair in the open left half plane; all multipliers but the
+        trivial and the critical one inside the unit circle).  Special points:
+        ``"bogdanov_takens"``, ``"zero_hopf"``, ``"cusp"`` (fold curves),
+        ``"bogdanov_takens"``, ``"zero_hopf"``, ``"bautin"``, ``"hopf_hopf"`` (Hopf
+        curves), ``"fold_flip"``, ``"resonance_1_2"``, ``"flip_neimark_sacker"``
+        (period-doubling curves; the generalised period doubling is not detected), each
+        with ``params`` (both parameters) and ``data`` (``param2``, ``test`` (the test
+        function there); ``frequency`` for zero-Hopf points and points on Hopf curves,
+        ``first_lyapunov`` there, ``frequency2`` at double-Hopf points; ``period`` and
+        ``multipliers`` (``[re, im]`` pairs) on period-doubling curves, ``angle``
+        :math:`\theta` of the pair :math:`e^{\pm i\theta}` at flip–Neimark–Sacker
+        points).  ``meta["frequency"]`` holds :math:`\omega = \sqrt\kappa` along a Hopf
+        curve (NaN on its neutral-saddle part).
 
     Raises
     ------
     TypeError, ValueError
-        Not a flow model or not a fold/Hopf point, unknown parameters, ``param2`` equal to
-        the first parameter, ``stop2`` equal to the start, or a start that does not
-        converge.
+        Not a flow model or not a fold/Hopf/period-doubling point, unknown parameters,
+        ``param2`` equal to the first parameter, ``stop2`` equal to the start, or a start
+        that does not converge.
     """
     from dynsys.analysis.arclength import ArclengthOptions, trace
 
@@ -622,7 +687,7 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
                                       else DEFAULT_OPTIONS))
     if point.type == "period_doubling":
         return _continue_period_doubling(model, point, p, p1, param2, b0, stop2, stop,
-                                         options)
+                                         options, tests)
     forms = multilinear_forms(model)
     n = model.dim
     if point.type == "fold":
@@ -844,24 +909,51 @@ class _PeriodDoubling:
         return out
 
     def tests(self, u: np.ndarray, hu: np.ndarray, t: np.ndarray) -> np.ndarray:
+        r""":data:`PD_TESTS` at ``u`` (module text); the borders follow the null vectors.
+
+        ``(Re prod (mu_i - 1), w.v, Re prod_{i<j} (mu_i mu_j - 1))`` over the multipliers
+        other than the trivial and the critical one; NaN where the monodromy matrix or the
+        bordered solve fails.
+        """
+        from dynsys.analysis.cycles import cycle_multipliers
+
         mono = self.monodromy(u)
-        if np.all(np.isfinite(mono)):
-            try:
-                v, _, w = self.bordered(mono)
-                self.b, self.c = w / np.linalg.norm(w), v / np.linalg.norm(v)
-            except np.linalg.LinAlgError:
-                pass
-        return np.empty(0)
+        nan = np.full(len(PD_TESTS), np.nan)
+        if not np.all(np.isfinite(mono)):
+            return nan
+        try:
+            v, _, w = self.bordered(mono)
+        except np.linalg.LinAlgError:
+            return nan
+        v, w = v / np.linalg.norm(v), w / np.linalg.norm(w)
+        self.b, self.c = w.copy(), v.copy()   # borders follow the null vectors
+        rest = _pd_rest(cycle_multipliers([mono]))
+        return np.array([float(np.prod(rest - 1.0).real), float(w @ v),
+                         _pair_product(rest)])
+
+
+def _pd_rest(mu: np.ndarray) -> np.ndarray:
+    """The multipliers without the trivial one (nearest 1) and the critical one (nearest -1)."""
+    rest = np.delete(mu, int(np.argmin(np.abs(mu - 1.0))))
+    return np.delete(rest, int(np.argmin(np.abs(rest + 1.0))))
+
+
+def _pair_product(rest: np.ndarray) -> float:
+    r""":math:`\mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` (1 for fewer than two multipliers)."""
+    prod = complex(1.0)
+    for i, j in combinations(range(rest.size), 2):
+        prod *= rest[i] * rest[j] - 1.0
+    return float(prod.real)
 
 
 def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, p2: str,
                               b0: float, stop2: float, stop: Any,
-                              options: ArclengthOptions) -> Branch:
+                              options: ArclengthOptions, tests: bool) -> Branch:
     """Two-parameter curve of a period doubling of cycles (single shooting)."""
     from dataclasses import asdict
 
     from dynsys.analysis.arclength import trace
-    from dynsys.analysis.branch import Branch
+    from dynsys.analysis.branch import Branch, SpecialPoint
     from dynsys.analysis.cycles import cycle_multipliers
 
     n = model.dim
@@ -884,8 +976,9 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
         lo, hi = (sorted((float(point.param), float(stop))) if np.isscalar(stop)
                   else sorted(float(s) for s in stop))
         bounds.append((n + 1, lo, hi))
+    # the tests run even without detection: they keep the borders on the null vectors
     curve = trace(pd.residual, pd.jacobian, u0, direction=1 if stop2 > b0 else -1,
-                  bounds=bounds, tests=pd.tests, locate=False, options=options)
+                  bounds=bounds, tests=pd.tests, locate=tests, options=options)
     u = curve.u
     mults = np.empty((len(u), n), dtype=complex)
     stable = np.empty(len(u), dtype=bool)
@@ -893,9 +986,12 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
         ev = pd._shoot(u[k], "1")
         mu = cycle_multipliers(list(ev.blocks)) if ev.blocks else np.full(n, np.nan + 0j)
         mults[k] = mu
-        rest = np.delete(mu, np.argsort(np.abs(mu - 1.0))[0])      # the trivial one
-        rest = np.delete(rest, np.argsort(np.abs(rest + 1.0))[0])  # the critical -1
-        stable[k] = bool(np.all(np.abs(rest) < 1.0))
+        stable[k] = bool(np.all(np.abs(_pd_rest(mu)) < 1.0))
+    specials = []
+    for event in curve.events if tests else ():
+        sp = _pd_special(model, pd, event, curve, SpecialPoint)
+        if sp is not None:
+            specials.append(sp)
     fixed = {k: float(v) for k, v in zip(model.param_names, p) if k not in (p1, p2)}
     message = curve.message.replace("bound: parameter =", f"bound: {p2} =").replace(
         f"bound: component {n + 1} =", f"bound: {p1} =")
@@ -905,5 +1001,39 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
                      options=asdict(options), difference_step=PD_DIFFERENCE_STEP)
     return Branch("period_doubling", model.kind, p1, p2, tuple(model.state_names),
                   u[:, n + 1].copy(), u[:, -1].copy(), u[:, :n].copy(), stable, mults,
-                  u[:, n].copy(), None, (), fixed, status=int(curve.status), message=message,
-                  meta=meta)
+                  u[:, n].copy(), None, tuple(specials), fixed, status=int(curve.status),
+                  message=message, meta=meta)
+
+
+def _pd_special(model: Model, pd: _PeriodDoubling, event: Any, curve: Curve,
+                cls: Any) -> Any:
+    """The SpecialPoint of a located zero of a :data:`PD_TESTS` test, or None."""
+    from dynsys.analysis.cycles import cycle_multipliers
+
+    n = model.dim
+    u = event.u
+    typ = PD_TESTS[event.test]
+    k = event.index
+    g0, g1 = curve.tests[k, event.test], curve.tests[min(k + 1, len(curve.u) - 1), event.test]
+    value = float(pd.tests(u, np.empty(0), event.tangent)[event.test])
+    if not _keep_zero(value, g0, g1):
+        return None
+    mu = cycle_multipliers([pd.monodromy(u)])
+    a, b, period = float(u[n + 1]), float(u[-1]), float(u[n])
+    data: dict[str, Any] = {"param2": b, "period": period, "test": value}
+    if typ == "flip_neimark_sacker":
+        rest = _pd_rest(mu)
+        i = min(combinations(range(rest.size), 2),
+                key=lambda ij: abs(rest[ij[0]] * rest[ij[1]] - 1.0))[0]
+        if abs(float(rest[i].imag)) <= 1e-6 * max(1.0, abs(rest[i])):
+            return None   # a real pair with mu_i mu_j = 1: no bifurcation
+        data["angle"] = abs(float(np.angle(rest[i])))
+    data["multipliers"] = [[float(z.real), float(z.imag)] for z in mu]
+    p = pd.params(a, b)
+    params = dict(zip(model.param_names, (float(v) for v in p)))
+    return cls(typ, int(k), a, u[:n].copy(), params, data,
+               status=0 if event.converged else -1,
+               message=f"{typ} on the period_doubling curve" + (
+                   "" if event.converged else " (location did not converge)"),
+               meta=make_meta("zero of a test function, secant on the arclength",
+                              parameter=pd.p1, parameter2=pd.p2, curve="period_doubling"))
