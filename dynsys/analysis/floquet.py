@@ -67,6 +67,13 @@ def _rot_cols(a: np.ndarray, i: int, j: int, g: np.ndarray) -> None:
     a[:, [i, j]] = cols @ g
 
 
+def _norm(x: np.ndarray) -> float:
+    """Euclidean norm of a complex vector by ``hypot`` (no squares: ``np.linalg.norm`` squares
+    the entries, which underflows near 1e-160 and made the Householder transforms of
+    :func:`_hessenberg_triangular` non-unitary there)."""
+    return float(np.hypot.reduce(np.abs(x))) if x.size else 0.0
+
+
 def _hessenberg_triangular(f: list[np.ndarray]) -> None:
     """Reduce ``f`` (product ``f[-1] @ ... @ f[0]``) in place: ``f[:-1]`` upper triangular,
     ``f[-1]`` upper Hessenberg, by unitary transforms ``f[i] <- Q_{i+1}^H f[i] Q_i``."""
@@ -79,14 +86,16 @@ def _hessenberg_triangular(f: list[np.ndarray]) -> None:
     h = f[-1]
     for j in range(n - 2):
         x = h[j + 1:, j].copy()
-        alpha = np.linalg.norm(x)
+        alpha = _norm(x)
         if alpha == 0.0 or np.all(x[1:] == 0):
             continue
         # Householder P = I - 2 v v^H / (v^H v) with P x = beta e_1
-        phase = x[0] / abs(x[0]) if x[0] != 0 else 1.0
+        a0 = abs(x[0])
+        phase = complex(x[0].real / a0, x[0].imag / a0) if a0 != 0 else 1.0
         v = x.copy()
         v[0] += phase * alpha
-        v /= np.linalg.norm(v)
+        nv = _norm(v)
+        v = v.real / nv + 1j * (v.imag / nv)  # real divisions: no reciprocal of a tiny nv
         p = np.eye(n, dtype=complex)
         p[j + 1:, j + 1:] -= 2.0 * np.outer(v, v.conj())
         h[:] = p @ h  # row transform of the Hessenberg factor (P is Hermitian, unitary)
