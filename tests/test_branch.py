@@ -139,6 +139,11 @@ def test_special_point_fields_and_labels() -> None:
     assert SpecialPoint.from_dict(sp.to_dict()).to_dict() == sp.to_dict()
     assert AUTO_LABELS["fold"] == "LP" and AUTO_LABELS["hopf"] == "H"
     assert AUTO_LABELS["fold_of_cycles"] == "LPC" and AUTO_LABELS["bautin"] == "GH"
+    # every type a curve reports has a label (MatCont's for the codimension-2 points)
+    from dynsys.analysis.codim2 import FOLD_TESTS, HOPF_TESTS, PD_TESTS
+
+    assert all(AUTO_LABELS[t] for t in (*FOLD_TESTS, *HOPF_TESTS, *PD_TESTS))
+    assert [AUTO_LABELS[t] for t in PD_TESTS] == ["LPPD", "R2", "PDNS"]
 
 
 def test_overlay_on_a_simulated_orbit_diagram_matches_the_stable_part() -> None:

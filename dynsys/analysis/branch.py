@@ -7,7 +7,8 @@ in :meth:`Branch.plot` stable parts are solid and unstable parts dashed, and spe
 points carry AUTO's labels (:data:`AUTO_LABELS`): ``LP`` fold (limit point), ``H`` Hopf,
 ``BP`` branch point, ``PD`` period doubling (and flip of a map), ``NS`` Neimark–Sacker,
 ``LPC`` fold of cycles, ``BT`` Bogdanov–Takens, ``ZH`` zero-Hopf, ``CP`` cusp, ``GH``
-generalised Hopf (Bautin), ``EP`` end point.
+generalised Hopf (Bautin), ``EP`` end point, and MatCont's ``HH`` double Hopf and, on
+period-doubling curves, ``LPPD`` fold-flip, ``R2`` 1:2 resonance, ``PDNS`` flip-Neimark-Sacker.
 
 :meth:`Branch.save`/:meth:`Branch.load` write and read JSON (atomically, through
 :func:`dynsys.core.outputs.write_atomic`); floats are written with ``repr`` precision so
@@ -52,6 +53,10 @@ AUTO_LABELS: dict[str, str | None] = {
     "zero_hopf": "ZH",
     "cusp": "CP",
     "bautin": "GH",
+    "hopf_hopf": "HH",
+    "fold_flip": "LPPD",
+    "resonance_1_2": "R2",
+    "flip_neimark_sacker": "PDNS",
     "endpoint": "EP",
 }
 #: The special-point types.
