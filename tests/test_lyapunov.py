@@ -309,8 +309,8 @@ def _forced() -> dynsys.Model:
 
 @pytest.mark.parametrize("case", ["lorenz", "forced", "blow_up tangent", "blow_up transient"])
 def test_fused_rk4_loop_equals_the_generic_kernel_bit_for_bit(case, monkeypatch):
-    """An RK4 spectrum of one flow trajectory runs the variational module's fused loop
-    (``dynsys.core.compile._TEMPLATE``: the model's variational right-hand side inlined), which
+    """An RK4 spectrum of one flow trajectory runs the generated modules' own loops
+    (``dynsys.core.compile._TEMPLATE``: each module's straight-line ``rk4_step`` inlined), which
     takes the same steps with the same IEEE arithmetic as the generic ``_lyapunov_core``
     (``_nrt`` and inlining change no operation, no fastmath), so every output is identical to
     the last bit: no tolerance.  Cases: Lorenz with a transient; a forced (non-autonomous)

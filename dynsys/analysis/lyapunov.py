@@ -31,8 +31,9 @@ direction, so the last exponent is :math:`-\infty`.
 The compiled kernels of the variational system are built once per model
 (:class:`TangentSystem`, memoised) and the compiled driver once for all models;
 a parameter sweep only changes an argument.  A single RK4 trajectory of a flow runs instead
-the variational module's fused loop (:data:`dynsys.core.compile._TEMPLATE`, its right-hand
-side inlined; compiled lazily once per model), with identical results.
+the generated modules' own loops (:data:`dynsys.core.compile._TEMPLATE`: the transient in the
+flow's module, the tangent phase in the variational one, each inlining the module's
+straight-line RK4 step; compiled lazily once per model), with identical results.
 
 Error bars: the interval :math:`[0, T]` is split into ``blocks`` equal blocks,
 the exponents are estimated on each, and ``error`` is the standard error of

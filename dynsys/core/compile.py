@@ -561,9 +561,9 @@ class CompiledModel:
     key
         Hash of the expressions that keys the disk cache.
     rk4_run, lyapunov_rk4
-        The module's fixed-template loops with ``rhs`` inlined and the dimension a constant
-        (compiled lazily on their first call, then cached on disk): RK4 integration of the
-        system in place, and (meaningful for a variational system with accumulator) the
+        The module's fixed-template loops inlining its straight-line ``rk4_step`` (compiled
+        lazily on their first call, then cached on disk): RK4 integration of the system in
+        place, and (meaningful for a variational system with accumulator) the
         Benettin/QR loop by RK4; used by :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`
         for the transient and the tangent phase of one trajectory.
     """
