@@ -176,6 +176,8 @@ def test_fold_flip(twist, fold_flip_curve):
                                   period=br.period[k])
         ref = closed_form(0.0, -0.3, br.param2_values[k], -0.5, 0.3, z3[k])
         assert match_error(orb.multipliers, ref) < 1e-7
+        # and the curve's own multipliers (periodic QR of the shooting blocks)
+        assert match_error(br.eigenvalues[k], ref) < 1e-7
     (sp,) = br.special_points
     assert sp.type == "fold_flip" and sp.status == 0
     # c - z3^2 is held by Newton to ~1e-10 / (2 pi), so c itself is known to ~1e-10 only
@@ -191,7 +193,7 @@ def test_periodic_qr_tiny_entries():
     matrix with an entry 1e-160: LAPACK's eigenvalues are 1, -0.99999999973 and
     -0.15184000027; periodic QR gives -0.99997 (found on the fold-flip curve above, where
     one point's M has such entries and its -1 came out as -0.9999981) before the Householder
-    vectors of dynsys.analysis.floquet were formed from x / max|x_i| (the squares of ~1e-160
+    vectors of dynsys.analysis.floquet were normalised by hypot norms (the squares of ~1e-160
     underflowed in np.linalg.norm, so the transform was not unitary)."""
     m = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, -2.8272], [-1e-160, 8e-11, -0.15184]])
     ref = np.linalg.eigvals(m)
