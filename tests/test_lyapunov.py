@@ -359,3 +359,22 @@ def test_fused_loop_not_used_where_it_does_not_apply(monkeypatch):
     for kwargs in ({"T": 1.0}, {"T": 1.0, "dt": 0.01, "bound": 1e3},
                    {"T": 1.0, "dt": 0.01, "params": {"rho": [20.0, 28.0]}}):
         assert lyap.lyapunov_spectrum(model, [1.0, 1.0, 1.0], **kwargs).success.all()
+
+
+def test_fused_loops_not_used_above_their_dimension_cap():
+    """Above ``_FUSED_MAX_DIM`` states the generated straight-line loops are slower than the
+    generic kernel and costly to compile, so a 7-state flow runs the generic kernel: the
+    fused loops are never compiled.  Its spectrum is the closed form of a linear flow
+    (x' = A x with A upper triangular: the exponents are the diagonal, here -0.1 ... -0.7, to
+    the RK4 and renormalisation error, 1e-6 at T = 50)."""
+    import dynsys.analysis.lyapunov as lyap
+
+    xs = sp.symbols("x0:7", real=True)
+    eqs = [-(i + 1) / 10 * xs[i] + (xs[i + 1] if i < 6 else 0) for i in range(7)]
+    model = dynsys.ODE("triangular7", list(xs), eqs)
+    assert model.dim == lyap._FUSED_MAX_DIM + 1
+    ts = tangent_system(model)
+    res = lyapunov_spectrum(model, np.ones(7), T=50.0, dt=0.01)
+    assert len(ts.kernels.lyapunov_rk4.signatures) == 0
+    assert len(ts.base.rk4_run.signatures) == 0
+    np.testing.assert_allclose(res.exponents[0], -np.arange(1, 8) / 10, atol=1e-6)

@@ -122,6 +122,11 @@ __all__ = [
 
 #: largest map dimension for which ln|det J| is derived symbolically
 _MAX_DET_DIM = 4
+#: largest flow dimension n for which one RK4 trajectory runs the generated straight-line
+#: loops (a step of n + n^2 + 1 equations written out): Lorenz-96, T = 200, dt = 0.01, warm,
+#: generic / fused: 3 / 2 ms at n = 4, 5 / 4 ms at n = 6, 7 / 7 ms at n = 8, 5 / 9 ms at
+#: n = 20 (T = 20; register pressure), while compiling the loops costs 1.4, 2.3, 4.5 and 23 s
+_FUSED_MAX_DIM = 6
 
 
 # ------------------------------------------------------------------ compiled
@@ -534,7 +539,8 @@ class TangentSystem:
         where these loops do not apply (DOPRI5, a ``bound``, no accumulator) or stopped early
         (a non-finite state, the step limit): the generic kernel then runs and reports it."""
         if (run.code != RK4 or run.bound != math.inf or not self.has_accumulator
-                or self.kernels.lyapunov_rk4 is None or self.base.rk4_run is None):
+                or self.model.dim > _FUSED_MAX_DIM or self.kernels.lyapunov_rk4 is None
+                or self.base.rk4_run is None):
             return False
         n = self.model.dim
         y, p, t = Y0[0].copy(), P[0], run.t0
