@@ -259,9 +259,57 @@ def test_start_does_not_converge(tmp_path):
         assert ("does not converge" if extra else "no equilibrium") in lines[0]
 
 
-def test_map_two_param_refused():
-    res = run(["continue", "logistic_map", "--param", "r=2:3", "--two-param", "x0=1:2"])
-    assert res.exit_code == 2
+def test_map_two_param():
+    """Hénon map (Hénon, Commun. Math. Phys. 50, 69 (1976)) at b = 0.3, a from 3.5 down:
+    flip at a = 3(1-b)^2/4 = 0.3675 and fold at a = -(1-b)^2/4 = -0.1225; --two-param
+    follows both to b = -1.5 (inside a in [-1.5, 3.5]): the flip curve a = 3(1-b)^2/4 has
+    its 1:2 resonance at (a, b) = (3, -1), the fold curve its 1:1 resonance at (-1, -1)
+    (closed forms derived in tests/test_codim2_maps.py)."""
+    res = run(["continue", "henon_map", "--param", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5",
+               "--max-points", "600", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.output)
+    one = {sp["type"]: sp["param"] for b in d["branches"] if b["kind"] == "equilibrium"
+           for sp in b["special_points"]}
+    assert one == pytest.approx({"flip": 0.3675, "fold": -0.1225}, abs=1e-8)
+    curves = {b["kind"]: b for b in d["branches"] if b["kind"] != "equilibrium"}
+    assert set(curves) == {"fold", "flip"}
+    for kind, typ, a in (("flip", "resonance_1_2", 3.0), ("fold", "resonance_1_1", -1.0)):
+        b = curves[kind]
+        assert b["parameter2"] == "b" and b["status"] == 0
+        (sp,) = b["special_points"]
+        assert sp["type"] == typ
+        assert sp["param"] == pytest.approx(a, abs=1e-8)
+        assert sp["param2"] == pytest.approx(-1.0, abs=1e-8)
+    # the flip curve ends on a = 3.5 (b = 1 - sqrt(4 a / 3)), the fold curve on a = -1.5
+    assert curves["flip"]["last"]["param2"] == pytest.approx(1 - math.sqrt(14 / 3), abs=1e-8)
+    assert curves["fold"]["last"]["param2"] == pytest.approx(1 - math.sqrt(6), abs=1e-8)
+
+
+def test_map_two_param_docs_command():
+    """The fold/flip command of docs/continuation-two-parameter.md, verbatim (default
+    options, text output): the same two codimension-2 points as the JSON run above."""
+    res = run(["continue", "henon_map", "--param", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5"])
+    assert res.exit_code == 0, res.output
+    lines = [ln.strip() for ln in res.output.splitlines()]
+    assert [ln for ln in lines if ln.startswith(("R1 ", "R2 "))] == [
+        "R2  resonance_1_2    a = 3, b = -1  state = (0.333333, -0.333333)",
+        "R1  resonance_1_1    a = -1, b = -1  state = (1, -1)"]
+
+
+def test_map_two_param_neimark_sacker():
+    """Hénon map at a = 1/2 in b: Neimark-Sacker at b = -1; its curve in (b, a) is b = -1
+    with the 1:3 resonance at a = 5/4 (cos theta = 1 - sqrt(1 + a) = -1/2) and the 1:2
+    resonance at a = 3 (cos theta = -1).  The command of docs/continuation-two-parameter.md,
+    verbatim."""
+    res = run(["continue", "henon_map", "--param", "b=0:-1.5", "--two-param", "a=0.5:3.5"])
+    assert res.exit_code == 0, res.output
+    lines = res.output.splitlines()
+    assert any(ln.startswith("neimark_sacker curve in (b, a)") for ln in lines)
+    (r3,) = [ln for ln in lines if ln.strip().startswith("R3 ")]
+    assert "resonance_1_3" in r3 and "b = -1, a = 1.25 " in r3
+    (r2,) = [ln for ln in lines if ln.strip().startswith("R2 ")]
+    assert "resonance_1_2" in r2 and "b = -1, a = 3 " in r2
 
 
 def test_errors_name_the_option_as_typed():

@@ -281,8 +281,9 @@ def test_bad_input(bt, change, error):
 def test_bad_system():
     logistic = Map("logistic", ["x"], ["r*x*(1 - x)"], {"r": 3.0, "s": 0.0})
     fold = SpecialPoint("fold", 0, 3.0, np.array([0.5]), {"r": 3.0, "s": 0.0})
-    with pytest.raises(ValueError, match="map"):
-        continue_bifurcation(logistic, fold, "s", 1.0, param="r")
+    hopf = SpecialPoint("hopf", 0, 3.0, np.array([0.5]), {"r": 3.0, "s": 0.0})
+    with pytest.raises(ValueError, match="'fold', 'flip', 'neimark_sacker'"):
+        continue_bifurcation(logistic, hopf, "s", 1.0, param="r")  # a map has no Hopf points
     with pytest.raises(TypeError):
         continue_bifurcation("lorenz", fold, "s", 1.0)
 

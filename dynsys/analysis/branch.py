@@ -55,8 +55,12 @@ AUTO_LABELS: dict[str, str | None] = {
     "bautin": "GH",
     "hopf_hopf": "HH",
     "fold_flip": "LPPD",
+    "resonance_1_1": "R1",
     "resonance_1_2": "R2",
+    "resonance_1_3": "R3",
+    "resonance_1_4": "R4",
     "flip_neimark_sacker": "PDNS",
+    "fold_neimark_sacker": "LPNS",
     "endpoint": "EP",
 }
 #: The special-point types.

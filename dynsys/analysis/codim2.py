@@ -1,8 +1,10 @@
-r"""Two-parameter continuation of fold, Hopf and period-doubling bifurcations; codim-2 points.
+r"""Two-parameter continuation of fold, Hopf, period-doubling, flip and Neimark–Sacker
+bifurcations; codimension-2 points.
 
 A fold (saddle-node) or Hopf point found on a one-parameter branch of equilibria of a flow
-:math:`\dot x = f(x; \alpha, \beta)`, or a period doubling (flip) of one of its cycles,
-persists along a curve in the plane of two parameters.
+:math:`\dot x = f(x; \alpha, \beta)`, or a period doubling (flip) of one of its cycles, or a
+fold, flip or Neimark–Sacker point of fixed points of a map, persists along a curve in the
+plane of two parameters.
 :func:`continue_bifurcation` follows that curve with the pseudo-arclength method of
 :mod:`dynsys.analysis.arclength`, using *minimally augmented systems* (Govaerts [1]_,
 Kuznetsov [2]_ sec. 10.2): the bifurcation condition is a scalar (fold, period doubling) or
@@ -47,6 +49,23 @@ Period-doubling curves of cycles
     :math:`g = 0` exactly when :math:`M` has the multiplier :math:`-1`; the derivatives of
     :math:`g` are central differences (:data:`PD_DIFFERENCE_STEP`).
 
+Fixed points of maps
+    For a map :math:`x \mapsto f(x; \alpha, \beta)` the equations :math:`f = 0` become
+    :math:`F = f(x) - x = 0` (:math:`F_x = J - I`, :math:`J = f_x` whose eigenvalues are
+    the multipliers :math:`\mu`), and the bordered systems are on (Kuznetsov [2]_
+    sec. 10.3):
+
+    * :math:`J - I` (fold, a multiplier 1) and :math:`J + I` (flip, a multiplier
+      :math:`-1`): the fold system with :math:`J - \sigma I`, :math:`\sigma = \pm 1`
+      (:math:`\sigma = 0` for flows), again :math:`g_z = -w^{\mathsf T} J_z v`;
+    * :math:`M = J^2 - 2\nu J + I` (Neimark–Sacker, unknowns
+      :math:`(x, \alpha, \nu, \beta)`): singular with a two-dimensional null space exactly
+      when :math:`J` has the multipliers :math:`e^{\pm i\theta}`, :math:`\nu = \cos\theta`,
+      or a real pair :math:`\mu, 1/\mu` (:math:`|\nu| > 1`, a neutral saddle, the
+      continuation past a 1:1 or 1:2 resonance); the Hopf system with
+      :math:`M_z = J_z J + J J_z - 2\nu J_z` and :math:`M_\nu = -2J` (MatCont's NS
+      continuation of maps, [3]_).
+
 The borders are replaced by the current null vectors at every accepted point (the zero set
 of :math:`g`, :math:`G` does not depend on them), as in MatCont and BifurcationKit.
 
@@ -75,6 +94,27 @@ on Hopf curves
     * double Hopf (``"hopf_hopf"``): :math:`\psi_{HH} = \prod_{i<j}(\lambda_i+\lambda_j)`
       over the eigenvalues other than the critical pair (reported only for a second pair
       :math:`\pm i\omega_2`, ``data["frequency2"]``).
+
+on fold and flip curves of maps (:data:`MAP_FOLD_TESTS`, :data:`MAP_FLIP_TESTS`; Kuznetsov
+[2]_ ch. 9, MatCont's R1, R2, LPPD)
+    * 1:1 resonance (``"resonance_1_1"``, on fold curves) and 1:2 resonance
+      (``"resonance_1_2"``, on flip curves), a double multiplier :math:`\pm 1` with a
+      Jordan block: :math:`\hat w\cdot\hat v` of :math:`J \mp I`, as for
+      Bogdanov–Takens points;
+    * fold-flip (``"fold_flip"``, multipliers :math:`\{1, -1\}`):
+      :math:`\prod_i(\mu_i + \sigma)` over the multipliers other than the critical one
+      (real: complex pairs contribute :math:`|\mu + \sigma|^2 \ge 0`);
+    * fold– and flip–Neimark–Sacker (``"fold_neimark_sacker"`` on fold curves,
+      ``"flip_neimark_sacker"`` on flip curves, MatCont's LPNS, PDNS):
+      :math:`\mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` over the same multipliers (reported
+      only for a complex pair, ``data["angle"]`` :math:`\theta`).
+on Neimark–Sacker curves of maps (:data:`NS_TESTS`)
+    The strong resonances R1–R4, :math:`e^{i\theta}` a root of unity of order 1–4:
+    :math:`\nu - 1`, :math:`\nu + 1`, :math:`\nu + 1/2`, :math:`\nu` (``"resonance_1_1"``
+    ... ``"resonance_1_4"``; ``data["angle"]`` :math:`= \arccos\nu`), and LPNS, PDNS:
+    :math:`\prod_i(\mu_i \mp 1)` over the multipliers other than the critical pair.
+    Not detected on map curves: the cusp, the generalised flip and the degenerate
+    Neimark–Sacker points (normal-form coefficients) and double Neimark–Sacker points.
 
 on period-doubling curves of cycles (:data:`PD_TESTS`)
     BifurcationKit's R2, foldFlip and pdNS [4]_, the codimension-2 points of the flip of
@@ -143,16 +183,28 @@ if TYPE_CHECKING:
     from dynsys.analysis.branch import Branch, SpecialPoint
     from dynsys.core.model import Model
 
-__all__ = ["DEFAULT_OPTIONS", "FOLD_TESTS", "HOPF_TESTS", "PD_DIFFERENCE_STEP", "PD_OPTIONS",
-           "PD_TESTS", "MultilinearForms",
+__all__ = ["CURVE_TYPES", "DEFAULT_OPTIONS", "FOLD_TESTS", "HOPF_TESTS", "MAP_FLIP_TESTS",
+           "MAP_FOLD_TESTS", "NS_TESTS", "PD_DIFFERENCE_STEP", "PD_OPTIONS", "PD_TESTS",
+           "MultilinearForms",
            "continue_bifurcation", "first_lyapunov_coefficient", "multilinear_forms"]
 
 #: The test functions on a fold curve, in order (the special-point types they locate).
 FOLD_TESTS = ("bogdanov_takens", "zero_hopf", "cusp")
+#: The test functions on a fold curve of map fixed points (a multiplier 1), in order.
+MAP_FOLD_TESTS = ("resonance_1_1", "fold_flip", "fold_neimark_sacker")
+#: The test functions on a flip curve of map fixed points (a multiplier -1), in order.
+MAP_FLIP_TESTS = ("resonance_1_2", "fold_flip", "flip_neimark_sacker")
+#: The test functions on a Neimark–Sacker curve of map fixed points, in order.
+NS_TESTS = ("resonance_1_1", "resonance_1_2", "resonance_1_3", "resonance_1_4",
+            "fold_neimark_sacker", "flip_neimark_sacker")
 #: The test functions on a Hopf curve, in order.
 HOPF_TESTS = ("bogdanov_takens", "zero_hopf", "bautin", "hopf_hopf")
 #: The test functions on a period-doubling curve of cycles, in order.
 PD_TESTS = ("fold_flip", "resonance_1_2", "flip_neimark_sacker")
+
+#: The special-point types a two-parameter curve starts from, per model kind.
+CURVE_TYPES: dict[str, tuple[str, ...]] = {"ode": ("fold", "hopf", "period_doubling"),
+                                           "map": ("fold", "flip", "neimark_sacker")}
 
 #: Default continuation settings of two-parameter curves: smaller steps than for
 #: equilibrium branches, since codimension-2 points can lie close together (the two
@@ -334,6 +386,7 @@ class _Augmented:
         self.p = p.copy()
         self.i1, self.i2 = i1, i2
         self.forms = forms
+        self.is_map = model.kind == "map"
 
     def params(self, a: float, b: float) -> np.ndarray:
         p = self.p.copy()
@@ -341,11 +394,18 @@ class _Augmented:
         p[self.i2] = b
         return p
 
-    def f(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        return self.cm.eval_rhs(0.0, x, p)
+    def h(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The equilibrium residual: :math:`f` (flows) or :math:`f - x` (maps)."""
+        f = self.cm.eval_rhs(0.0, x, p)
+        return f - x if self.is_map else f
 
     def jac(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """:math:`J = f_x` (for maps not shifted by the identity)."""
         return self.cm.eval_jac(0.0, x, p)
+
+    def hx(self, jac: np.ndarray) -> np.ndarray:
+        """The residual's state Jacobian: :math:`J` (flows) or :math:`J - I` (maps)."""
+        return jac - np.eye(self.n) if self.is_map else jac
 
     def fp(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         return self.cm.eval_dfdp(0.0, x, p)[:, [self.i1, self.i2]]
@@ -357,12 +417,19 @@ def _keep_zero(value: float, g0: float, g1: float) -> bool:
 
 
 class _Fold(_Augmented):
-    """Minimally augmented fold system; ``u = (x, alpha, beta)``."""
+    r"""Minimally augmented fold or flip system; ``u = (x, alpha, beta)``.
+
+    The bordered system is on :math:`J - \sigma I`: :math:`\sigma = 0` for folds of flows,
+    :math:`\sigma = 1` (a multiplier 1) for folds and :math:`\sigma = -1` (a multiplier
+    :math:`-1`) for flips of map fixed points; :math:`g_z = -w^{\mathsf T} J_z v` in all
+    three cases.
+    """
 
     def __init__(self, model: Model, p: np.ndarray, i1: int, i2: int,
-                 forms: MultilinearForms, x0: np.ndarray) -> None:
+                 forms: MultilinearForms, x0: np.ndarray, sigma: float = 0.0) -> None:
         super().__init__(model, p, i1, i2, forms)
-        u_, _, vt = np.linalg.svd(self.jac(x0, p))
+        self.sigma = sigma
+        u_, _, vt = np.linalg.svd(self.jac(x0, p) - sigma * np.eye(self.n))
         self.b = u_[:, -1].copy()   # ~ left null vector
         self.c = vt[-1].copy()      # ~ right null vector
 
@@ -373,7 +440,7 @@ class _Fold(_Augmented):
     def bordered(self, jac: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         n = self.n
         m = np.zeros((n + 1, n + 1))
-        m[:n, :n] = jac
+        m[:n, :n] = jac - self.sigma * np.eye(n)
         m[:n, n] = self.b
         m[n, :n] = self.c
         e = np.zeros(n + 1)
@@ -388,14 +455,14 @@ class _Fold(_Augmented):
             _, g, _ = self.bordered(self.jac(x, p))
         except np.linalg.LinAlgError:
             g = float("nan")
-        return np.append(self.f(x, p), g)
+        return np.append(self.h(x, p), g)
 
     def jacobian(self, u: np.ndarray) -> np.ndarray:
         x, p = self.split(u)
         n = self.n
         jac = self.jac(x, p)
         out = np.empty((n + 1, n + 2))
-        out[:n, :n] = jac
+        out[:n, :n] = self.hx(jac)
         out[:n, n:] = self.fp(x, p)
         try:
             v, _, w = self.bordered(jac)
@@ -411,15 +478,26 @@ class _Fold(_Augmented):
         v, _, w = self.bordered(jac)
         return v / np.linalg.norm(v), w / np.linalg.norm(w)
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The special-point types of :meth:`tests`, in order."""
+        if not self.is_map:
+            return FOLD_TESTS
+        return MAP_FOLD_TESTS if self.sigma > 0 else MAP_FLIP_TESTS
+
     def tests(self, u: np.ndarray, hu: np.ndarray, t: np.ndarray) -> np.ndarray:
         x, p = self.split(u)
         jac = self.jac(x, p)
         try:
             v, w = self.null_vectors(x, p, jac)
         except np.linalg.LinAlgError:
-            return np.full(3, np.nan)
+            return np.full(len(self.names), np.nan)
         self.b, self.c = w.copy(), v.copy()   # borders follow the null vectors
         ev = np.linalg.eigvals(jac)
+        if self.is_map:   # the other multipliers: prod (mu + sigma), prod (mu_i mu_j - 1)
+            rest = np.delete(ev, int(np.argmin(np.abs(ev - self.sigma))))
+            return np.array([w @ v, float(np.prod(rest + self.sigma).real),
+                             _pair_product(rest)])
         return np.array([w @ v, _pair_sum_product(ev), w @ self.forms.B(x, p, v, v)])
 
 
@@ -439,12 +517,30 @@ def _sum_product(rest: np.ndarray) -> float:
 class _Hopf(_Augmented):
     """Minimally augmented Hopf system on J^2 + kappa I; ``u = (x, alpha, kappa, beta)``."""
 
+    #: The special-point types of :meth:`tests`, in order.
+    names: tuple[str, ...] = HOPF_TESTS
+
     def __init__(self, model: Model, p: np.ndarray, i1: int, i2: int,
                  forms: MultilinearForms, x0: np.ndarray, kappa0: float) -> None:
         super().__init__(model, p, i1, i2, forms)
-        jac = self.jac(x0, p)
-        self._set_borders(jac @ jac + kappa0 * np.eye(self.n))
+        self._set_borders(self.matrix(self.jac(x0, p), kappa0))
         self.pair = ((0, 0), (0, 1))
+
+    @staticmethod
+    def coefficients(s: float) -> tuple[float, float, float, float]:
+        r""":math:`(c_1, c_0, c_1', c_0')` of :math:`M = J^2 + c_1(s) J + c_0(s) I`
+        (here :math:`c_1 = 0`, :math:`c_0 = \kappa`)."""
+        return 0.0, s, 0.0, 1.0
+
+    def matrix(self, jac: np.ndarray, s: float) -> np.ndarray:
+        c1, c0, _, _ = self.coefficients(s)
+        return jac @ jac + c1 * jac + c0 * np.eye(self.n)
+
+    def critical(self, ev: np.ndarray, s: float) -> np.ndarray:
+        r"""Indices of the two eigenvalues nearest the roots of
+        :math:`\lambda^2 + c_1\lambda + c_0`."""
+        c1, c0, _, _ = self.coefficients(s)
+        return np.argsort(np.abs(ev * ev + c1 * ev + c0))[:2]
 
     def _set_borders(self, m0: np.ndarray) -> None:
         u_, _, vt = np.linalg.svd(m0)
@@ -459,7 +555,7 @@ class _Hopf(_Augmented):
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = self.n
         m = np.zeros((n + 2, n + 2))
-        m[:n, :n] = jac @ jac + kappa * np.eye(n)
+        m[:n, :n] = self.matrix(jac, kappa)
         m[:n, n:] = self.B
         m[n:, :n] = self.C.T
         e = np.zeros((n + 2, 2))
@@ -475,32 +571,36 @@ class _Hopf(_Augmented):
             gs = [g[self.pair[0]], g[self.pair[1]]]
         except np.linalg.LinAlgError:
             gs = [np.nan, np.nan]
-        return np.concatenate([self.f(x, p), gs])
+        return np.concatenate([self.h(x, p), gs])
 
     def _g_rows(self, x: np.ndarray, p: np.ndarray, kappa: float, jac: np.ndarray
                 ) -> np.ndarray:
-        """Gradients of the four entries of G, ``(2, 2, n + 3)`` in u's order."""
+        r"""Gradients of the four entries of G, ``(2, 2, n + 3)`` in u's order:
+        :math:`M_z v = J_z J v + J J_z v + c_1 J_z v`, :math:`M_s v = c_1' J v + c_0' v`."""
         n = self.n
         v, _, w = self.bordered(jac, kappa)
+        c1, _, dc1, dc0 = self.coefficients(kappa)
         rows = np.empty((2, 2, n + 3))
         idx = [self.i1, self.i2]
         for j in range(2):
             vj = v[:, j]
             jvj = jac @ vj
-            dx = self.forms.dJv_dx(x, p, jvj) + jac @ self.forms.dJv_dx(x, p, vj)
-            dp = (self.forms.dJv_dp(x, p, jvj) + jac @ self.forms.dJv_dp(x, p, vj))[:, idx]
+            ax, ap = self.forms.dJv_dx(x, p, vj), self.forms.dJv_dp(x, p, vj)
+            dx = self.forms.dJv_dx(x, p, jvj) + jac @ ax + c1 * ax
+            dp = (self.forms.dJv_dp(x, p, jvj) + jac @ ap + c1 * ap)[:, idx]
+            ds = dc1 * jvj + dc0 * vj
             for i in range(2):
                 wi = w[:, i]
                 rows[i, j, :n] = -wi @ dx
                 rows[i, j, n] = -wi @ dp[:, 0]
-                rows[i, j, n + 1] = -wi @ vj
+                rows[i, j, n + 1] = -wi @ ds
                 rows[i, j, n + 2] = -wi @ dp[:, 1]
         return rows
 
     def _f_rows(self, x: np.ndarray, p: np.ndarray, jac: np.ndarray) -> np.ndarray:
         n = self.n
         out = np.zeros((n, n + 3))
-        out[:, :n] = jac
+        out[:, :n] = self.hx(jac)
         fp = self.fp(x, p)
         out[:, n] = fp[:, 0]
         out[:, n + 2] = fp[:, 1]
@@ -537,23 +637,44 @@ class _Hopf(_Augmented):
             self.B, self.C = _orth(w), _orth(v)    # borders follow the null spaces
             self.choose_pair(x, p, kappa, jac)
         except np.linalg.LinAlgError:
-            return np.full(3, np.nan)
+            return np.full(len(self.names), np.nan)
+        return self.values(x, p, kappa, jac)
+
+    def values(self, x: np.ndarray, p: np.ndarray, kappa: float, jac: np.ndarray
+               ) -> np.ndarray:
+        """The test functions :attr:`names` at a point of the curve."""
         ev = np.linalg.eigvals(jac)
         l1 = (first_lyapunov_coefficient(self.forms, jac, x, p, math.sqrt(kappa))
               if kappa > 0 else float("nan"))
-        rest = np.delete(ev, _critical_pair(ev, kappa))
-        return np.array([kappa, _rest_product(ev, kappa), l1, _sum_product(rest)])
+        rest = np.delete(ev, self.critical(ev, kappa))
+        return np.array([kappa, float(np.prod(rest).real), l1, _sum_product(rest)])
 
 
-def _critical_pair(ev: np.ndarray, kappa: float) -> np.ndarray:
-    """Indices of the two eigenvalues with lambda^2 nearest to -kappa."""
-    return np.argsort(np.abs(ev * ev + kappa))[:2]
+class _NeimarkSacker(_Hopf):
+    r"""Minimally augmented Neimark–Sacker system of map fixed points on
+    :math:`M = J^2 - 2\nu J + I`; ``u = (x, alpha, nu, beta)``.
 
+    :math:`M` is singular with a two-dimensional null space exactly when :math:`J` has the
+    multipliers :math:`e^{\pm i\theta}`, :math:`\nu = \cos\theta` (:math:`|\nu| < 1`), or
+    a real pair :math:`\mu, 1/\mu` with :math:`\nu = (\mu + 1/\mu)/2` (:math:`|\nu| > 1`,
+    a neutral saddle); :math:`\partial M/\partial\nu = -2J` (Kuznetsov [2]_ sec. 10.3).
+    """
 
-def _rest_product(ev: np.ndarray, kappa: float) -> float:
-    """Product of the eigenvalues other than the critical pair (real)."""
-    rest = np.delete(ev, _critical_pair(ev, kappa))
-    return float(np.prod(rest).real) if rest.size else 1.0
+    names = NS_TESTS
+
+    @staticmethod
+    def coefficients(s: float) -> tuple[float, float, float, float]:
+        return -2.0 * s, 1.0, -2.0, 0.0
+
+    def values(self, x: np.ndarray, p: np.ndarray, kappa: float, jac: np.ndarray
+               ) -> np.ndarray:
+        r""":data:`NS_TESTS`: :math:`\nu - 1`, :math:`\nu + 1`, :math:`\nu + 1/2`,
+        :math:`\nu`, :math:`\prod_i(\mu_i - 1)` and :math:`\prod_i(\mu_i + 1)` over the
+        multipliers other than the critical pair."""
+        ev = np.linalg.eigvals(jac)
+        rest = np.delete(ev, self.critical(ev, kappa))
+        return np.array([kappa - 1.0, kappa + 1.0, kappa + 0.5, kappa,
+                         float(np.prod(rest - 1.0).real), float(np.prod(rest + 1.0).real)])
 
 
 def _param_name(model: Model, point: Any, param: str | None) -> str:
@@ -582,14 +703,12 @@ def _check_inputs(system: Any, point: Any, param2: str, stop2: float
     if not isinstance(system, Model):
         raise TypeError(f"continue_bifurcation needs a dynsys Model, got "
                         f"{type(system).__name__}")
-    if system.kind != "ode":
-        raise ValueError(f"{system.name!r} is a map: two-parameter curves are implemented "
-                         "for flows only")
     if not all(hasattr(point, a) for a in ("type", "state", "params", "param")):
         raise TypeError(f"point must be a SpecialPoint, got {type(point).__name__}")
-    if point.type not in ("fold", "hopf", "period_doubling"):
-        raise ValueError(f"two-parameter curves start from a 'fold', 'hopf' or "
-                         f"'period_doubling' point, not {point.type!r}")
+    types = CURVE_TYPES[system.kind]
+    if point.type not in types:
+        raise ValueError(f"two-parameter curves of a {system.kind} start from a "
+                         f"{', '.join(repr(t) for t in types)} point, not {point.type!r}")
     if not isinstance(param2, str) or param2 not in system.param_names:
         raise ValueError(f"unknown parameter {param2!r} of {system.name!r} "
                          f"({', '.join(system.param_names)})")
@@ -604,16 +723,17 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
                          param: str | None = None,
                          options: ArclengthOptions | None = None,
                          tests: bool = True) -> Branch:
-    r"""Follow a fold or Hopf point of equilibria, or a period doubling of cycles, in two
-    parameters.
+    r"""Follow a fold or Hopf point of equilibria, a period doubling of cycles, or a fold,
+    flip or Neimark–Sacker point of map fixed points, in two parameters.
 
     Parameters
     ----------
     system
-        A flow :class:`~dynsys.core.model.Model`.
+        A :class:`~dynsys.core.model.Model`, a flow or a map.
     point
-        A ``"fold"``, ``"hopf"`` or ``"period_doubling"``
-        :class:`~dynsys.analysis.branch.SpecialPoint` (from
+        For a flow a ``"fold"``, ``"hopf"`` or ``"period_doubling"``, for a map a
+        ``"fold"``, ``"flip"`` or ``"neimark_sacker"``
+        :class:`~dynsys.analysis.branch.SpecialPoint` (:data:`CURVE_TYPES`; from
         :func:`~dynsys.analysis.continuation.continue_equilibrium` or
         :func:`~dynsys.analysis.cycles.continue_cycle`, or built by hand: its ``state``,
         ``params`` and ``param`` need only be close; the start is corrected with ``param2``
@@ -621,6 +741,8 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
         eigenvalue pair nearest the imaginary axis.  A period doubling needs
         ``data["period"]`` (and optionally ``data["phase"]``, the index of the state whose
         derivative vanishes at ``state``; default the smallest component of :math:`f`).
+        For a Neimark–Sacker point ``data["angle"]`` :math:`\theta` is used if present,
+        else the complex multiplier pair nearest the unit circle.
     param2
         The second parameter.
     stop2
@@ -637,33 +759,43 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
         :data:`DEFAULT_OPTIONS` (:data:`PD_OPTIONS` for period doubling).
     tests
         Detect and locate the codimension-2 points (:data:`FOLD_TESTS`,
-        :data:`HOPF_TESTS`, :data:`PD_TESTS`).
+        :data:`HOPF_TESTS`, :data:`PD_TESTS`, :data:`MAP_FOLD_TESTS`,
+        :data:`MAP_FLIP_TESTS`, :data:`NS_TESTS`).
 
     Returns
     -------
     Branch
-        ``kind`` ``"fold"``, ``"hopf"`` or ``"period_doubling"``,
+        ``kind`` ``point.type`` (``"fold"``, ``"hopf"``, ``"period_doubling"``,
+        ``"flip"``, ``"neimark_sacker"``),
         ``parameter``/``parameter2``, their values, the states, the eigenvalues of
         :math:`J` (sorted by decreasing real part; for period doubling the Floquet
-        multipliers by decreasing modulus, and ``period``) and ``stable`` (all eigenvalues
-        but the critical one or pair in the open left half plane; all multipliers but the
-        trivial and the critical one inside the unit circle).  Special points:
-        ``"bogdanov_takens"``, ``"zero_hopf"``, ``"cusp"`` (fold curves),
+        multipliers by decreasing modulus, and ``period``; for maps the multipliers of
+        :math:`J` by decreasing modulus) and ``stable`` (all eigenvalues but the critical
+        one or pair in the open left half plane; all multipliers but the trivial and the
+        critical one, for maps all but the critical one or pair, inside the unit
+        circle).  Special points: ``"bogdanov_takens"``, ``"zero_hopf"``, ``"cusp"`` (fold curves),
         ``"bogdanov_takens"``, ``"zero_hopf"``, ``"bautin"``, ``"hopf_hopf"`` (Hopf
         curves), ``"fold_flip"``, ``"resonance_1_2"``, ``"flip_neimark_sacker"``
-        (period-doubling curves; the generalised period doubling is not detected), each
+        (period-doubling curves; the generalised period doubling is not detected),
+        ``"resonance_1_1"``, ``"fold_flip"``, ``"fold_neimark_sacker"`` (map fold
+        curves), ``"resonance_1_2"``, ``"fold_flip"``, ``"flip_neimark_sacker"`` (flip
+        curves), ``"resonance_1_1"`` ... ``"resonance_1_4"``, ``"fold_neimark_sacker"``,
+        ``"flip_neimark_sacker"`` (Neimark–Sacker curves; ``data["angle"]``), each
         with ``params`` (both parameters) and ``data`` (``param2``, ``test`` (the test
         function there); ``frequency`` for zero-Hopf points and points on Hopf curves,
         ``first_lyapunov`` there, ``frequency2`` at double-Hopf points; ``period`` and
         ``multipliers`` (``[re, im]`` pairs) on period-doubling curves, ``angle``
         :math:`\theta` of the pair :math:`e^{\pm i\theta}` at flip–Neimark–Sacker
         points).  ``meta["frequency"]`` holds :math:`\omega = \sqrt\kappa` along a Hopf
-        curve (NaN on its neutral-saddle part).
+        curve (NaN on its neutral-saddle part), ``meta["angle"]`` :math:`\theta =
+        \arccos\nu` along a Neimark–Sacker curve (NaN where :math:`|\nu| > 1`).  On map
+        curves the special points carry ``multipliers`` instead of ``eigenvalues``.
 
     Raises
     ------
     TypeError, ValueError
-        Not a flow model or not a fold/Hopf/period-doubling point, unknown parameters,
+        Not a :class:`~dynsys.core.model.Model`, a point type not in
+        :data:`CURVE_TYPES` for the model's kind, unknown parameters,
         ``param2`` equal to the first parameter, ``stop2`` equal to the start, or a start
         that does not converge.
     """
@@ -690,9 +822,14 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
                                          options, tests)
     forms = multilinear_forms(model)
     n = model.dim
-    if point.type == "fold":
-        aug: _Fold | _Hopf = _Fold(model, p, i1, i2, forms, x0)
+    if point.type in ("fold", "flip"):
+        sigma = 0.0 if model.kind == "ode" else (1.0 if point.type == "fold" else -1.0)
+        aug: _Fold | _Hopf = _Fold(model, p, i1, i2, forms, x0, sigma)
         u0 = np.concatenate([x0, [p[i1], b0]])
+    elif point.type == "neimark_sacker":
+        nu0 = _start_nu(model, point, x0, p)
+        aug = _NeimarkSacker(model, p, i1, i2, forms, x0, nu0)
+        u0 = np.concatenate([x0, [p[i1], nu0, b0]])
     else:
         kappa0 = _start_kappa(model, point, x0, p)
         aug = _Hopf(model, p, i1, i2, forms, x0, kappa0)
@@ -725,6 +862,34 @@ def _start_kappa(model: Model, point: Any, x0: np.ndarray, p: np.ndarray) -> flo
     return float(cand[int(np.argmin(np.abs(cand.real)))].imag) ** 2
 
 
+def _start_nu(model: Model, point: Any, x0: np.ndarray, p: np.ndarray) -> float:
+    r""":math:`\nu_0 = \cos\theta` of a Neimark–Sacker point: ``data["angle"]`` if given,
+    else the real part of the complex multiplier nearest the unit circle."""
+    theta = (getattr(point, "data", {}) or {}).get("angle")
+    if isinstance(theta, int | float) and math.isfinite(theta):
+        return math.cos(float(theta))
+    ev = np.linalg.eigvals(model.compiled.eval_jac(0.0, x0, p))
+    cand = ev[ev.imag > 0]
+    if cand.size == 0:
+        raise ValueError("the Neimark-Sacker point has no complex multiplier pair: give "
+                         "data['angle']")
+    return float(cand[int(np.argmin(np.abs(np.abs(cand) - 1.0)))].real)
+
+
+#: The meta description of each curve kind.
+_DESCRIPTIONS = {"fold": "fold system", "hopf": "Hopf system on J^2 + kappa I",
+                 "flip": "flip system on J + I",
+                 "neimark_sacker": "Neimark-Sacker system on J^2 - 2 nu J + I"}
+
+
+def _critical(aug: _Fold | _Hopf, ev: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Indices of the critical eigenvalue (fold, flip) or pair (Hopf, Neimark–Sacker) at a
+    point ``u`` of the curve."""
+    if isinstance(aug, _Hopf):
+        return aug.critical(ev, float(u[aug.n + 1]))
+    return np.array([int(np.argmin(np.abs(ev - aug.sigma)))])
+
+
 def _branch(model: Model, aug: _Fold | _Hopf, kind: str, p1: str, p2: str, curve: Curve,
             options: ArclengthOptions) -> Branch:
     from dataclasses import asdict
@@ -733,34 +898,33 @@ def _branch(model: Model, aug: _Fold | _Hopf, kind: str, p1: str, p2: str, curve
 
     n = model.dim
     u = curve.u
-    hopf = kind == "hopf"
     states = u[:, :n].copy()
     a, b = u[:, n].copy(), u[:, -1].copy()
-    kappa = u[:, n + 1] if hopf else None
     eig = np.empty((len(u), n), dtype=complex)
     stable = np.empty(len(u), dtype=bool)
     for k in range(len(u)):
         ev = np.linalg.eigvals(aug.jac(states[k], aug.params(a[k], b[k])))
-        ev = ev[np.lexsort((-ev.imag, -ev.real))]
+        ev = ev[np.lexsort((-ev.imag, -(np.abs(ev) if aug.is_map else ev.real)))]
         eig[k] = ev
-        crit = (_critical_pair(ev, float(kappa[k])) if hopf   # type: ignore[index]
-                else [int(np.argmin(np.abs(ev)))])
-        stable[k] = bool(np.all(np.delete(ev, crit).real < 0))
-    names = HOPF_TESTS if hopf else FOLD_TESTS
+        rest = np.delete(ev, _critical(aug, ev, u[k]))
+        stable[k] = bool(np.all(np.abs(rest) < 1.0) if aug.is_map else np.all(rest.real < 0))
     specials = []
     for ev_ in curve.events:
-        sp = _special(model, aug, kind, names[ev_.test], ev_, curve, p1, p2, SpecialPoint)
+        sp = _special(model, aug, kind, aug.names[ev_.test], ev_, curve, p1, p2,
+                      SpecialPoint)
         if sp is not None:
             specials.append(sp)
     fixed = {k: float(v) for k, v in zip(model.param_names, aug.p)
              if k not in (p1, p2)}
     extra: dict[str, Any] = {}
-    if hopf:
+    if kind == "hopf":
         extra["frequency"] = [math.sqrt(k) if k > 0 else float("nan")
-                              for k in kappa.tolist()]  # type: ignore[union-attr]
+                              for k in u[:, n + 1].tolist()]
+    elif kind == "neimark_sacker":
+        extra["angle"] = [math.acos(k) if abs(k) <= 1 else float("nan")
+                          for k in u[:, n + 1].tolist()]
     meta = make_meta(
-        "pseudo-arclength continuation of the minimally augmented "
-        + ("Hopf system on J^2 + kappa I" if hopf else "fold system"),
+        "pseudo-arclength continuation of the minimally augmented " + _DESCRIPTIONS[kind],
         {**fixed}, model=model.name, parameter=p1, parameter2=p2,
         options=asdict(options), **extra)
     message = curve.message.replace("bound: parameter =", f"bound: {p2} =").replace(
@@ -787,9 +951,7 @@ def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
         return None
     data: dict[str, Any] = {"param2": b, "test": value}
     if (kind, typ) in (("fold", "zero_hopf"), ("hopf", "hopf_hopf")):
-        crit = ([int(np.argmin(np.abs(ev)))] if kind == "fold"
-                else _critical_pair(ev, float(u[n + 1])))
-        rest = np.delete(ev, crit)
+        rest = np.delete(ev, _critical(aug, ev, u))
         i, j = min(combinations(range(rest.size), 2),
                    key=lambda ij: abs(rest[ij[0]] + rest[ij[1]]))
         omega = abs(float(rest[i].imag))
@@ -803,7 +965,18 @@ def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
             data["first_lyapunov"] = value
     if kind == "fold" and typ == "cusp":
         data["quadratic_coefficient"] = value
-    data["eigenvalues"] = [[float(z.real), float(z.imag)] for z in ev]
+    if kind == "neimark_sacker":
+        nu = float(u[n + 1])
+        data["angle"] = math.acos(max(-1.0, min(1.0, nu)))
+    elif aug.is_map and typ.endswith("neimark_sacker"):   # the pair of a fold/flip curve
+        rest = np.delete(ev, _critical(aug, ev, u))
+        i = min(combinations(range(rest.size), 2),
+                key=lambda ij: abs(rest[ij[0]] * rest[ij[1]] - 1.0))[0]
+        if abs(float(rest[i].imag)) <= 1e-6 * max(1.0, abs(rest[i])):
+            return None   # a real pair with mu_i mu_j = 1: no bifurcation
+        data["angle"] = abs(float(np.angle(rest[i])))
+    data["multipliers" if aug.is_map else "eigenvalues"] = [[float(z.real), float(z.imag)]
+                                                            for z in ev]
     params = dict(zip(model.param_names, (float(v) for v in p)))
     return cls(typ, int(k), a, x.copy(), params, data,
                status=0 if event.converged else -1,

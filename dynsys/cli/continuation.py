@@ -18,7 +18,8 @@
   continues every fold and Hopf point found in ``(NAME, NAME2)`` toward ``NAME2 = STOP``
   (:func:`~dynsys.analysis.codim2.continue_bifurcation`), with their Bogdanov–Takens,
   zero-Hopf, cusp and Bautin points, and with ``--cycles`` every period doubling of the
-  cycles too; the curves stay inside ``NAME``'s range.
+  cycles too; for maps every fold, flip and Neimark–Sacker point, with their strong
+  resonances (R1–R4) and fold-flip points; the curves stay inside ``NAME``'s range.
 * ``--json`` prints one object ``{"model", "branches": [{"kind", "parameter",
   ["parameter2",] "points", "status", "message", "last": {"param", ["param2"]},
   "special_points": [{"type", "param", ["param2",] "state", "status", ...data}]}]}``;
@@ -220,8 +221,8 @@ def _plot(path: Any, one: list[Branch], two: list[Branch], name: str,
               help="Also continue the cycles born at Hopf points and at period doublings.")
 @click.option("--two-param", "two_param", callback=_range_callback, default=None,
               metavar="NAME2=START:STOP",
-              help="Continue every fold and Hopf point (with --cycles: period doubling) in "
-                   "(NAME, NAME2), NAME2 from START "
+              help="Continue every fold and Hopf point (with --cycles: period doubling; "
+                   "maps: fold, flip, Neimark-Sacker) in (NAME, NAME2), NAME2 from START "
                    "(where the one-parameter run is done) toward STOP.")
 @click.option("--max-points", type=Count(2, 100_000), default=2000, show_default=True,
               help="Largest number of points of each branch.")
@@ -258,8 +259,6 @@ def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str
                                    "another one")
         if name2 in fixed:
             raise click.UsageError(f"{name2} is given by --fix and --two-param: give one")
-        if m.kind != "ode":
-            raise click.UsageError(f"{m.name!r} is a map: --two-param needs a flow")
         params[name2] = start2
         m.param_vector({**params, name2: stop2})   # STOP2 within the parameter's bounds
     for value in (start, stop):
@@ -281,13 +280,18 @@ def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str
     cycle_branches = _cycles(m, branches, name, stop, params) if cycles else []
     curves: list[Branch] = []
     if two_param is not None:
-        from dynsys.analysis.codim2 import DEFAULT_OPTIONS, PD_OPTIONS, continue_bifurcation
+        from dynsys.analysis.codim2 import (
+            CURVE_TYPES,
+            DEFAULT_OPTIONS,
+            PD_OPTIONS,
+            continue_bifurcation,
+        )
 
         opt2 = ArclengthOptions(**{**DEFAULT_OPTIONS, "max_points": max_points})
         opt_pd = ArclengthOptions(**{**PD_OPTIONS, "max_points": max_points})
         for b in [*branches, *cycle_branches]:
             for sp in b.special_points:
-                if sp.type in ("fold", "hopf", "period_doubling") and sp.status >= 0:
+                if sp.type in CURVE_TYPES[m.kind] and sp.status >= 0:
                     curves.append(continue_bifurcation(
                         m, sp, name2, two_param[2], param=name, stop=(start, stop),
                         options=opt_pd if sp.type == "period_doubling" else opt2))
