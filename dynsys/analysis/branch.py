@@ -7,8 +7,9 @@ in :meth:`Branch.plot` stable parts are solid and unstable parts dashed, and spe
 points carry AUTO's labels (:data:`AUTO_LABELS`): ``LP`` fold (limit point), ``H`` Hopf,
 ``BP`` branch point, ``PD`` period doubling (and flip of a map), ``NS`` Neimark–Sacker,
 ``LPC`` fold of cycles, ``BT`` Bogdanov–Takens, ``ZH`` zero-Hopf, ``CP`` cusp, ``GH``
-generalised Hopf (Bautin), ``EP`` end point, and MatCont's ``HH`` double Hopf and, on
-period-doubling curves, ``LPPD`` fold-flip, ``R2`` 1:2 resonance, ``PDNS`` flip-Neimark-Sacker.
+generalised Hopf (Bautin), ``EP`` end point, and MatCont's ``HH`` double Hopf, ``LPPD``
+fold-flip, ``R1`` … ``R4`` the strong resonances 1:1 … 1:4, ``LPNS`` fold–Neimark–Sacker and
+``PDNS`` flip–Neimark–Sacker (on period-doubling curves of cycles and on the curves of maps).
 
 :meth:`Branch.save`/:meth:`Branch.load` write and read JSON (atomically, through
 :func:`dynsys.core.outputs.write_atomic`); floats are written with ``repr`` precision so
