@@ -9,7 +9,8 @@ points carry AUTO's labels (:data:`AUTO_LABELS`): ``LP`` fold (limit point), ``H
 ``LPC`` fold of cycles, ``BT`` Bogdanov–Takens, ``ZH`` zero-Hopf, ``CP`` cusp, ``GH``
 generalised Hopf (Bautin), ``EP`` end point, and MatCont's ``HH`` double Hopf, ``LPPD``
 fold-flip, ``R1`` … ``R4`` the strong resonances 1:1 … 1:4, ``LPNS`` fold–Neimark–Sacker and
-``PDNS`` flip–Neimark–Sacker (on period-doubling curves of cycles and on the curves of maps).
+``PDNS`` flip–Neimark–Sacker (on period-doubling curves of cycles and on the curves of maps),
+``GPD`` generalised flip and ``CH`` Chenciner (degenerate Neimark–Sacker, on map curves).
 
 :meth:`Branch.save`/:meth:`Branch.load` write and read JSON (atomically, through
 :func:`dynsys.core.outputs.write_atomic`); floats are written with ``repr`` precision so
@@ -62,6 +63,8 @@ AUTO_LABELS: dict[str, str | None] = {
     "resonance_1_4": "R4",
     "flip_neimark_sacker": "PDNS",
     "fold_neimark_sacker": "LPNS",
+    "generalized_flip": "GPD",
+    "chenciner": "CH",
     "endpoint": "EP",
 }
 #: The special-point types.

@@ -96,7 +96,7 @@ on Hopf curves
       :math:`\pm i\omega_2`, ``data["frequency2"]``).
 
 on fold and flip curves of maps (:data:`MAP_FOLD_TESTS`, :data:`MAP_FLIP_TESTS`; Kuznetsov
-[2]_ ch. 9, MatCont's R1, R2, LPPD)
+[2]_ ch. 9 and sec. 10.3, MatCont's [3]_ R1, R2, LPPD, CP, GPD)
     * 1:1 resonance (``"resonance_1_1"``, on fold curves) and 1:2 resonance
       (``"resonance_1_2"``, on flip curves), a double multiplier :math:`\pm 1` with a
       Jordan block: :math:`\hat w\cdot\hat v` of :math:`J \mp I`, as for
@@ -107,14 +107,34 @@ on fold and flip curves of maps (:data:`MAP_FOLD_TESTS`, :data:`MAP_FLIP_TESTS`;
     * fold– and flip–Neimark–Sacker (``"fold_neimark_sacker"`` on fold curves,
       ``"flip_neimark_sacker"`` on flip curves, MatCont's LPNS, PDNS):
       :math:`\mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` over the same multipliers (reported
-      only for a complex pair, ``data["angle"]`` :math:`\theta`).
+      only for a complex pair, ``data["angle"]`` :math:`\theta`);
+    * cusp (``"cusp"``, CP, on fold curves; [2]_ sec. 9.2):
+      :math:`\psi_{CP} = \hat w\cdot B(\hat v, \hat v)`, the quadratic coefficient of
+      the fold normal form up to a positive factor, as on fold curves of flows
+      (:math:`F = f - x` has the second derivatives of :math:`f`);
+    * generalised flip (``"generalized_flip"``, GPD, on flip curves; [2]_ sec. 9.3):
+      :math:`\psi_{GPD} = c`, the cubic coefficient of the flip normal form
+      :math:`\xi \mapsto -(1 + \beta)\xi + c\,\xi^3` from
+      :func:`~dynsys.analysis.continuation.flip_coefficient` (it has a pole at a 1:2
+      resonance, where :math:`\langle p, q\rangle \to 0`).
 on Neimark–Sacker curves of maps (:data:`NS_TESTS`)
     The strong resonances R1–R4, :math:`e^{i\theta}` a root of unity of order 1–4:
     :math:`\nu - 1`, :math:`\nu + 1`, :math:`\nu + 1/2`, :math:`\nu` (``"resonance_1_1"``
-    ... ``"resonance_1_4"``; ``data["angle"]`` :math:`= \arccos\nu`), and LPNS, PDNS:
-    :math:`\prod_i(\mu_i \mp 1)` over the multipliers other than the critical pair.
-    Not detected on map curves: the cusp, the generalised flip and the degenerate
-    Neimark–Sacker points (normal-form coefficients) and double Neimark–Sacker points.
+    ... ``"resonance_1_4"``; ``data["angle"]`` :math:`= \arccos\nu`), LPNS, PDNS:
+    :math:`\prod_i(\mu_i \mp 1)` over the multipliers other than the critical pair, and
+    the Chenciner (degenerate Neimark–Sacker) point (``"chenciner"``, CH; [2]_ sec. 9.4):
+    :math:`\psi_{CH} = d`, the real part of the cubic normal-form coefficient from
+    :func:`~dynsys.analysis.continuation.neimark_sacker_coefficient`, evaluated where
+    :math:`|\nu| < 1` (NaN on the neutral-saddle part; poles at R1 and R3).  Where
+    :math:`d` vanishes identically, as for area-preserving maps (Hénon's :math:`b = -1`),
+    its rounding noise changes sign: a located zero whose neighbouring values are below
+    :data:`_CH_ROUNDING` (:math:`10^{-10}`) times the size of the cubic terms
+    (:func:`_cubic_scale`) is not reported.  The GPD, CP and CH points carry
+    ``data["coefficient_neighbours"]``, the test's values at the two curve points around
+    the zero (opposite signs), and
+    ``data["flip_coefficient"]`` or ``data["ns_coefficient"]`` (GPD, CH) or
+    ``data["quadratic_coefficient"]`` (CP) at the located point.
+    Not detected on map curves: double Neimark–Sacker points.
 
 on period-doubling curves of cycles (:data:`PD_TESTS`)
     BifurcationKit's R2, foldFlip and pdNS [4]_, the codimension-2 points of the flip of
@@ -138,9 +158,10 @@ on period-doubling curves of cycles (:data:`PD_TESTS`)
       :math:`\mu_i\mu_j = 1` is not a bifurcation).
 
 The generalised period doubling (GPD, :math:`\{1, -1\}` with a vanishing cubic
-coefficient of the flip normal form) is not detected: it needs the normal-form coefficient
-of the flip on the period-doubling curve (periodic normalisation, Kuznetsov et al. [5]_),
-which is not implemented.
+coefficient of the flip normal form) is not detected on period-doubling curves of cycles
+(on flip curves of maps it is): it needs the normal-form coefficient of the flip on the
+period-doubling curve (periodic normalisation, Kuznetsov et al. [5]_), which is not
+implemented.
 
 A located zero is reported only where the test is small compared with its values at the
 two neighbouring points (a sign change through a pole, e.g. of :math:`\ell_1` at a
@@ -152,8 +173,9 @@ References
    2000), ch. 4 (minimally augmented systems for folds and Hopf points).
 .. [2] Yu. A. Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed. (Springer, 2004),
    ch. 3 (first Lyapunov coefficient, eq. (3.20)), ch. 8 (codimension-2 bifurcations of
-   equilibria), ch. 9 (codimension-2 bifurcations of fixed points of maps: the strong
-   resonances, fold-flip, flip–Neimark–Sacker) and ch. 10 (continuation of codimension-1
+   equilibria), ch. 9 (codimension-2 bifurcations of fixed points of maps: cusp 9.2,
+   generalised flip 9.3, Chenciner 9.4, the strong resonances, fold-flip,
+   flip–Neimark–Sacker) and ch. 10 (continuation of codimension-1
    bifurcations, test functions).
 .. [3] A. Dhooge, W. Govaerts, Yu. A. Kuznetsov, "MATCONT: a MATLAB package for numerical
    bifurcation analysis of ODEs", *ACM Trans. Math. Softw.* 29 (2003) 141-164.
@@ -191,12 +213,12 @@ __all__ = ["CURVE_TYPES", "DEFAULT_OPTIONS", "FOLD_TESTS", "HOPF_TESTS", "MAP_FL
 #: The test functions on a fold curve, in order (the special-point types they locate).
 FOLD_TESTS = ("bogdanov_takens", "zero_hopf", "cusp")
 #: The test functions on a fold curve of map fixed points (a multiplier 1), in order.
-MAP_FOLD_TESTS = ("resonance_1_1", "fold_flip", "fold_neimark_sacker")
+MAP_FOLD_TESTS = ("resonance_1_1", "fold_flip", "fold_neimark_sacker", "cusp")
 #: The test functions on a flip curve of map fixed points (a multiplier -1), in order.
-MAP_FLIP_TESTS = ("resonance_1_2", "fold_flip", "flip_neimark_sacker")
+MAP_FLIP_TESTS = ("resonance_1_2", "fold_flip", "flip_neimark_sacker", "generalized_flip")
 #: The test functions on a Neimark–Sacker curve of map fixed points, in order.
 NS_TESTS = ("resonance_1_1", "resonance_1_2", "resonance_1_3", "resonance_1_4",
-            "fold_neimark_sacker", "flip_neimark_sacker")
+            "fold_neimark_sacker", "flip_neimark_sacker", "chenciner")
 #: The test functions on a Hopf curve, in order.
 HOPF_TESTS = ("bogdanov_takens", "zero_hopf", "bautin", "hopf_hopf")
 #: The test functions on a period-doubling curve of cycles, in order.
@@ -497,8 +519,22 @@ class _Fold(_Augmented):
         if self.is_map:   # the other multipliers: prod (mu + sigma), prod (mu_i mu_j - 1)
             rest = np.delete(ev, int(np.argmin(np.abs(ev - self.sigma))))
             return np.array([w @ v, float(np.prod(rest + self.sigma).real),
-                             _pair_product(rest)])
+                             _pair_product(rest), self._normal_form(x, p, v, w)])
         return np.array([w @ v, _pair_sum_product(ev), w @ self.forms.B(x, p, v, v)])
+
+    def _normal_form(self, x: np.ndarray, p: np.ndarray, v: np.ndarray, w: np.ndarray
+                     ) -> float:
+        r"""The normal-form test of a map curve: :math:`\hat w\cdot B(\hat v, \hat v)` on
+        fold curves (cusp), the flip coefficient :math:`c` of
+        :func:`~dynsys.analysis.continuation.flip_coefficient` on flip curves (GPD)."""
+        if self.sigma > 0:
+            return float(w @ self.forms.B(x, p, v, v))
+        from dynsys.analysis.continuation import flip_coefficient
+
+        try:
+            return flip_coefficient(self.model, x, p)
+        except np.linalg.LinAlgError:
+            return float("nan")
 
 
 def _pair_sum_product(ev: np.ndarray) -> float:
@@ -674,7 +710,21 @@ class _NeimarkSacker(_Hopf):
         ev = np.linalg.eigvals(jac)
         rest = np.delete(ev, self.critical(ev, kappa))
         return np.array([kappa - 1.0, kappa + 1.0, kappa + 0.5, kappa,
-                         float(np.prod(rest - 1.0).real), float(np.prod(rest + 1.0).real)])
+                         float(np.prod(rest - 1.0).real), float(np.prod(rest + 1.0).real),
+                         self._coefficient(x, p, kappa)])
+
+    def _coefficient(self, x: np.ndarray, p: np.ndarray, nu: float) -> float:
+        r"""The Chenciner test: the coefficient :math:`d` of
+        :func:`~dynsys.analysis.continuation.neimark_sacker_coefficient` where
+        :math:`|\nu| < 1`; NaN on the neutral-saddle part and where it is undefined."""
+        from dynsys.analysis.continuation import neimark_sacker_coefficient
+
+        if not abs(nu) < 1.0:
+            return float("nan")
+        try:
+            return neimark_sacker_coefficient(self.model, x, p)[1]
+        except (ValueError, np.linalg.LinAlgError):
+            return float("nan")
 
 
 def _param_name(model: Model, point: Any, param: str | None) -> str:
@@ -934,6 +984,29 @@ def _branch(model: Model, aug: _Fold | _Hopf, kind: str, p1: str, p2: str, curve
                   message=message, meta=meta)
 
 
+#: A located Chenciner zero whose neighbouring values of :math:`d` are at most this
+#: multiple of :func:`_cubic_scale` is rounding noise of an identically vanishing
+#: :math:`d`: on the Neimark–Sacker curve :math:`b = -1` of the Hénon map (area-preserving
+#: there, so :math:`d \equiv 0`) 126 such sign changes have neighbours
+#: :math:`|d| \le 6.4\cdot10^{-14}\,S`; a genuine zero is missed only if
+#: :math:`|d| \le 10^{-10} S` at both ends of the step across it.
+_CH_ROUNDING = 1e-10
+
+
+def _cubic_scale(aug: _Hopf, x: np.ndarray, p: np.ndarray, nu: float) -> float:
+    r""":math:`S = \max_{ij}\lVert B(e_i, e_j)\rVert^2 + \max_{ijk}\lVert C(e_i, e_j,
+    e_k)\rVert` over an orthonormal basis :math:`e_1, e_2` of the critical null space of
+    :math:`J^2 - 2\nu J + I`: the size of the terms of the cubic normal-form coefficient,
+    so that the rounding error of :math:`d` is of order :math:`\epsilon S`."""
+    e = _orth(aug.bordered(aug.jac(x, p), nu)[0])
+    idx = range(e.shape[1])
+    b2 = max(float(np.linalg.norm(aug.forms.B(x, p, e[:, i], e[:, j]))) ** 2
+             for i in idx for j in idx)
+    c = max(float(np.linalg.norm(aug.forms.C(x, p, e[:, i], e[:, j], e[:, k])))
+            for i in idx for j in idx for k in idx)
+    return b2 + c
+
+
 def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
              curve: Curve, p1: str, p2: str, cls: Any) -> Any:
     """The SpecialPoint of a located event, or None if it is not a genuine zero."""
@@ -949,6 +1022,9 @@ def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
     value = float(aug.tests(u, np.empty(0), event.tangent)[event.test])
     if not _keep_zero(value, g0, g1):
         return None
+    if (typ == "chenciner" and isinstance(aug, _Hopf) and max(abs(g0), abs(g1))
+            <= _CH_ROUNDING * _cubic_scale(aug, x, p, float(u[n + 1]))):
+        return None   # d vanishes identically to rounding (e.g. an area-preserving map)
     data: dict[str, Any] = {"param2": b, "test": value}
     if (kind, typ) in (("fold", "zero_hopf"), ("hopf", "hopf_hopf")):
         rest = np.delete(ev, _critical(aug, ev, u))
@@ -965,6 +1041,10 @@ def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
             data["first_lyapunov"] = value
     if kind == "fold" and typ == "cusp":
         data["quadratic_coefficient"] = value
+    if typ in ("generalized_flip", "chenciner"):
+        data["flip_coefficient" if kind == "flip" else "ns_coefficient"] = value
+    if aug.is_map and typ in ("cusp", "generalized_flip", "chenciner"):
+        data["coefficient_neighbours"] = [float(g0), float(g1)]
     if kind == "neimark_sacker":
         nu = float(u[n + 1])
         data["angle"] = math.acos(max(-1.0, min(1.0, nu)))
