@@ -69,7 +69,8 @@ def _specials(branch):
 
 def test_labels():
     """MatCont's labels of the map codimension-2 points."""
-    assert [AUTO_LABELS[t] for t in NS_TESTS] == ["R1", "R2", "R3", "R4", "LPNS", "PDNS", "CH"]
+    assert [AUTO_LABELS[t] for t in NS_TESTS] == ["R1", "R2", "R3", "R4", "LPNS", "PDNS", "CH",
+                                                   "NSNS"]
     assert [AUTO_LABELS[t] for t in MAP_FOLD_TESTS] == ["R1", "LPPD", "LPNS", "CP"]
     assert [AUTO_LABELS[t] for t in MAP_FLIP_TESTS] == ["R2", "LPPD", "PDNS", "GPD"]
 

@@ -43,7 +43,7 @@ def test_labels_of_the_normal_form_tests():
     """MatCont's labels CP, GPD, CH, appended last to the map test tuples."""
     assert MAP_FOLD_TESTS[-1] == "cusp" and AUTO_LABELS["cusp"] == "CP"
     assert MAP_FLIP_TESTS[-1] == "generalized_flip" and AUTO_LABELS["generalized_flip"] == "GPD"
-    assert NS_TESTS[-1] == "chenciner" and AUTO_LABELS["chenciner"] == "CH"
+    assert NS_TESTS[6] == "chenciner" and AUTO_LABELS["chenciner"] == "CH"
 
 
 def test_cusp_on_a_map_fold_curve():

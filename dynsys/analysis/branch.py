@@ -10,7 +10,8 @@ points carry AUTO's labels (:data:`AUTO_LABELS`): ``LP`` fold (limit point), ``H
 generalised Hopf (Bautin), ``EP`` end point, and MatCont's ``HH`` double Hopf, ``LPPD``
 fold-flip, ``R1`` … ``R4`` the strong resonances 1:1 … 1:4, ``LPNS`` fold–Neimark–Sacker and
 ``PDNS`` flip–Neimark–Sacker (on period-doubling curves of cycles and on the curves of maps),
-``GPD`` generalised flip and ``CH`` Chenciner (degenerate Neimark–Sacker, on map curves).
+``GPD`` generalised flip, ``CH`` Chenciner (degenerate Neimark–Sacker) and ``NSNS`` double
+Neimark–Sacker (both on map curves).
 
 :meth:`Branch.save`/:meth:`Branch.load` write and read JSON (atomically, through
 :func:`dynsys.core.outputs.write_atomic`); floats are written with ``repr`` precision so
@@ -65,6 +66,7 @@ AUTO_LABELS: dict[str, str | None] = {
     "fold_neimark_sacker": "LPNS",
     "generalized_flip": "GPD",
     "chenciner": "CH",
+    "double_neimark_sacker": "NSNS",
     "endpoint": "EP",
 }
 #: The special-point types.

@@ -95,8 +95,10 @@ on Hopf curves
       over the eigenvalues other than the critical pair (reported only for a second pair
       :math:`\pm i\omega_2`, ``data["frequency2"]``).
 
-on fold and flip curves of maps (:data:`MAP_FOLD_TESTS`, :data:`MAP_FLIP_TESTS`; Kuznetsov
-[2]_ ch. 9 and sec. 10.3, MatCont's [3]_ R1, R2, LPPD, CP, GPD)
+on fold and flip curves of maps
+    :data:`MAP_FOLD_TESTS`, :data:`MAP_FLIP_TESTS` (Kuznetsov [2]_ ch. 9 and sec. 10.3,
+    MatCont's [3]_ R1, R2, LPPD, LPNS, PDNS, CP, GPD):
+
     * 1:1 resonance (``"resonance_1_1"``, on fold curves) and 1:2 resonance
       (``"resonance_1_2"``, on flip curves), a double multiplier :math:`\pm 1` with a
       Jordan block: :math:`\hat w\cdot\hat v` of :math:`J \mp I`, as for
@@ -133,8 +135,13 @@ on Neimark–Sacker curves of maps (:data:`NS_TESTS`)
     ``data["coefficient_neighbours"]``, the test's values at the two curve points around
     the zero (opposite signs), and
     ``data["flip_coefficient"]`` or ``data["ns_coefficient"]`` (GPD, CH) or
-    ``data["quadratic_coefficient"]`` (CP) at the located point.
-    Not detected on map curves: double Neimark–Sacker points.
+    ``data["quadratic_coefficient"]`` (CP) at the located point.  The double
+    Neimark–Sacker point (``"double_neimark_sacker"``, MatCont's NSNS, multipliers
+    :math:`\{e^{\pm i\theta}, e^{\pm i\theta_2}\}`; [2]_ sec. 9.1):
+    :math:`\psi_{NSNS} = \mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` over the multipliers
+    other than the critical pair, as for LPNS and PDNS on fold and flip curves (reported
+    only for a complex pair, ``data["angle2"]`` :math:`= \theta_2 \in (0, \pi)`; a real
+    pair :math:`\mu, 1/\mu` is a neutral saddle, not a bifurcation).
 
 on period-doubling curves of cycles (:data:`PD_TESTS`)
     BifurcationKit's R2, foldFlip and pdNS [4]_, the codimension-2 points of the flip of
@@ -218,7 +225,8 @@ MAP_FOLD_TESTS = ("resonance_1_1", "fold_flip", "fold_neimark_sacker", "cusp")
 MAP_FLIP_TESTS = ("resonance_1_2", "fold_flip", "flip_neimark_sacker", "generalized_flip")
 #: The test functions on a Neimark–Sacker curve of map fixed points, in order.
 NS_TESTS = ("resonance_1_1", "resonance_1_2", "resonance_1_3", "resonance_1_4",
-            "fold_neimark_sacker", "flip_neimark_sacker", "chenciner")
+            "fold_neimark_sacker", "flip_neimark_sacker", "chenciner",
+            "double_neimark_sacker")
 #: The test functions on a Hopf curve, in order.
 HOPF_TESTS = ("bogdanov_takens", "zero_hopf", "bautin", "hopf_hopf")
 #: The test functions on a period-doubling curve of cycles, in order.
@@ -706,12 +714,13 @@ class _NeimarkSacker(_Hopf):
                ) -> np.ndarray:
         r""":data:`NS_TESTS`: :math:`\nu - 1`, :math:`\nu + 1`, :math:`\nu + 1/2`,
         :math:`\nu`, :math:`\prod_i(\mu_i - 1)` and :math:`\prod_i(\mu_i + 1)` over the
-        multipliers other than the critical pair."""
+        multipliers other than the critical pair, the Chenciner coefficient :math:`d` and
+        :math:`\mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` over the same multipliers."""
         ev = np.linalg.eigvals(jac)
         rest = np.delete(ev, self.critical(ev, kappa))
         return np.array([kappa - 1.0, kappa + 1.0, kappa + 0.5, kappa,
                          float(np.prod(rest - 1.0).real), float(np.prod(rest + 1.0).real),
-                         self._coefficient(x, p, kappa)])
+                         self._coefficient(x, p, kappa), _pair_product(rest)])
 
     def _coefficient(self, x: np.ndarray, p: np.ndarray, nu: float) -> float:
         r"""The Chenciner test: the coefficient :math:`d` of
@@ -1048,13 +1057,14 @@ def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
     if kind == "neimark_sacker":
         nu = float(u[n + 1])
         data["angle"] = math.acos(max(-1.0, min(1.0, nu)))
-    elif aug.is_map and typ.endswith("neimark_sacker"):   # the pair of a fold/flip curve
+    if aug.is_map and (typ == "double_neimark_sacker" if kind == "neimark_sacker"
+                       else typ.endswith("neimark_sacker")):   # a pair mu_i mu_j = 1
         rest = np.delete(ev, _critical(aug, ev, u))
         i = min(combinations(range(rest.size), 2),
                 key=lambda ij: abs(rest[ij[0]] * rest[ij[1]] - 1.0))[0]
         if abs(float(rest[i].imag)) <= 1e-6 * max(1.0, abs(rest[i])):
             return None   # a real pair with mu_i mu_j = 1: no bifurcation
-        data["angle"] = abs(float(np.angle(rest[i])))
+        data["angle2" if kind == "neimark_sacker" else "angle"] = abs(float(np.angle(rest[i])))
     data["multipliers" if aug.is_map else "eigenvalues"] = [[float(z.real), float(z.imag)]
                                                             for z in ev]
     params = dict(zip(model.param_names, (float(v) for v in p)))
