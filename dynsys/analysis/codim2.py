@@ -1059,12 +1059,10 @@ def _special(model: Model, aug: _Fold | _Hopf, kind: str, typ: str, event: Any,
         data["angle"] = math.acos(max(-1.0, min(1.0, nu)))
     if aug.is_map and (typ == "double_neimark_sacker" if kind == "neimark_sacker"
                        else typ.endswith("neimark_sacker")):   # a pair mu_i mu_j = 1
-        rest = np.delete(ev, _critical(aug, ev, u))
-        i = min(combinations(range(rest.size), 2),
-                key=lambda ij: abs(rest[ij[0]] * rest[ij[1]] - 1.0))[0]
-        if abs(float(rest[i].imag)) <= 1e-6 * max(1.0, abs(rest[i])):
+        angle = _unit_pair_angle(np.delete(ev, _critical(aug, ev, u)))
+        if angle is None:
             return None   # a real pair with mu_i mu_j = 1: no bifurcation
-        data["angle2" if kind == "neimark_sacker" else "angle"] = abs(float(np.angle(rest[i])))
+        data["angle2" if kind == "neimark_sacker" else "angle"] = angle
     data["multipliers" if aug.is_map else "eigenvalues"] = [[float(z.real), float(z.imag)]
                                                             for z in ev]
     params = dict(zip(model.param_names, (float(v) for v in p)))
@@ -1201,6 +1199,17 @@ def _pd_rest(mu: np.ndarray) -> np.ndarray:
     return np.delete(rest, int(np.argmin(np.abs(rest + 1.0))))
 
 
+def _unit_pair_angle(rest: np.ndarray) -> float | None:
+    r"""The argument :math:`\theta \in [0, \pi]` of the pair of ``rest`` nearest to
+    :math:`\mu_i\mu_j = 1`, or None when that pair is real (:math:`\mu, 1/\mu`: no
+    bifurcation), for the tests :func:`_pair_product` locates."""
+    i = min(combinations(range(rest.size), 2),
+            key=lambda ij: abs(rest[ij[0]] * rest[ij[1]] - 1.0))[0]
+    if abs(float(rest[i].imag)) <= 1e-6 * max(1.0, abs(rest[i])):
+        return None
+    return abs(float(np.angle(rest[i])))
+
+
 def _pair_product(rest: np.ndarray) -> float:
     r""":math:`\mathrm{Re}\prod_{i<j}(\mu_i\mu_j - 1)` (1 for fewer than two multipliers)."""
     prod = complex(1.0)
@@ -1285,12 +1294,10 @@ def _pd_special(model: Model, pd: _PeriodDoubling, event: Any, curve: Curve,
     a, b, period = float(u[n + 1]), float(u[-1]), float(u[n])
     data: dict[str, Any] = {"param2": b, "period": period, "test": value}
     if typ == "flip_neimark_sacker":
-        rest = _pd_rest(mu)
-        i = min(combinations(range(rest.size), 2),
-                key=lambda ij: abs(rest[ij[0]] * rest[ij[1]] - 1.0))[0]
-        if abs(float(rest[i].imag)) <= 1e-6 * max(1.0, abs(rest[i])):
+        angle = _unit_pair_angle(_pd_rest(mu))
+        if angle is None:
             return None   # a real pair with mu_i mu_j = 1: no bifurcation
-        data["angle"] = abs(float(np.angle(rest[i])))
+        data["angle"] = angle
     data["multipliers"] = [[float(z.real), float(z.imag)] for z in mu]
     p = pd.params(a, b)
     params = dict(zip(model.param_names, (float(v) for v in p)))
