@@ -76,6 +76,7 @@ from numba import types
 
 from dynsys.analysis.arclength import ArclengthOptions, Curve, trace
 from dynsys.analysis.branch import Branch, SpecialPoint
+from dynsys.analysis.linear_solve import _solve_inplace
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
@@ -150,40 +151,6 @@ class _Address:
         return self._addr
 
 
-@numba.njit(types.boolean(types.float64[:, ::1], types.float64[::1]), cache=True)
-def _lu_solve(a, b):  # pragma: no cover - compiled
-    """Solve ``a x = b`` in place (``b`` becomes ``x``; ``a`` is destroyed) by Gaussian
-    elimination with partial pivoting; ``False`` if ``a`` is singular or a value not finite."""
-    n = b.shape[0]
-    for k in range(n):
-        piv = k
-        big = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                piv = i
-        if not big > 0.0 or not np.isfinite(big):
-            return False
-        if piv != k:
-            for j in range(n):
-                a[k, j], a[piv, j] = a[piv, j], a[k, j]
-            b[k], b[piv] = b[piv], b[k]
-        for i in range(k + 1, n):
-            f = a[i, k] / a[k, k]
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    a[i, j] -= f * a[k, j]
-                b[i] -= f * b[k]
-    for k in range(n - 1, -1, -1):
-        acc = b[k]
-        for j in range(k + 1, n):
-            acc -= a[k, j] * b[j]
-        b[k] = acc / a[k, k]
-        if not np.isfinite(b[k]):
-            return False
-    return True
-
-
 _STEP_SIG = types.int64(RHS_TYPE, MAT_TYPE, MAT_TYPE, types.float64[::1], types.float64[::1],
                         types.float64, types.float64[::1], types.int64, types.boolean,
                         types.float64, types.int64, types.float64[::1], types.float64[::1],
@@ -228,7 +195,7 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
         for j in range(m + 1):
             a[m, j] = tk[j]
         r[m] = row
-        if not _lu_solve(a, r):
+        if not _solve_inplace(a, r, 0.0):
             return -1
         dmax = 0.0
         vmax = 0.0
@@ -253,7 +220,7 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
         a[m, j] = tk[j]
         t[j] = 0.0
     t[m] = 1.0
-    if not _lu_solve(a, t):
+    if not _solve_inplace(a, t, 0.0):
         return -2
     nrm = 0.0
     for j in range(m + 1):

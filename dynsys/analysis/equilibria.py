@@ -59,6 +59,7 @@ import numba
 import numpy as np
 from numba import types
 
+from dynsys.analysis.linear_solve import _solve_inplace
 from dynsys.analysis.poincare import PoincareMap
 from dynsys.core import limits
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
@@ -106,42 +107,8 @@ NEWTON_MESSAGES = {
 
 
 # ----------------------------------------------------------------- compiled
-@numba.njit(cache=True)
-def _solve_inplace(a: np.ndarray, b: np.ndarray) -> bool:  # pragma: no cover - compiled
-    """Gaussian elimination with partial pivoting; ``b`` becomes the solution.
-
-    Returns ``False`` when a pivot is below ``1e-13`` times the largest entry
-    of ``a`` (singular to working precision).
-    """
-    n = b.shape[0]
-    scale = 0.0
-    for i in range(n):
-        for j in range(n):
-            scale = max(scale, abs(a[i, j]))
-    if scale == 0.0:
-        return False
-    for k in range(n):
-        piv = k
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > abs(a[piv, k]):
-                piv = i
-        if abs(a[piv, k]) <= 1e-13 * scale:
-            return False
-        if piv != k:
-            for j in range(n):
-                a[k, j], a[piv, j] = a[piv, j], a[k, j]
-            b[k], b[piv] = b[piv], b[k]
-        for i in range(k + 1, n):
-            m = a[i, k] / a[k, k]
-            for j in range(k, n):
-                a[i, j] -= m * a[k, j]
-            b[i] -= m * b[k]
-    for k in range(n - 1, -1, -1):
-        acc = b[k]
-        for j in range(k + 1, n):
-            acc -= a[k, j] * b[j]
-        b[k] = acc / a[k, k]
-    return True
+#: a Newton step is refused (singular Jacobian) when a pivot is at most this times max|J|
+_PIVOT_TOL = 1e-13
 
 
 @numba.njit(cache=True)
@@ -183,7 +150,7 @@ def _newton_batch(rhs, jac, t, x, p, is_map, tol, xtol, max_iter,
                 for i in range(n):
                     a[i, i] -= 1.0
             step = -f
-            if not _solve_inplace(a, step):
+            if not _solve_inplace(a, step, _PIVOT_TOL):
                 status[s] = 2
                 n_iter[s] = it
                 break
@@ -328,7 +295,8 @@ def _newton_return_map(pm: PoincareMap, seeds: np.ndarray, params: np.ndarray, *
         live = live[~bad]
         step = -f[live]
         a = jac[live] - np.eye(n)
-        solved = np.array([_solve_inplace(a[i], step[i]) for i in range(live.size)], dtype=bool)
+        solved = np.array([_solve_inplace(a[i], step[i], _PIVOT_TOL) for i in range(live.size)],
+                          dtype=bool)
         status[live[~solved]], n_iter[live[~solved]] = 2, it
         live, step = live[solved], step[solved]
         if live.size == 0:
