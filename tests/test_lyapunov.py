@@ -363,8 +363,9 @@ def test_fused_loop_not_used_where_it_does_not_apply(monkeypatch):
 
 def test_fused_loops_not_used_above_their_dimension_cap():
     """Above ``_FUSED_MAX_DIM`` states the generated straight-line loops are slower than the
-    generic kernel and costly to compile, so a 7-state flow runs the generic kernel: the
-    fused loops are never compiled.  Its spectrum is the closed form of a linear flow
+    generic kernel and costly to compile, so a 7-state flow runs the generic kernel on the
+    run-time tangent (no variational system is generated): the fused loops are never
+    compiled.  Its spectrum is the closed form of a linear flow
     (x' = A x with A upper triangular: the exponents are the diagonal, here -0.1 ... -0.7, to
     the RK4 and renormalisation error, 1e-6 at T = 50)."""
     import dynsys.analysis.lyapunov as lyap
@@ -375,6 +376,6 @@ def test_fused_loops_not_used_above_their_dimension_cap():
     assert model.dim == lyap._FUSED_MAX_DIM + 1
     ts = tangent_system(model)
     res = lyapunov_spectrum(model, np.ones(7), T=50.0, dt=0.01)
-    assert len(ts.kernels.lyapunov_rk4.signatures) == 0
+    assert ts.runtime and ts.kernels is None and ts.variational is None
     assert len(ts.base.rk4_run.signatures) == 0
     np.testing.assert_allclose(res.exponents[0], -np.arange(1, 8) / 10, atol=1e-6)

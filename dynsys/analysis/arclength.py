@@ -704,7 +704,8 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
           direction: int = +1, tangent: np.ndarray | None = None,
           bounds: Sequence[tuple[int, float, float]] = (), tests: _TestFn | None = None,
           locate: bool = True, options: ArclengthOptions | None = None,
-          corrector: _CorrectorFn | None = None, branch_test: int | None = None) -> Curve:
+          corrector: _CorrectorFn | None = None, branch_test: int | None = None,
+          counts: Callable[[], tuple[int, ...]] | None = None) -> Curve:
     r"""Follow the curve :math:`H(u) = 0` from ``u0`` by pseudo-arclength continuation.
 
     Parameters
@@ -744,6 +745,13 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         simple branch point, where the secant on the determinant is ill-conditioned), and
         the event's tangent is the root of the algebraic bifurcation equation nearest the
         step's chord.  Falls back to the secant when that Newton fails.
+
+    counts
+        ``counts() -> (c_1, ...)``: numbers that :func:`tests` has just computed at the point
+        it was called on (e.g. unstable real eigenvalues and unstable complex pairs).  A step
+        across which one of them changes by more than one is halved (down to ``ds_min``), so
+        that two crossings close together (the Turing modes of a discretised PDE) are not
+        taken in one step, where a test function's two sign changes would cancel.
 
     Returns
     -------
@@ -821,6 +829,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
     ts = [t]
     g = prob.tests(v, jv, t)
     gs = [g]
+    c_last = counts() if counts is not None and tests is not None else None
     events: list[Event] = []
     ds = float(opt.ds)
     status, message = MAX_POINTS, STATUS_MESSAGES[MAX_POINTS]
@@ -875,6 +884,11 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
             continue
         assert v_new is not None and t_new is not None
         g_new = prob.tests(v_new, jn, t_new)
+        c_new = counts() if c_last is not None else None
+        if c_last is not None:
+            if ds > 2.0 * ds_min and any(abs(a - b) > 1 for a, b in zip(c_new, c_last)):
+                ds *= 0.5  # two crossings in one step: keep each in a step of its own
+                continue
         bp_found = None
         if check_bp:
             g0, g1 = gs[-1][branch_test], g_new[branch_test]
@@ -899,6 +913,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
                     if back is not None:
                         v_new, t_new, jn = back
                         g_new = prob.tests(v_new, jn, t_new)
+                        c_new = counts() if c_last is not None else None
                         switched_back += 1
                     else:
                         switched_to.append(prob.to_u(bp_found[0]).tolist())
@@ -930,6 +945,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
                 v_new, t_new = placed
                 jn = prob.jacobian(v_new)
                 g_new = prob.tests(v_new, jn, t_new)
+                c_new = counts() if c_last is not None else None
             else:
                 placed_ok = False
         k = len(vs) - 1
@@ -956,6 +972,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         vs.append(v_new)
         ts.append(t_new)
         gs.append(g_new)
+        c_last = c_new
         if hit is not None:
             status = REACHED_BOUND
             names = "parameter" if hit[1] == m else f"component {hit[1]}"

@@ -277,6 +277,7 @@ class EquilibriumProblem:
         self._jb = np.empty((self.n, self.n))
         self._db = np.empty((self.n, self.pvec.size))
         self._at: np.ndarray | None = None
+        self._counts = (0, 0)
 
     def params_at(self, p: float) -> np.ndarray:
         pv = self.pvec.copy()
@@ -346,9 +347,20 @@ class EquilibriumProblem:
             return ("fold", "neimark_sacker", "branch_point", "flip")
         return ("fold", "hopf", "branch_point")
 
+    def unstable_counts(self) -> tuple[int, int]:
+        """``(real, complex pairs)`` eigenvalues with positive real part (maps: multipliers
+        outside the unit circle) at the point of the last :meth:`tests` call: the
+        ``counts`` hook of :func:`~dynsys.analysis.arclength.trace`, which keeps every
+        crossing in a step of its own."""
+        return self._counts
+
     def tests(self, u: np.ndarray, hu: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Test functions at ``u``: fold, Hopf (maps: Neimark–Sacker), branch point, (flip)."""
         ev = self.eigenvalues_of(hu)
+        out = (np.abs(ev) > 1.0) if self.is_map else (ev.real > 0.0)
+        real = np.abs(ev.imag) <= _REAL_PAIR_TOL * (1.0 + np.abs(ev))
+        self._counts = (int(np.count_nonzero(out & real)),
+                        int(np.count_nonzero(out & ~real & (ev.imag > 0))))
         bordered = self._bordered
         bordered[:self.n] = hu
         bordered[self.n] = t
@@ -840,7 +852,8 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
     try:
         curve = trace(prob.residual, prob.jacobian, u0, direction=1 if p1 > p0 else -1,
                       bounds=[(model.dim, lo, hi)], tests=prob.tests if tests else None,
-                      options=opt, corrector=prob.step, branch_test=_BP_TEST)
+                      options=opt, corrector=prob.step, branch_test=_BP_TEST,
+                      counts=prob.unstable_counts if tests else None)
     except ValueError as exc:
         if "does not converge" in str(exc):
             raise ValueError(f"continue_equilibrium: {exc} (model {model.name!r}, "

@@ -79,7 +79,7 @@ from numba import prange, types
 from dynsys.analysis.poincare import RETURN_ARG_TYPES, PoincareMap, _tangent_return
 from dynsys.analysis.renormalisation import _gram_schmidt, _renormalise
 from dynsys.core import limits
-from dynsys.core.compile import RHS_TYPE, CompiledModel
+from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM, CompiledModel
 from dynsys.core.model import Model, State
 from dynsys.core.results import make_meta
 from dynsys.integration.drivers import Stepping, _run, stepping
@@ -127,26 +127,30 @@ _MAX_DET_DIM = 4
 #: generic / fused: 3 / 2 ms at n = 4, 5 / 4 ms at n = 6, 7 / 7 ms at n = 8, 5 / 9 ms at
 #: n = 20 (T = 20; register pressure), while compiling the loops costs 1.4, 2.3, 4.5 and 23 s
 _FUSED_MAX_DIM = 6
+#: smallest dimension whose spectra run on the run-time tangent kernel
+_RUNTIME_TANGENT_MIN_DIM = RUNTIME_TANGENT_MIN_DIM
 
 
 # ------------------------------------------------------------------ compiled
 _CORE_SIG = types.void(
-    RHS_TYPE, RHS_TYPE, i8, i8, i8, i8, f8, A1, A1, f8, i8, f8, f8, f8, f8, f8,
+    RHS_TYPE, RHS_TYPE, i8, i8, i8, i8, i8, f8, A1, A1, f8, i8, f8, f8, f8, f8, f8,
     i8, f8, i8, A2, A1, A1, I1, A1,
 )
 
 
 @numba.njit(_CORE_SIG, **JIT)
-def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transient, n_int,
+def _lyapunov_core(f_base, f_var, n, k, has_acc, is_map, method, t0, y0, p, transient, n_int,
                    renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum, total, y_end,
                    info_i, info_f):  # pragma: no cover - compiled
-    r"""Benettin/QR spectrum of one trajectory.
+    r"""Benettin/QR spectrum of one trajectory, ``k`` tangent vectors.
 
     Parameters
     ----------
     f_base, f_var
-        Kernels of the model (dimension ``n``) and of its variational system
-        (state ``[y, Q row-major, s]``, the accumulator ``s`` present if ``has_acc``).
+        Kernels of the model (dimension ``n``) and of its variational system with ``k``
+        vectors (state ``[y, Q (n × k, row-major), s]``, the accumulator ``s`` present if
+        ``has_acc``): the generated symbolic one (``k = n``) or the run-time one
+        (:attr:`dynsys.core.compile.CompiledModel.tangent`).
     is_map, method
         1 for a map (then ``method`` is ignored), else :data:`~dynsys.integration.steps.RK4`
         or :data:`~dynsys.integration.steps.DOPRI5`.
@@ -161,13 +165,13 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         As for :func:`dynsys.integration.steps.advance`; ``bound`` applies to ``y`` only.
     stride, cum
         Every ``stride`` intervals the cumulative sums :math:`\sum\ln R_{ii}`
-        are stored in the next row of ``cum`` (``(n_int // stride, n)``).
+        are stored in the next row of ``cum`` (``(n_int // stride, k)``).
     total, y_end
         Final sums :math:`\sum \ln R_{ii}` and final state.
     info_i, info_f
         ``[status, nfev]`` and ``[sum of s (∫ tr J dt or Σ ln|det J|), time measured]``.
     """
-    N = n + n * n + has_acc
+    N = n + n * k + has_acc
     Y = np.zeros(N)
     Y_out = np.empty(N)
     Y_err = np.empty(N)
@@ -178,7 +182,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
     yb_err = np.empty(n)
     yb_start = np.empty(n)
     ctl = np.zeros(6)
-    log_r = np.empty(n)
+    log_r = np.empty(k)
     total[:] = 0.0
     yb[:] = y0
     status = SUCCESS
@@ -216,8 +220,8 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
         nfev += ctl[2]
     # ---- tangent dynamics
     Y[:n] = yb
-    for i in range(n):
-        Y[n + i * n + i] = 1.0
+    for i in range(k):
+        Y[n + i * k + i] = 1.0
     t_start = t
     ctl[:] = 0.0
     ctl[1] = 1e-4
@@ -260,7 +264,7 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
             acc += Y[N - 1]
             Y[N - 1] = 0.0
         j += 1
-        _renormalise(Y, n, j, stride, log_r, total, cum)
+        _renormalise(Y, n, k, j, stride, log_r, total, cum)
         if method == DOPRI5 and not is_map:
             f_var(t, Y, p, kv0)
             nfev += 1.0
@@ -274,15 +278,15 @@ def _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transie
 
 
 @lazy(types.void(
-    RHS_TYPE, RHS_TYPE, i8, i8, i8, i8, f8, A2, A2, f8, i8, f8, f8, f8, f8, f8,
+    RHS_TYPE, RHS_TYPE, i8, i8, i8, i8, i8, f8, A2, A2, f8, i8, f8, f8, f8, f8, f8,
     i8, f8, i8, A3, A2, A2, I2, A2,
 ), **PARALLEL)
-def _lyapunov_batch(f_base, f_var, n, has_acc, is_map, method, t0, y0, p, transient, n_int,
+def _lyapunov_batch(f_base, f_var, n, k, has_acc, is_map, method, t0, y0, p, transient, n_int,
                     renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum, total, y_end,
                     info_i, info_f):  # pragma: no cover - compiled
     """:func:`_lyapunov_core` for each row of ``y0`` and ``p``, in parallel."""
     for i in prange(y0.shape[0]):
-        _lyapunov_core(f_base, f_var, n, has_acc, is_map, method, t0, y0[i], p[i], transient,
+        _lyapunov_core(f_base, f_var, n, k, has_acc, is_map, method, t0, y0[i], p[i], transient,
                        n_int, renorm, dt, rtol, atol, hmax, max_steps, bound, stride, cum[i],
                        total[i], y_end[i], info_i[i], info_f[i])
 
@@ -342,7 +346,7 @@ def _return_map_core(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_ste
         it += 1
         if it > transient and (it - transient) % renorm == 0:
             j += 1
-            _renormalise(Y, n, j, stride, log_r, total, cum)
+            _renormalise(Y, n, n, j, stride, log_r, total, cum)
             t_done = clock[0]
     y_end[:] = Y[:n]
     info_i[0] = status
@@ -504,17 +508,32 @@ def _variational_model(model: Model | PoincareMap) -> tuple[Model, bool]:
 @dataclass(frozen=True, eq=False)
 class TangentSystem:
     """The compiled pieces for Lyapunov spectra of one model (or Poincaré map: then ``base``
-    and ``kernels`` are those of its flow and the flow's tangent system), reusable across calls
-    and sweeps.
+    is that of its flow), reusable across calls and sweeps.
+
+    Small models (fewer than :data:`_RUNTIME_TANGENT_MIN_DIM` states) carry their generated
+    variational system (``variational``, compiled to ``kernels``); larger ones have
+    ``variational = kernels = None`` and run the flow's run-time tangent kernel
+    (:attr:`~dynsys.core.compile.CompiledModel.tangent`) with as many vectors as exponents
+    are asked for.
 
     Build with :func:`tangent_system` (memoised); call :meth:`spectrum`.
     """
 
     model: Model | PoincareMap
-    variational: Model
+    variational: Model | None
     has_accumulator: bool
     base: CompiledModel
-    kernels: CompiledModel
+    kernels: CompiledModel | None
+
+    @property
+    def runtime(self) -> bool:
+        """Whether the tangent dynamics runs on the run-time kernel (``k`` vectors)."""
+        return self.kernels is None
+
+    @property
+    def f_var(self) -> object:
+        """The kernel of the variational system (generated, or the run-time tangent)."""
+        return self.base.tangent if self.kernels is None else self.kernels.rhs
 
     def spectrum(
         self,
@@ -538,8 +557,9 @@ class TangentSystem:
         :func:`_lyapunov_core`, hence the same results.  Returns False, with ``cum`` reset,
         where these loops do not apply (DOPRI5, a ``bound``, no accumulator) or stopped early
         (a non-finite state, the step limit): the generic kernel then runs and reports it."""
-        if (run.code != RK4 or run.bound != math.inf or not self.has_accumulator
-                or self.model.dim > _FUSED_MAX_DIM or self.kernels.lyapunov_rk4 is None
+        if (self.runtime or run.code != RK4 or run.bound != math.inf
+                or not self.has_accumulator or self.model.dim > _FUSED_MAX_DIM
+                or self.kernels.lyapunov_rk4 is None
                 or self.base.rk4_run is None):
             return False
         n = self.model.dim
@@ -568,19 +588,19 @@ class TangentSystem:
         is_map = model.kind == "map"
         return_map = isinstance(model, PoincareMap)
         b = Y0.shape[0]
-        cum = np.full((b, run.n_rec, n), np.nan)
-        total = np.zeros((b, n))
+        # tangent vectors integrated: k on the run-time kernel, else the whole space
+        kv = run.k if self.runtime and not return_map else n
+        limits.check_limit(f"tangent space of {kv} vectors of {n} states (use k= for the "
+                           "leading exponents only)", n * kv, "MAX_DENSE_ENTRIES")
+        cum = np.full((b, run.n_rec, kv), np.nan)
+        total = np.zeros((b, kv))
         y_end = np.empty((b, n))
         info_i = np.zeros((b, 2), dtype=np.int64)
         info_f = np.zeros((b, 2))
-        args = (self.base.rhs, self.kernels.rhs, n, int(self.has_accumulator), int(is_map),
-                run.code, run.t0, Y0, P, run.transient, run.n_int, run.renorm, run.dt, run.rtol,
-                run.atol, run.hmax, run.max_steps, run.bound, run.stride, cum, total, y_end,
-                info_i, info_f)
         if backend == "scipy":
             from dynsys.analysis.scipy_lyapunov import lyapunov_batch
 
-            lyapunov_batch(model, self.variational, run, Y0, P, cum, total, y_end, info_i, info_f)
+            lyapunov_batch(model, kv, run, Y0, P, cum, total, y_end, info_i, info_f)
         elif return_map:
             ret_args = (*model._return_args(run.bound), run.t0, Y0, P, int(run.transient),
                         run.n_int, int(run.renorm), run.stride, cum, total, y_end, info_i, info_f)
@@ -588,7 +608,11 @@ class TangentSystem:
                  batched=(17, 18, 23, 24, 25, 26, 27))
         elif not (b == 1 and not is_map and self._fused(run, Y0, P, cum, total, y_end, info_i,
                                                        info_f)):
-            _run(_lyapunov_batch, _lyapunov_core, args, batched=(7, 8, 19, 20, 21, 22, 23))
+            args = (self.base.rhs, self.f_var, n, kv, int(self.has_accumulator), int(is_map),
+                    run.code, run.t0, Y0, P, run.transient, run.n_int, run.renorm, run.dt,
+                    run.rtol, run.atol, run.hmax, run.max_steps, run.bound, run.stride, cum,
+                    total, y_end, info_i, info_f)
+            _run(_lyapunov_batch, _lyapunov_core, args, batched=(8, 9, 20, 21, 22, 23, 24))
         status = info_i[:, 0].copy()
         ok = status == SUCCESS
         t_meas = info_f[:, 1]
@@ -704,10 +728,17 @@ def tangent_system(model: Model | PoincareMap) -> TangentSystem:
     key = ("return map " if flow is not model else "") + flow.compiled.key
     with _tangent_lock:
         if key not in _tangent_cache:
-            var, has_acc = _variational_model(model)
-            _tangent_cache[key] = TangentSystem(model=model, variational=var,
-                                                has_accumulator=has_acc, base=flow.compiled,
-                                                kernels=var.compiled)
+            if flow.dim >= _RUNTIME_TANGENT_MIN_DIM:
+                # the accumulator tr J: flows only (a map's ln|det J| is not formed)
+                ts = TangentSystem(model=model, variational=None,
+                                   has_accumulator=model.kind == "ode"
+                                   and not isinstance(model, PoincareMap),
+                                   base=flow.compiled, kernels=None)
+            else:
+                var, has_acc = _variational_model(model)
+                ts = TangentSystem(model=model, variational=var, has_accumulator=has_acc,
+                                   base=flow.compiled, kernels=var.compiled)
+            _tangent_cache[key] = ts
         ts = _tangent_cache[key]
     return ts if ts.model is model else TangentSystem(model, ts.variational, ts.has_accumulator,
                                                       ts.base, ts.kernels)
@@ -765,8 +796,11 @@ def lyapunov_spectrum(
         1 iteration (maps).  Keep :math:`e^{(\lambda_1-\lambda_k)\,\mathrm{renorm}}`
         far below :math:`1/\epsilon`.
     k
-        Number of exponents returned (default all; the full tangent space is
-        always integrated, so the cost does not depend on ``k``).
+        Number of exponents returned (default all).  Models of at least
+        :data:`_RUNTIME_TANGENT_MIN_DIM` states integrate only ``k`` tangent vectors (the
+        run-time tangent kernel, :math:`O(\mathrm{nnz}\,k + n k^2)` a step, ``nnz`` the
+        Jacobian's structural non-zeros); smaller ones integrate the whole tangent space and
+        return the ``k`` largest.
     bound
         Stop a trajectory whose state leaves ``max|y_i| <= bound``.
     blocks, max_records

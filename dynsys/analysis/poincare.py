@@ -44,7 +44,7 @@ import numba
 import numpy as np
 from numba import prange, types
 
-from dynsys.core.compile import RHS_TYPE, CompiledModel
+from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import Params, System, as_map
@@ -382,14 +382,19 @@ class PoincareMap:
         return stepping(**options)
 
     @cached_property
-    def _tangent(self) -> CompiledModel:
-        return self.model.tangent().compiled
+    def _tangent_rhs(self) -> object:
+        """The flow's variational kernel on ``[y, Φ (n × n)]``: generated for small flows, the
+        run-time tangent (:attr:`~dynsys.core.compile.CompiledModel.tangent`) from
+        :data:`~dynsys.core.compile.RUNTIME_TANGENT_MIN_DIM` states on."""
+        if self.model.dim >= RUNTIME_TANGENT_MIN_DIM:
+            return self.model.compiled.tangent
+        return self.model.tangent().compiled.rhs
 
     def _return_args(self, bound: float = math.inf) -> tuple:
         """The leading arguments of :func:`_tangent_return` (types :data:`RETURN_ARG_TYPES`):
         kernels, integrator settings, section, and the smaller of ``bound`` and the map's."""
         s = self._stepping
-        return (self.model.compiled.rhs, self._tangent.rhs, self.dim, s.code, s.dt, s.rtol,
+        return (self.model.compiled.rhs, self._tangent_rhs, self.dim, s.code, s.dt, s.rtol,
                 s.atol, s.h0, s.hmax, s.max_steps, self.normal, self.section.offset,
                 self.section.direction, s.n_sub, self.max_return_time, min(bound, s.bound))
 

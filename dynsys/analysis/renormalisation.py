@@ -29,36 +29,43 @@ __all__: list[str] = []
 
 @numba.njit(**INLINE)
 def _gram_schmidt(Y, n, log_r):  # pragma: no cover - compiled
-    r"""Orthonormalise in place the ``n × n`` matrix stored row-major in ``Y[n:n+n*n]``.
+    r"""Orthonormalise in place the ``n × n`` matrix stored row-major in ``Y[n:n+n*n]``
+    (:func:`_orthonormalise` of all ``n`` columns)."""
+    _orthonormalise(Y, n, n, log_r)
 
-    Modified Gram–Schmidt on the columns, :math:`Q = \tilde Q R`; writes
-    :math:`\ln R_{ii}` to ``log_r`` (``-inf`` for a vanishing column).
+
+@numba.njit(**INLINE)
+def _orthonormalise(Y, n, k, log_r):  # pragma: no cover - compiled
+    r"""Orthonormalise in place the ``n × k`` matrix stored row-major in ``Y[n:n+n*k]``.
+
+    Modified Gram–Schmidt on the ``k`` columns, :math:`Q = \tilde Q R`, :math:`O(n k^2)`;
+    writes :math:`\ln R_{ii}` to ``log_r[:k]`` (``-inf`` for a vanishing column).
     """
-    for c in range(n):
+    for c in range(k):
         for q in range(c):
             r = 0.0
             for i in range(n):
-                r += Y[n + i * n + q] * Y[n + i * n + c]
+                r += Y[n + i * k + q] * Y[n + i * k + c]
             for i in range(n):
-                Y[n + i * n + c] -= r * Y[n + i * n + q]
+                Y[n + i * k + c] -= r * Y[n + i * k + q]
         nrm = 0.0
         for i in range(n):
-            nrm += Y[n + i * n + c] ** 2
+            nrm += Y[n + i * k + c] ** 2
         nrm = math.sqrt(nrm)
         log_r[c] = math.log(nrm)
         if nrm > 0.0:
             for i in range(n):
-                Y[n + i * n + c] /= nrm
+                Y[n + i * k + c] /= nrm
 
 
 @numba.njit(**INLINE)
-def _renormalise(Y, n, j, stride, log_r, total, cum):  # pragma: no cover - compiled
-    r"""End of renormalisation interval ``j`` (counted from 1): :func:`_gram_schmidt` on
-    ``Y``, :math:`\ln R_{ii}` added to ``total``, and ``total`` stored in row ``j / stride - 1``
-    of ``cum`` every ``stride`` intervals."""
-    _gram_schmidt(Y, n, log_r)
-    for i in range(n):
+def _renormalise(Y, n, k, j, stride, log_r, total, cum):  # pragma: no cover - compiled
+    r"""End of renormalisation interval ``j`` (counted from 1): :func:`_orthonormalise` on the
+    ``k`` tangent vectors in ``Y``, :math:`\ln R_{ii}` added to ``total``, and ``total`` stored
+    in row ``j / stride - 1`` of ``cum`` every ``stride`` intervals."""
+    _orthonormalise(Y, n, k, log_r)
+    for i in range(k):
         total[i] += log_r[i]
     if j % stride == 0 and j // stride <= cum.shape[0]:
-        for i in range(n):
+        for i in range(k):
             cum[j // stride - 1, i] = total[i]

@@ -1,13 +1,15 @@
 r"""The SciPy backend of :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum`: Benettin on solve_ivp.
 
-``lyapunov_spectrum(..., backend="scipy")`` validates its input and builds the variational
-system :math:`(y, Q, s)` exactly as on the compiled engine (``Q`` the tangent basis,
-:math:`\dot Q = J(y)\,Q`, and :math:`\dot s = \operatorname{tr}J` for the sum rule), then
-:func:`lyapunov_batch` integrates it with :func:`scipy.integrate.solve_ivp` on the model's NumPy
-callables (:func:`dynsys.integration.scipy_drivers.solve`, ``DOP853`` at ``rtol``/``atol``)
-from one renormalisation time to the next, re-orthonormalising :math:`Q` after each by a
-Householder QR decomposition (:func:`numpy.linalg.qr`, signs fixed so that
-:math:`R_{ii} > 0`) where the compiled engine uses modified Gram–Schmidt:
+``lyapunov_spectrum(..., backend="scipy")`` validates its input, then :func:`lyapunov_batch`
+integrates the variational system :math:`(y, Q, s)` as on the compiled engine (``Q`` the
+``n × k`` tangent basis, :math:`\dot Q = J(y)\,Q`, and :math:`\dot s = \operatorname{tr}J` for
+the sum rule), written here in NumPy from the model's own callables (:meth:`Model.numpy_rhs`,
+:meth:`Model.numpy_jac`; no compiled or generated code is shared), with
+:func:`scipy.integrate.solve_ivp` on them (:func:`dynsys.integration.scipy_drivers.solve`,
+``DOP853`` at ``rtol``/``atol``) from one renormalisation time to the next,
+re-orthonormalising :math:`Q` after each by a Householder QR decomposition
+(:func:`numpy.linalg.qr`, signs fixed so that :math:`R_{ii} > 0`) where the compiled engine
+uses modified Gram–Schmidt:
 
 .. math:: \lambda_i \approx \frac1T \sum_{\text{renorm}} \ln R_{ii}
           \qquad\text{[Benettin et al. 1980]} .
@@ -44,16 +46,16 @@ if TYPE_CHECKING:
 __all__ = ["lyapunov_batch"]
 
 
-def lyapunov_batch(model: Model, variational: Model, run: _Run, Y0: np.ndarray, P: np.ndarray,
+def lyapunov_batch(model: Model, k: int, run: _Run, Y0: np.ndarray, P: np.ndarray,
                    cum: np.ndarray, total: np.ndarray, y_end: np.ndarray, info_i: np.ndarray,
                    info_f: np.ndarray) -> None:
     r"""Benettin/QR spectra of the batch ``Y0``, ``P`` into the compiled kernel's arrays.
 
     Parameters
     ----------
-    model, variational
-        The flow (dimension ``n``) and its variational system (state ``[y, Q row-major]``,
-        then the accumulator :math:`s` if it has ``n + n*n + 1`` states).
+    model, k
+        The flow (dimension ``n``) and the number of tangent vectors (state
+        ``[y, Q row-major (n × k), s]``).
     run
         The validated settings of :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum`
         (transient, ``n_int`` intervals of ``renorm``, tolerances, bound, step limit, record
@@ -62,11 +64,10 @@ def lyapunov_batch(model: Model, variational: Model, run: _Run, Y0: np.ndarray, 
         Batch ``(b, n)`` and ``(b, n_params)``.
     cum, total, y_end, info_i, info_f
         As for the compiled kernel, per trajectory: every ``stride`` intervals the cumulative
-        :math:`\sum\ln R_{ii}` (``(b, n_rec, n)``, pre-filled NaN); the final sums; the last
+        :math:`\sum\ln R_{ii}` (``(b, n_rec, k)``, pre-filled NaN); the final sums; the last
         good state; ``[status, nfev]``; ``[sum of s, time measured]``.
     """
     n = model.dim
-    has_acc = variational.dim > n + n * n
     opts = {"rtol": run.rtol, "atol": run.atol, "max_step": run.hmax,
             "max_steps": run.max_steps}
     for i, (y0, p) in enumerate(zip(Y0, P)):
@@ -74,8 +75,8 @@ def lyapunov_batch(model: Model, variational: Model, run: _Run, Y0: np.ndarray, 
         if run.transient > 0:
             res = solve(model.numpy_rhs(p), (t, t + run.transient), y0, bound=run.bound, **opts)
             t, y, status, nfev = res.t, res.y, res.status, res.nfev
-        Y = np.concatenate([y, np.eye(n).ravel(), np.zeros(int(has_acc))])
-        f_var = variational.numpy_rhs(p)
+        Y = np.concatenate([y, np.eye(n, k).ravel(), [0.0]])
+        f_var = _variational(model.numpy_rhs(p), model.numpy_jac(p), n, k)
         t_start, acc, j = t, 0.0, 0
         total[i] = 0.0
         while status == SUCCESS and j < run.n_int:
@@ -88,17 +89,29 @@ def lyapunov_batch(model: Model, variational: Model, run: _Run, Y0: np.ndarray, 
             if status != SUCCESS:
                 break
             t = res.t
-            q, r = np.linalg.qr(Y[n:n + n * n].reshape(n, n))
+            q, r = np.linalg.qr(Y[n:n + n * k].reshape(n, k))
             d = np.diagonal(r)
             with np.errstate(divide="ignore"):  # a vanishing column gives -inf, as compiled
                 total[i] += np.log(np.abs(d))
-            Y[n:n + n * n] = (q * np.sign(d)).ravel()
-            if has_acc:
-                acc += Y[-1]
-                Y[-1] = 0.0
+            Y[n:n + n * k] = (q * np.sign(d)).ravel()
+            acc += Y[-1]
+            Y[-1] = 0.0
             j += 1
             if j % run.stride == 0 and j // run.stride <= cum.shape[1]:
                 cum[i, j // run.stride - 1] = total[i]
         y_end[i] = Y[:n]
         info_i[i] = status, nfev
         info_f[i] = acc, t - t_start
+
+
+def _variational(f, jac, n: int, k: int):
+    r"""The variational right-hand side :math:`(f(y),\ J(y)\,Q,\ \operatorname{tr} J(y))` of
+    ``Y = [y, Q (n × k, row-major), s]`` from the NumPy callables ``f`` and ``jac``."""
+
+    def rhs(t: float, Y: np.ndarray) -> np.ndarray:
+        y = Y[:n]
+        j = jac(t, y)
+        return np.concatenate([f(t, y), (j @ Y[n:n + n * k].reshape(n, k)).ravel(),
+                               [np.trace(j)]])
+
+    return rhs

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import math
 import os
 import re
 import sys
@@ -47,7 +48,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numba
 import numpy as np
@@ -57,6 +58,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from dynsys.core import limits
 from dynsys.core.model import ModelError
+from dynsys.core.tape import build_tape, check_tape
 
 if TYPE_CHECKING:
     from dynsys.core.model import Model
@@ -68,6 +70,7 @@ __all__ = [
     "MAT_TYPE",
     "RHS_SIG",
     "RHS_TYPE",
+    "RUNTIME_TANGENT_MIN_DIM",
     "UnsafeKernelError",
     "build_count",
     "cache_dir",
@@ -123,7 +126,24 @@ _MATH = frozenset({
     "log", "sqrt", "copysign", "pi", "e", "inf", "nan",
 })
 _BUILTINS = frozenset({"abs", "min", "max"})
-_KERNELS = ("rhs", "jac", "dfdp", "obs")
+_KERNELS = ("rhs", "jac", "dfdp", "obs", "jsp")
+#: largest state dimension whose module carries a straight-line ``rk4_step`` (larger ones get
+#: ``pass``: its text grows as 4 n lines and only the fused Lyapunov loops of flows of at most
+#: :data:`dynsys.analysis.lyapunov._FUSED_MAX_DIM` = 6 states and of their variational systems
+#: use it)
+#: smallest dimension whose tangent dynamics (Lyapunov spectra, Poincaré-map Jacobians) runs on
+#: the run-time kernel :attr:`CompiledModel.tangent` (``k`` vectors, J applied from its
+#: structural non-zeros) instead of a generated variational system of ``n + n^2 + 1``
+#: equations, whose code and compile time grow as ``n^3``; the crossover is measured by
+#: ``benchmarks/bench_scale.py``
+RUNTIME_TANGENT_MIN_DIM = 7
+STRAIGHT_LINE_MAX_DIM = 6 + 6 * 6 + 1
+#: largest kernel (statements after common-subexpression elimination) written out
+#: straight-line; a model with a larger one runs every kernel on a tape
+#: (:mod:`dynsys.core.tape`), whose compile time does not depend on the model's size.
+#: Straight-line compile time grows faster than linearly (Lorenz-96 right-hand sides: 250
+#: statements 44 s, 500 statements 138 s), see ``benchmarks/bench_scale.py``
+STRAIGHT_LINE_MAX_STATEMENTS = 200  # a flow of 6 states with its variational system
 #: largest ``_DIM`` a module may declare: a variational system of limits.MAX_STATES states
 _MAX_DIM = limits.MAX_STATES * (limits.MAX_STATES + 1) + 1
 _IMPORTS = ("import math\n\nfrom numba import cfunc\n\n"
@@ -144,6 +164,7 @@ def _dumps(source: str) -> list[str]:
 #: call, and cached by numba beside the module).  :func:`verify_kernel_source` requires it
 #: statement for statement (AST dump).
 _TEMPLATE = r'''# ---- the fixed template dynsys.core.compile._TEMPLATE (no text of the model) ----
+import numpy as np
 from numba import njit
 
 from dynsys.analysis.renormalisation import _renormalise
@@ -206,7 +227,7 @@ def lyapunov_rk4(t, y0, p, n_int, renorm, dt, max_steps, stride, cum, total, y_e
         acc += Y[_DIM - 1]
         Y[_DIM - 1] = 0.0
         j += 1
-        _renormalise(Y, n, j, stride, log_r, total, cum)
+        _renormalise(Y, n, n, j, stride, log_r, total, cum)
     for i in range(n):
         y_end[i] = Y[i]
     info_i[0] = SUCCESS
@@ -214,12 +235,104 @@ def lyapunov_rk4(t, y0, p, n_int, renorm, dt, max_steps, stride, cum, total, y_e
     info_f[0] = acc
     info_f[1] = t - t_start
     return True
+
+
+# the structural non-zeros of the Jacobian, in the order jsp writes them
+_ROWS = np.array(_JAC_ROWS, dtype=np.int64)
+_COLS = np.array(_JAC_COLS, dtype=np.int64)
+_DIAG = np.flatnonzero(_ROWS == _COLS)
+
+
+def tangent(t, Y, p, out):
+    """The tangent system with k vectors at run time, Y = [y (n), Q (n x k, row-major), s?]:
+    out = [f(t, y), J(t, y) Q, tr J(t, y)], J applied from its structural non-zeros (the
+    accumulator s present when Y.size - n is n k + 1).  Compiled on first use, in each process
+    (it calls the kernels through their pointers, which numba does not cache; a fraction of a
+    second whatever the model's size)."""
+    n = _DIM
+    m = Y.size - n
+    k = m // n if n > 1 else 1
+    rhs(t, Y, p, out)
+    vals = np.empty(_ROWS.size)
+    jsp(t, Y, p, vals)
+    for i in range(n, n + n * k):
+        out[i] = 0.0
+    for e in range(_ROWS.size):
+        v = vals[e]
+        r = n + _ROWS[e] * k
+        c = n + _COLS[e] * k
+        for j in range(k):
+            out[r + j] += v * Y[c + j]
+    if m > n * k:
+        acc = 0.0
+        for e in _DIAG:
+            acc += vals[e]
+        out[n + n * k] = acc
 '''
 
 
+#: The kernels of a large model (the module then holds ``_TAPES`` instead of straight-line
+#: kernels): each runs its tape (:func:`dynsys.core.tape.run_tape`) from constant arrays; the
+#: same text for every model.  ``rk4_step`` is a stub: the fused loops serve small flows only.
+_TAPE_TEMPLATE = r'''# ---- the fixed tape kernels, dynsys.core.compile._TAPE_TEMPLATE ----
+import numpy as np
+
+from dynsys.core.tape import tape_kernel
+
+# the one compiled tape interpreter of dynsys (dynsys.core.tape, cached on disk), called through
+# its pointer by kernels compiled in each process
+_run = tape_kernel()
+
+
+def _tape_arrays(tape):
+    op, a, b, dst, consts, sizes = tape
+    return (np.array(op, dtype=np.int64), np.array(a, dtype=np.int64),
+            np.array(b, dtype=np.int64), np.array(dst, dtype=np.int64),
+            np.array(consts, dtype=np.float64), sizes[0])
+
+
+_R0, _R1, _R2, _R3, _R4, _R5 = _tape_arrays(_TAPES[0])
+_J0, _J1, _J2, _J3, _J4, _J5 = _tape_arrays(_TAPES[1])
+_F0, _F1, _F2, _F3, _F4, _F5 = _tape_arrays(_TAPES[2])
+_O0, _O1, _O2, _O3, _O4, _O5 = _tape_arrays(_TAPES[3])
+_S0, _S1, _S2, _S3, _S4, _S5 = _tape_arrays(_TAPES[4])
+
+
+@cfunc(RHS_SIG, error_model='numpy')
+def rhs(t, y, p, out):
+    _run(_R0, _R1, _R2, _R3, _R4, _R5, t, y, p, out)
+
+
+@cfunc(MAT_SIG, error_model='numpy')
+def jac(t, y, p, out):
+    out[:, :] = 0.0
+    _run(_J0, _J1, _J2, _J3, _J4, _J5, t, y, p, out.reshape(out.size))
+
+
+@cfunc(MAT_SIG, error_model='numpy')
+def dfdp(t, y, p, out):
+    out[:, :] = 0.0
+    _run(_F0, _F1, _F2, _F3, _F4, _F5, t, y, p, out.reshape(out.size))
+
+
+@cfunc(RHS_SIG, error_model='numpy')
+def obs(t, y, p, out):
+    _run(_O0, _O1, _O2, _O3, _O4, _O5, t, y, p, out)
+
+
+@cfunc(RHS_SIG, error_model='numpy')
+def jsp(t, y, p, out):
+    _run(_S0, _S1, _S2, _S3, _S4, _S5, t, y, p, out)
+
+
+def rk4_step(t, h, y, p, out):
+    pass
+'''
+
 _HEAD = _dumps(_IMPORTS)
 _TAIL = _dumps(_TEMPLATE)
-_TEMPLATE_HASH = hashlib.sha256(_TEMPLATE.encode()).hexdigest()
+_TAPE_TAIL = _dumps(_TAPE_TEMPLATE) + _TAIL
+_TEMPLATE_HASH = hashlib.sha256((_TAPE_TEMPLATE + _TEMPLATE).encode()).hexdigest()
 _DECORATORS = {
     ast.dump(ast.parse(f"cfunc({sig}, cache=True, error_model='numpy')", mode="eval").body)
     for sig in ("RHS_SIG", "MAT_SIG")
@@ -279,22 +392,64 @@ def _dimension(stmt: ast.stmt) -> int | None:
     return None
 
 
+def _int_tuple(stmt: ast.stmt, name: str, dim: int) -> bool:
+    """Whether ``stmt`` is ``name = (<int in [0, dim)>, ...)``."""
+    return (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1
+            and isinstance(stmt.targets[0], ast.Name) and stmt.targets[0].id == name
+            and isinstance(stmt.value, ast.Tuple)
+            and all(isinstance(e, ast.Constant) and type(e.value) is int and 0 <= e.value < dim
+                    for e in stmt.value.elts))
+
+
+def _verify_pattern(rest: list[ast.stmt]) -> None:
+    """Raise ``ValueError`` unless ``rest`` starts with ``_DIM = n``, ``_JAC_ROWS = (...)``,
+    ``_JAC_COLS = (...)``: index tuples of one length, entries in ``[0, n)``."""
+    if not rest or _dimension(rest[0]) is None:
+        raise ValueError("the kernels must be followed by '_DIM = <dimension>'")
+    dim = rest[0].value.value
+    if not (len(rest) >= 3 and _int_tuple(rest[1], "_JAC_ROWS", dim)
+            and _int_tuple(rest[2], "_JAC_COLS", dim)
+            and len(rest[1].value.elts) == len(rest[2].value.elts)):
+        raise ValueError("'_DIM' must be followed by the Jacobian's pattern '_JAC_ROWS = "
+                         "(<indices>)' and '_JAC_COLS = (<indices>)' of one length")
+
+
+def _numeric_literal(node: ast.expr) -> bool:
+    """Whether ``node`` is nested tuples of int and float literals (signed)."""
+    for sub in ast.walk(node):
+        if isinstance(sub, ast.Tuple | ast.Load | ast.USub):
+            continue
+        if isinstance(sub, ast.UnaryOp):
+            if not (isinstance(sub.op, ast.USub) and isinstance(sub.operand, ast.Constant)):
+                return False
+            continue
+        if not (isinstance(sub, ast.Constant) and type(sub.value) in (int, float)):
+            return False
+    return True
+
+
 def verify_kernel_source(source: str) -> None:
     """Check that ``source`` has exactly the layout of a generated kernel module.
 
     Allowed: a docstring; ``import math``, ``from numba import cfunc``, ``from
     dynsys.core.compile import MAT_SIG, RHS_SIG``; then the functions ``rhs, jac, dfdp,
-    obs``, each ``@cfunc(RHS_SIG|MAT_SIG, cache=True, error_model='numpy')`` with the
+    obs, jsp``, each ``@cfunc(RHS_SIG|MAT_SIG, cache=True, error_model='numpy')`` with the
     arguments ``(t, y, p, out)``, whose statements are ``pass`` or assignments to
     ``_c<k>``, ``_y<k>``, ``_p<k>`` or ``out[...]`` of arithmetic (``+ - * / **``,
     comparisons and conditional expressions) on numbers, ``t``, the locals,
     ``y[<k>]``, ``p[<k>]``, ``math.<function or constant>`` and ``abs``/``min``/``max``;
     then the undecorated ``rk4_step(t, h, y, p, out)`` of the same statements, with ``h``
     and the stage locals ``_k<s>_<i>``, ``_a<s>_<i>``, ``_c<s>_<k>``, ``_t1``, ``_t3``,
-    ``_h2``, ``_h6`` besides; then ``_DIM = <the state dimension>`` (an integer literal,
-    1 to ``_MAX_DIM``); then the fixed template
-    ``_TEMPLATE`` of this module, statement for statement (compared as AST dumps, so only
-    comments and layout may differ).
+    ``_h2``, ``_h6`` besides (or ``pass``); then ``_DIM = <the state dimension>`` (an integer
+    literal, 1 to ``_MAX_DIM``); then the Jacobian's sparsity pattern ``_JAC_ROWS = (...)``,
+    ``_JAC_COLS = (...)`` (tuples of one length of integers in ``[0, _DIM)``); then the fixed
+    template ``_TEMPLATE`` of this module, statement for statement (compared as AST dumps, so
+    only comments and layout may differ).
+
+    Or, for a large model, the tape layout: after the imports ``_DIM``, the pattern,
+    ``_TAPES = <nested tuples of numbers>``, then ``_TAPE_TEMPLATE`` and ``_TEMPLATE``
+    statement for statement.  The tapes' indices are checked against the model's sizes by
+    :func:`compile_model` (:func:`dynsys.core.tape.check_tape`) before any kernel runs.
 
     Raises
     ------
@@ -309,10 +464,24 @@ def verify_kernel_source(source: str) -> None:
             body = body[1:]
         if [ast.dump(node) for node in body[:len(_HEAD)]] != _HEAD:
             raise ValueError("the module must start with the three fixed imports")
+        if len(body) > len(_HEAD) and _dimension(body[len(_HEAD)]) is not None:
+            # the tape layout: _DIM, the pattern, _TAPES, the fixed tape kernels, the template
+            rest = body[len(_HEAD):]
+            _verify_pattern(rest)
+            if not (len(rest) > 3 and isinstance(rest[3], ast.Assign)
+                    and len(rest[3].targets) == 1 and isinstance(rest[3].targets[0], ast.Name)
+                    and rest[3].targets[0].id == "_TAPES" and _numeric_literal(rest[3].value)):
+                raise ValueError("the pattern must be followed by '_TAPES = (<numbers>)'")
+            if [ast.dump(node) for node in rest[4:]] != _TAPE_TAIL:
+                raise ValueError("the module must end with the fixed tape kernels and "
+                                 "template, unchanged")
+            return
         kernels = body[len(_HEAD):len(_HEAD) + len(_KERNELS) + 1]
         rest = body[len(_HEAD) + len(_KERNELS) + 1:]
         if not rest or _dimension(rest[0]) is None:
             raise ValueError("the kernels must be followed by '_DIM = <dimension>'")
+        _verify_pattern(rest)
+        rest = rest[2:]
         if [ast.dump(node) for node in rest[1:]] != _TAIL:
             raise ValueError("the module must end with the fixed template, unchanged")
         if [getattr(f, "name", None) for f in kernels] != [*_KERNELS, "rk4_step"]:
@@ -380,26 +549,64 @@ class _KernelPrinter(PythonCodePrinter):
         return super()._print_Pow(expr, rational=rational)
 
 
-def _function_source(name: str, sig: str, outputs: list[sp.Expr], shape: tuple[int, ...],
-                     subs: dict[sp.Symbol, sp.Symbol], unpack: list[str]) -> str:
+class _Kernel(NamedTuple):
+    """One kernel's expressions after common-subexpression elimination (symbols renamed)."""
+
+    name: str
+    sig: str
+    shape: tuple[int, ...]
+    reps: list[tuple[sp.Symbol, sp.Expr]]
+    outputs: list[tuple[int, sp.Expr]]  # (flat index, reduced expression), non-zero only
+
+    @property
+    def statements(self) -> int:
+        return len(self.reps) + len(self.outputs)
+
+
+def _eliminate(name: str, sig: str, items: list[tuple[int, sp.Expr]], shape: tuple[int, ...],
+               subs: dict[sp.Symbol, sp.Symbol]) -> _Kernel:
+    """The kernel ``name`` writing ``out[index] = expr`` for the ``(flat index, expr)`` items,
+    common subexpressions eliminated (entries not listed or zero are 0)."""
+    nonzero = [(k, e.xreplace(subs)) for k, e in items]
+    nonzero = [(k, e) for k, e in nonzero if e != 0]
+    reps, reduced = sp.cse([e for _, e in nonzero], symbols=sp.numbered_symbols("_c"))
+    return _Kernel(name, sig, shape, reps, [(k, e) for (k, _), e in zip(nonzero, reduced)])
+
+
+def _function_source(kernel: _Kernel, unpack: list[str]) -> str:
+    """The straight-line source of ``kernel``: its subexpressions and outputs, one statement
+    each, after zeroing an output it does not fill."""
     printer = _KernelPrinter({"fully_qualified_modules": True, "standard": "python3",
                               "strict": True})
-    exprs = [e.xreplace(subs) for e in outputs]
-    nonzero = [(k, e) for k, e in enumerate(exprs) if e != 0]
-    reps, reduced = sp.cse([e for _, e in nonzero], symbols=sp.numbered_symbols("_c"))
-    lines = [f"@cfunc({sig}, cache=True, error_model='numpy')", f"def {name}(t, y, p, out):"]
+    name, shape = kernel.name, kernel.shape
+    lines = [f"@cfunc({kernel.sig}, cache=True, error_model='numpy')",
+             f"def {name}(t, y, p, out):"]
     body = []
-    if len(nonzero) < len(exprs):
+    if len(kernel.outputs) < math.prod(shape):
         body.append("out[:, :] = 0.0" if len(shape) == 2 else "out[:] = 0.0")
-    for sym, val in reps:
+    for sym, val in kernel.reps:
         body.append(f"{sym} = {printer.doprint(val)}")
-    for (k, _), val in zip(nonzero, reduced):
+    for k, val in kernel.outputs:
         idx = f"{k}" if len(shape) == 1 else f"{k // shape[1]}, {k % shape[1]}"
         body.append(f"out[{idx}] = {printer.doprint(val)}")
     used = set(re.findall(r"\b_[yp]\d+\b", "\n".join(body)))
     body = [u for u in unpack if u.split(" = ")[0] in used] + body
     lines += ["    " + b for b in (body or ["pass"])]
     return "\n".join(lines) + "\n"
+
+
+def _dense_source(jsp: str, rows: list[int], cols: list[int], n: int) -> str:
+    """The dense Jacobian ``jac`` printed from the sparse one ``jsp`` (the same statements,
+    ``out[e]`` becoming ``out[rows[e], cols[e]]`` after the whole matrix is zeroed): one
+    elimination of common subexpressions serves both."""
+    lines = jsp.splitlines()
+    body = [line for line in lines[2:] if line.strip() not in ("out[:] = 0.0", "pass")]
+    body = [re.sub(r"^    out\[(\d+)\]",
+                   lambda mt: f"    out[{rows[int(mt[1])]}, {cols[int(mt[1])]}]", line)
+            for line in body]
+    head = ["@cfunc(MAT_SIG, cache=True, error_model='numpy')", "def jac(t, y, p, out):"]
+    zero = ["    out[:, :] = 0.0"] if len(rows) < n * n else []
+    return "\n".join(head + zero + body) + "\n"
 
 
 def _step_source(rhs: str, n: int) -> str:
@@ -448,6 +655,7 @@ def _model_key(model: Model) -> str:
     parts = [
         CODEGEN_VERSION,
         _TEMPLATE_HASH,  # a changed template gets a new file, never a refusal of the old one
+        str(STRAIGHT_LINE_MAX_STATEMENTS),  # which of the two layouts
         model.kind,
         sp.srepr(model.time),
         sp.srepr(tuple(model.state_symbols)),
@@ -469,17 +677,40 @@ def _model_source(model: Model, key: str) -> str:
         subs[s] = sp.Symbol(f"_p{k}")
         unpack.append(f"_p{k} = p[{k}]")
     obs = [e for _, e in model.observables]
+    entries = model.jacobian_entries
+    rows = [i for i, _, _ in entries]
+    cols = [j for _, j, _ in entries]
+    rhs = _eliminate("rhs", "RHS_SIG", list(enumerate(model.equations)), (n,), subs)
+    jsp = _eliminate("jsp", "RHS_SIG", [(e, d) for e, (_, _, d) in enumerate(entries)],
+                     (len(entries),), subs)
+    dfdp = _eliminate("dfdp", "MAT_SIG", [(i * m + k, d) for i, k, d in
+                                          model.param_jacobian_entries], (n, m), subs)
+    ob = _eliminate("obs", "RHS_SIG", list(enumerate(obs)), (len(obs),), subs)
     header = f'"""Kernels generated by dynsys (codegen v{CODEGEN_VERSION}); key {key}."""\n'
     header += _IMPORTS + "\n"
-    rhs = _function_source("rhs", "RHS_SIG", list(model.equations), (n,), subs, unpack)
+    pattern = (f"_JAC_ROWS = ({''.join(f'{r}, ' for r in rows)})\n"
+               f"_JAC_COLS = ({''.join(f'{c}, ' for c in cols)})\n")
+    if max(k.statements for k in (rhs, jsp, dfdp, ob)) > STRAIGHT_LINE_MAX_STATEMENTS:
+        syms = {sp.Symbol(f"_y{i}"): i for i in range(n)}
+        pars = {sp.Symbol(f"_p{k}"): k for k in range(m)}
+        jac = _Kernel("jac", "MAT_SIG", (n, n), jsp.reps,
+                      [(rows[e] * n + cols[e], d) for e, d in jsp.outputs])
+        tapes = tuple(build_tape(k.reps, k.outputs, math.prod(k.shape), syms, pars,
+                                 sp.Symbol("t")).as_tuple() for k in (rhs, jac, dfdp, ob, jsp))
+        return (header + f"_DIM = {n}\n" + pattern + f"_TAPES = {tapes!r}\n\n"
+                + _TAPE_TEMPLATE + "\n\n" + _TEMPLATE)
+    sparse = _function_source(jsp, unpack)
+    straight = _function_source(rhs, unpack)
     funcs = [
-        rhs,
-        _function_source("jac", "MAT_SIG", list(model.jacobian), (n, n), subs, unpack),
-        _function_source("dfdp", "MAT_SIG", list(model.param_jacobian), (n, m), subs, unpack),
-        _function_source("obs", "RHS_SIG", obs, (len(obs),), subs, unpack),
-        _step_source(rhs, n),
+        straight,
+        _dense_source(sparse, rows, cols, n),
+        _function_source(dfdp, unpack),
+        _function_source(ob, unpack),
+        sparse,
+        _step_source(straight, n) if n <= STRAIGHT_LINE_MAX_DIM
+        else "def rk4_step(t, h, y, p, out):\n    pass\n",
     ]
-    return header + "\n\n".join(funcs) + f"\n\n_DIM = {n}\n\n" + _TEMPLATE
+    return header + "\n\n".join(funcs) + f"\n\n_DIM = {n}\n" + pattern + "\n" + _TEMPLATE
 
 
 def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleType:
@@ -578,6 +809,52 @@ class CompiledModel:
     key: str
     rk4_run: object = None
     lyapunov_rk4: object = None
+    jsp: object = None
+    jac_rows: np.ndarray | None = None
+    jac_cols: np.ndarray | None = None
+    _module: ModuleType | None = None
+
+    @property
+    def nnz(self) -> int:
+        """Number of structural non-zeros of the Jacobian (the length of ``jsp``'s output)."""
+        return 0 if self.jac_rows is None else int(self.jac_rows.size)
+
+    @property
+    def tangent(self) -> object:
+        r"""The tangent-system kernel with ``k`` vectors at run time (a ``cfunc`` of
+        :data:`RHS_SIG`, compiled on first use and cached on disk): for
+        ``Y = [y, Q, s]`` with ``Q`` an ``n × k`` matrix stored row-major after ``y`` and an
+        optional accumulator ``s``, ``out = [f(t, y), J(t, y) Q, tr J(t, y)]``.  ``J Q`` is
+        formed from the ``nnz`` structural non-zeros, :math:`O(\mathrm{nnz}\,k)` a call;
+        ``k`` is read from ``Y.size`` (``n k`` or ``n k + 1`` after ``y``).  It calls the
+        kernels through their pointers, so numba compiles it in each process (about 0.3 s,
+        whatever the model's size) and caches nothing."""
+        mod = self._module
+        if mod is None:
+            raise ValueError("these kernels were built without their module")
+        with _lock:
+            kernel = mod.__dict__.get("_tangent_cfunc")
+            if kernel is None:
+                kernel = numba.cfunc(RHS_SIG, error_model="numpy")(mod.tangent)
+                mod._tangent_cfunc = kernel
+        return kernel
+
+    def eval_jsp(self, t: float, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Evaluate the structural non-zeros of ``∂f/∂y`` (order of ``jac_rows``,
+        ``jac_cols``): shape ``(nnz,)`` or ``(k, nnz)``."""
+        ys, pv, single = self._batch(y, p)
+        out = np.empty((ys.shape[0], self.nnz))
+        _eval_vec(self.jsp, float(t), ys, pv, out)
+        return out[0] if single else out
+
+    def eval_jac_sparse(self, t: float, y: np.ndarray, p: np.ndarray) -> Any:
+        """``∂f/∂y`` at one state as a :class:`scipy.sparse.csr_array` of its structural
+        non-zeros (``nnz`` entries, never an ``n × n`` array)."""
+        from scipy import sparse
+
+        vals = self.eval_jsp(t, np.asarray(y, dtype=np.float64).reshape(self.dim), p)
+        return sparse.csr_array((vals, (self.jac_rows, self.jac_cols)),
+                                shape=(self.dim, self.dim))
 
     def _batch(self, y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         """Validate shapes before they reach the kernels (which do no bounds checks)."""
@@ -619,6 +896,25 @@ class CompiledModel:
         return out[0] if single else out
 
 
+def _check_tapes(mod: ModuleType, model: Model, key: str) -> None:
+    """Refuse a tape module whose tapes index outside the model's arrays (a modified cache
+    file): rhs, jac, dfdp, obs, jsp write ``n``, ``n²``, ``n m``, ``n_obs`` and ``nnz``
+    outputs from ``y`` (``n``) and ``p`` (``m``)."""
+    n, m, nnz = model.dim, len(model.parameters), len(mod._JAC_ROWS)
+    sizes = (n, n * n, n * m, len(model.observables), nnz)
+    try:
+        if len(mod._TAPES) != 5:
+            raise ValueError("five tapes expected")
+        for (op, a, b, dst, consts, (n_reg, n_out)), size in zip(mod._TAPES, sizes):
+            if n_out != size:
+                raise ValueError(f"a tape writes {n_out} outputs, not {size}")
+            check_tape(op, a, b, dst, consts, n_reg, n_out, n, m)
+    except (ValueError, TypeError) as exc:
+        raise UnsafeKernelError(f"refusing the kernel module {mod.__file__}: {exc}; it was not "
+                                "written by this version of dynsys or has been modified (delete "
+                                "it to regenerate)") from None
+
+
 def compile_model(model: Model) -> CompiledModel:
     """Compiled kernels for ``model`` (memoised in-process and cached on disk).
 
@@ -634,10 +930,13 @@ def compile_model(model: Model) -> CompiledModel:
                     f"the kernel module {mod.__file__} declares dimension {mod._DIM}, not the "
                     f"model's {model.dim}; it was not written by this version of dynsys or "
                     "has been modified (delete it to regenerate)")
+            if hasattr(mod, "_TAPES"):
+                _check_tapes(mod, model, key)
             _loaded[key] = CompiledModel(
                 rhs=mod.rhs, jac=mod.jac, dfdp=mod.dfdp, obs=mod.obs,
                 dim=model.dim, n_params=len(model.parameters),
                 n_obs=len(model.observables), key=key, rk4_run=mod.rk4_run,
-                lyapunov_rk4=mod.lyapunov_rk4,
+                lyapunov_rk4=mod.lyapunov_rk4, jsp=mod.jsp, jac_rows=mod._ROWS,
+                jac_cols=mod._COLS, _module=mod,
             )
         return _loaded[key]

@@ -22,6 +22,7 @@ __all__ = [
     "DEFAULT_MAX_STEPS",
     "MAX_CLI_FLOAT",
     "MAX_CONSTANT_DEPTH",
+    "MAX_DENSE_ENTRIES",
     "MAX_EXPONENT",
     "MAX_EXPRESSION_DEPTH",
     "MAX_EXPRESSION_LENGTH",
@@ -30,6 +31,7 @@ __all__ = [
     "MAX_ICS",
     "MAX_INTEGER_DIGITS",
     "MAX_MINMAX_ARGUMENTS",
+    "MAX_MODEL_NODES",
     "MAX_MODEL_FILE_BYTES",
     "MAX_NAME_LENGTH",
     "MAX_OBSERVABLES",
@@ -68,8 +70,20 @@ MAX_MINMAX_ARGUMENTS = 8
 #: SymPy decides signs and integrality of constants numerically, at a cost that grows
 #: exponentially with their nesting (20 nested ``exp(-...)`` take minutes).
 MAX_CONSTANT_DEPTH = 8
-#: States, parameters and observables of one model.
-MAX_STATES = 200
+#: States of one model.  Work is bounded by the model's size in expression nodes
+#: (:data:`MAX_MODEL_NODES`), the symbolic time (:data:`SYMBOLIC_SECONDS`) and dense
+#: matrices (:data:`MAX_DENSE_ENTRIES`); this cap only stops absurd counts before any of them is
+#: looked at.  A 1000-site lattice of two fields (2000 states) is an ordinary model.
+MAX_STATES = 100_000
+#: Expression nodes of all equations and observables of one model together (Lorenz-96 with
+#: 1000 sites has about 10^4): what code generation and compilation grow with.
+MAX_MODEL_NODES = 2_000_000
+#: Entries of one dense matrix that an analysis builds for a model (a dense symbolic or
+#: numerical Jacobian, a monodromy matrix, the tangent space of a full Lyapunov spectrum):
+#: 25 million float64 entries are 200 MB; larger models go through the sparse paths
+#: (a spectrum of ``k`` exponents, sparse Newton).
+MAX_DENSE_ENTRIES = 25_000_000
+#: Parameters and observables of one model.
 MAX_PARAMETERS = 1_000
 MAX_OBSERVABLES = 1_000
 #: Characters of a name (state, parameter, observable, model) and of free text

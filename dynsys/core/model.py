@@ -303,18 +303,28 @@ class Model:
         known = set(self.state_symbols) | set(self.param_symbols) | {self.time}
         where = [f"equation for {n!r}" for n in self.state_names]
         where += [f"observable {n!r}" for n, _ in self.observables]
+        budget = limits.MAX_MODEL_NODES
         for expr, w in zip((*self.equations, *(e for _, e in self.observables)), where):
-            self._check_expression(expr, w, known)
+            budget -= self._check_expression(expr, w, known, budget)
 
-    def _check_expression(self, expr: Any, where: str, known: set[sp.Symbol]) -> None:
-        """Refuse anything in ``expr`` that the kernels cannot compute as a finite real number."""
+    def _check_expression(self, expr: Any, where: str, known: set[sp.Symbol],
+                          budget: int) -> int:
+        """Refuse anything in ``expr`` that the kernels cannot compute as a finite real number;
+        the number of its nodes, at most ``budget`` (else a :class:`LimitError`: the model's
+        size in nodes is bounded by :data:`dynsys.core.limits.MAX_MODEL_NODES`)."""
         ctx = f"model {self.name!r}: {where}"
         if not isinstance(expr, sp.Expr):
             raise ModelError(f"{ctx} is not a SymPy expression: {expr!r:.80}")
         if expr.has(*_NOT_FINITE) or any(a.is_number and a.is_extended_real is False
                                          for a in expr.atoms(sp.Pow, sp.Function)):
             raise ModelError(f"{ctx} is not finite and real: {sp.sstr(expr)[:200]}")
+        nodes = 0
         for node in sp.preorder_traversal(expr):
+            nodes += 1
+            if nodes > budget:
+                raise LimitError(f"model {self.name!r}: the equations and observables have more "
+                                 f"than {limits.MAX_MODEL_NODES} expression nodes "
+                                 "(dynsys.core.limits.MAX_MODEL_NODES)")
             if not (isinstance(node, sp.Symbol | sp.Rational | sp.Float | sp.Add | sp.Mul
                                | sp.Pow) or node is sp.pi or node is sp.E
                     or node.func in ALLOWED_FUNCTIONS):
@@ -327,6 +337,7 @@ class Model:
         if free:
             raise ModelError(f"model {self.name!r}: unknown symbol(s) "
                              f"{sorted(s.name for s in free)} in {where}")
+        return nodes
 
     # ----------------------------------------------------------------- naming
     @property
@@ -369,50 +380,93 @@ class Model:
         """The right-hand side :math:`f` as a column matrix."""
         return sp.Matrix(self.equations)
 
-    def _derivatives(self, wrt: tuple[sp.Symbol, ...], what: str) -> sp.Matrix:
-        r"""The matrix :math:`\partial f_i/\partial w_j`, entry by entry.
+    def _sparse_derivatives(self, wrt: tuple[sp.Symbol, ...],
+                            what: str) -> tuple[tuple[int, int, sp.Expr], ...]:
+        r"""The structural non-zeros :math:`(i, j, \partial f_i/\partial w_j)`, row by row and
+        in the order of ``wrt`` within a row.
 
-        Raises :class:`~dynsys.core.limits.LimitError` as soon as the entries so far have
-        taken longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`.
+        Only the symbols that occur in :math:`f_i` are differentiated, so the work is linear in
+        the size of the equations (a lattice of ``n`` sites with ``s`` neighbours costs
+        :math:`O(n s)` derivatives, not :math:`n^2`); an entry that differentiates to 0 is
+        left out.  Raises :class:`~dynsys.core.limits.LimitError` as soon as the entries so
+        far have taken longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`.
         """
         start = perf_counter()
+        column = {w: j for j, w in enumerate(wrt)}
         entries = []
-        for f in self.equations:
-            for w in wrt:
-                entries.append(f.diff(w))
-                if perf_counter() - start > limits.SYMBOLIC_SECONDS:
-                    raise LimitError(
-                        f"model {self.name!r}: the {what} took more than "
-                        f"{limits.SYMBOLIC_SECONDS:g} s ({len(entries)} of "
-                        f"{self.dim * len(wrt)} entries; dynsys.core.limits.SYMBOLIC_SECONDS)"
-                    )
-        return sp.Matrix(self.dim, len(wrt), entries)
+        for i, f in enumerate(self.equations):
+            for j in sorted(column[w] for w in f.free_symbols if w in column):
+                d = f.diff(wrt[j])
+                if d != 0:
+                    entries.append((i, j, d))
+            if perf_counter() - start > limits.SYMBOLIC_SECONDS:
+                raise LimitError(
+                    f"model {self.name!r}: the {what} took more than "
+                    f"{limits.SYMBOLIC_SECONDS:g} s ({i + 1} of {self.dim} rows; "
+                    "dynsys.core.limits.SYMBOLIC_SECONDS)"
+                )
+        return tuple(entries)
+
+    def _dense(self, entries: tuple[tuple[int, int, sp.Expr], ...], cols: int) -> sp.Matrix:
+        limits.check_limit(f"model {self.name!r}: entries of a dense symbolic matrix",
+                           self.dim * cols, "MAX_DENSE_ENTRIES")
+        out = sp.zeros(self.dim, cols)
+        for i, j, d in entries:
+            out[i, j] = d
+        return out
 
     @cached_property
-    def jacobian(self) -> sp.Matrix:
-        r"""Symbolic Jacobian :math:`J_{ij} = \partial f_i/\partial y_j`.
+    def jacobian_entries(self) -> tuple[tuple[int, int, sp.Expr], ...]:
+        r"""The structural non-zeros :math:`(i, j, J_{ij})` of the Jacobian, row-major: what
+        the compiled sparse Jacobian (:mod:`dynsys.core.compile`) evaluates.
 
         Raises
         ------
         LimitError
-            If it takes longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`.
+            If they take longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`.
         """
-        return self._derivatives(self.state_symbols, "Jacobian")
+        return self._sparse_derivatives(self.state_symbols, "Jacobian")
+
+    @property
+    def jacobian_sparsity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column indices (int64 arrays) of :attr:`jacobian_entries`."""
+        e = self.jacobian_entries
+        return (np.array([i for i, _, _ in e], dtype=np.int64),
+                np.array([j for _, j, _ in e], dtype=np.int64))
+
+    @cached_property
+    def jacobian(self) -> sp.Matrix:
+        r"""Symbolic Jacobian :math:`J_{ij} = \partial f_i/\partial y_j`, dense (built from
+        :attr:`jacobian_entries`).
+
+        Raises
+        ------
+        LimitError
+            If the entries take longer than :data:`dynsys.core.limits.SYMBOLIC_SECONDS`, or
+            ``dim**2`` exceeds :data:`dynsys.core.limits.MAX_DENSE_ENTRIES`.
+        """
+        return self._dense(self.jacobian_entries, self.dim)
+
+    @cached_property
+    def param_jacobian_entries(self) -> tuple[tuple[int, int, sp.Expr], ...]:
+        r"""The structural non-zeros :math:`(i, k, \partial f_i/\partial p_k)`, row-major."""
+        return self._sparse_derivatives(self.param_symbols, "parameter Jacobian")
 
     @cached_property
     def param_jacobian(self) -> sp.Matrix:
-        r"""Symbolic parameter derivatives :math:`\partial f_i/\partial p_k` (time-limited
-        like :attr:`jacobian`)."""
-        return self._derivatives(self.param_symbols, "parameter Jacobian")
+        r"""Symbolic parameter derivatives :math:`\partial f_i/\partial p_k`, dense (from
+        :attr:`param_jacobian_entries`, limited like :attr:`jacobian`)."""
+        return self._dense(self.param_jacobian_entries, len(self.parameters))
 
     @cached_property
     def divergence(self) -> sp.Expr:
-        r"""Trace of the Jacobian, :math:`\nabla\cdot f`.
+        r"""Trace of the Jacobian, :math:`\nabla\cdot f` (the diagonal entries summed; no
+        simplification, whose cost is unbounded).
 
         For a flow the Lyapunov exponents sum to its time average,
         :math:`\sum_i\lambda_i = \langle \operatorname{tr} J\rangle`.
         """
-        return sp.simplify(self.jacobian.trace())
+        return sp.Add(*(d for i, j, d in self.jacobian_entries if i == j))
 
     def latex(self) -> str:
         """The equations as a LaTeX ``aligned`` block."""
