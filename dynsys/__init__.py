@@ -26,6 +26,7 @@ _EXPORTS: dict[str, str] = {
                     "dynsys.core.model"),
     **dict.fromkeys(["ModelFileError", "load_model"], "dynsys.core.modelfile"),
     "System": "dynsys.core.system",
+    **dict.fromkeys(["lattice_ode", "lorenz96"], "dynsys.models.lattice"),
     "Trajectory": "dynsys.integration.trajectory",
     **dict.fromkeys(["integrate", "iterate"], "dynsys.integration.drivers"),
     **dict.fromkeys(["Hyperplane", "ObservableCrossing"], "dynsys.integration.events"),
@@ -108,7 +109,9 @@ __all__ = [
     "iterate",
     "kaplan_yorke",
     "largest_lyapunov_from_series",
+    "lattice_ode",
     "load_model",
+    "lorenz96",
     "lyapunov_spectrum",
     "map_orbit",
     "models",
@@ -178,3 +181,4 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
     from dynsys.integration.drivers import integrate, iterate
     from dynsys.integration.events import Hyperplane, ObservableCrossing
     from dynsys.integration.trajectory import Trajectory
+    from dynsys.models.lattice import lattice_ode, lorenz96

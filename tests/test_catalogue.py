@@ -16,7 +16,8 @@ def test_every_data_file_has_an_entry():
     files = {p.name.removesuffix(".toml")
              for p in (resources.files("dynsys.models") / "data").iterdir()
              if p.name.endswith(".toml")}
-    assert set(CATALOGUE) == files | {"particle"}
+    # the particle and the lattice models are built in code (their size is an argument)
+    assert set(CATALOGUE) == files | {"particle", "lorenz96", "brusselator_1d"}
 
 
 @pytest.mark.parametrize("key", sorted(CATALOGUE))

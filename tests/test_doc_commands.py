@@ -127,6 +127,16 @@ def _check_two_parameter(stdout: str, cwd: Path) -> None:
     assert (cwd / "lorenz84.png").stat().st_size > 1000
 
 
+def _check_large_models(stdout: str, cwd: Path) -> None:
+    """``dynsys lyapunov lorenz96 --k 5``: five exponents, decreasing, the largest in 1.6-1.8
+    (≈ 1.69 for N = 40, F = 8; T = 100 gives it to a few hundredths)."""
+    d = json.loads(stdout.strip().splitlines()[-1])
+    lam = d["exponents"]
+    assert len(lam) == 5 and lam == sorted(lam, reverse=True)
+    assert 1.6 < lam[0] < 1.8
+    assert d["trace_average"] == pytest.approx(-40.0, abs=1e-9)
+
+
 CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
     # block id -> (check, slow)
     "README.md#0": (_check_readme_install, False),
@@ -134,6 +144,7 @@ CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
     "docs/cli.md#0": (_check_cli_guide, False),
     "docs/collective.md#0": (_check_collective_paper_runs, True),
     "docs/continuation-two-parameter.md#0": (_check_two_parameter, False),
+    "docs/large-models.md#0": (_check_large_models, False),
 }
 
 

@@ -201,8 +201,9 @@ def test_observable_time_and_text_fields_validated():
         dynsys.State(x, period=float("nan"))
 
 
-def test_tangent_of_a_model_at_the_state_limit_is_not_limited():
+def test_tangent_of_a_model_at_the_state_limit_is_not_limited(monkeypatch):
     """Limits bound what users give; derived models (n + n*n states) are bounded by them."""
+    monkeypatch.setattr(dynsys.core.limits, "MAX_STATES", 200)
     states = sp.symbols("s0:15", real=True)
     m = ODE("m", states, [-s for s in states])
     assert m.tangent().dim == 15 + 225 > dynsys.core.limits.MAX_STATES

@@ -298,8 +298,8 @@ def _quick(call, expected, match):
         ("-" * 100 + "x", LimitError, "MAX_EXPRESSION_DEPTH"),
         ("2**" * 100 + "x", LimitError, "MAX_EXPRESSION_DEPTH"),
         ("+".join(["x"] * 1500), LimitError, "MAX_EXPRESSION_NODES"),
-        ("+".join(["x"] * 4900), ModelFileError, "nested too deeply for Python's parser"),
-        ("-" * 9000 + "x", ModelFileError, "nested too deeply for Python's parser"),
+        ("+".join(["x"] * 4900), LimitError, r"at least its operators\) \(4899\) exceeds"),
+        ("-" * 9000 + "x", LimitError, r"at least its operators\) \(9000\) exceeds"),
         ("x" * (limits.MAX_EXPRESSION_LENGTH + 1), LimitError, "MAX_EXPRESSION_LENGTH"),
         ("max(" * 40 + "x" + "".join(f", sin({k}*x))" for k in range(40)), LimitError,
          "MAX_MINMAX_ARGUMENTS"),
@@ -353,7 +353,8 @@ _BASE = 'name = "m"\nstates = ["x"]\nequations = ["x"]\n'
     ],
     ids=["100000 parameters", "20000 observables", "201 states", "file over 1 MiB"],
 )
-def test_big_files_refused_quickly(tmp_path, text, match):
+def test_big_files_refused_quickly(tmp_path, monkeypatch, text, match):
+    monkeypatch.setattr(limits, "MAX_STATES", 200)  # the state cap, set low to test it
     path = _file(tmp_path, text)
     _quick(lambda: load_model(path), LimitError, match)
 
@@ -390,7 +391,7 @@ def test_fifo_and_devices_named_toml_are_refused_without_blocking(tmp_path):
 def test_symbolic_work_has_a_time_budget(monkeypatch):
     m = ODE("m", [x, y], [x * y, sp.sin(x)])
     monkeypatch.setattr(limits, "SYMBOLIC_SECONDS", 0.0)
-    with pytest.raises(LimitError, match=r"the Jacobian took more than 0 s \(1 of 4 entries; "
+    with pytest.raises(LimitError, match=r"the Jacobian took more than 0 s \(1 of 2 rows; "
                                          r"dynsys.core.limits.SYMBOLIC_SECONDS\)"):
         _ = m.jacobian
     monkeypatch.setattr(limits, "SYMBOLIC_SECONDS", 20.0)
@@ -439,7 +440,7 @@ HOSTILE_FILES = {
     "state_name_int.toml": (ModelFileError, "state names must be strings, got 1"),
     "states_empty.toml": (ModelFileError, "'states' must name at least one state"),
     "sum_1500.toml": (LimitError, r"nodes .*\(2999\) exceeds .*MAX_EXPRESSION_NODES"),
-    "sum_4900.toml": (ModelFileError, "nested too deeply for Python's parser"),
+    "sum_4900.toml": (LimitError, r"at least its operators\) \(4899\) exceeds"),
     "undefined_function.toml": (ModelFileError, "unknown function 'f'"),
     "unary_100.toml": (LimitError, "MAX_EXPRESSION_DEPTH"),
     "utf16.toml": (ModelFileError, r"not valid UTF-8 \(byte 0xff at offset 0\)"),

@@ -138,12 +138,16 @@ def show(model: str) -> None:
               show_default=True, help="Transient discarded first.")
 @click.option("--dt", type=Number(min=0, min_open=True), default=None,
               help="RK4 step (default: adaptive Dormand-Prince).")
+@click.option("--k", "k", type=click.IntRange(min=1), default=None,
+              help="Number of exponents, the largest (default all); a model of 7 or more "
+                   "states integrates only k tangent vectors.")
 @click.option("--backend", type=click.Choice(BACKENDS), default="numba", show_default=True,
               help="Engine: the compiled one, or SciPy's solve_ivp (DOP853, for --dt too) as "
                    "an independent check; flows only.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: float,
-             transient: float, dt: float | None, backend: str, as_json: bool) -> None:
+             transient: float, dt: float | None, k: int | None, backend: str,
+             as_json: bool) -> None:
     """Lyapunov spectrum of MODEL (Benettin/QR), with error bars and Kaplan-Yorke dimension."""
     from dynsys.analysis.lyapunov import lyapunov_spectrum
     from dynsys.integration.inputs import check_backend
@@ -157,7 +161,7 @@ def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: flo
             raise click.UsageError(f"model {m.name!r} has no reference state: give --y0")
     y = m.state_vector(y0)
     p = m.param_vector(extra)
-    res = lyapunov_spectrum(m, y, p, T=T, transient=transient, dt=dt, backend=backend)
+    res = lyapunov_spectrum(m, y, p, T=T, transient=transient, dt=dt, k=k, backend=backend)
     if not res.success.all():
         raise click.ClickException(f"{m.name}: {res.message[0]}")
     out = {"model": m.name, "params": m.param_dict(p), "y0": y.tolist(),

@@ -244,7 +244,7 @@ _DIAG = np.flatnonzero(_ROWS == _COLS)
 
 
 def tangent(t, Y, p, out):
-    """The tangent system with k vectors at run time, Y = [y (n), Q (n x k, row-major), s?]:
+    """The tangent dynamics with k vectors at run time, Y = [y (n), Q (n x k, row-major), s?]:
     out = [f(t, y), J(t, y) Q, tr J(t, y)], J applied from its structural non-zeros (the
     accumulator s present when Y.size - n is n k + 1).  Compiled on first use, in each process
     (it calls the kernels through their pointers, which numba does not cache; a fraction of a

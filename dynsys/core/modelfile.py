@@ -204,6 +204,11 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], where: str = "
             raise ModelFileError(f"expected an expression string{ctx}, got {text!r:.80}")
         return _number(text, ctx)
     check_limit(f"length of the expression{ctx}", len(text), "MAX_EXPRESSION_LENGTH")
+    # every + - * / % is an operator node (or the exponent sign of a literal, itself a node),
+    # so their count bounds the node count from below: a chain too long for the limit is
+    # refused before Python's parser, whose own depth limit depends on the caller's stack
+    check_limit(f"number of nodes of the expression{ctx} (at least its operators)",
+                sum(map(text.count, "+-*/%")), "MAX_EXPRESSION_NODES")
     source = text.strip()
     try:
         tree = ast.parse(source, mode="eval")

@@ -16,14 +16,18 @@ from dynsys.models.classic import (
     rossler,
     van_der_pol,
 )
+from dynsys.models.lattice import brusselator_1d, lattice_ode, lorenz96
 
 __all__ = [
     "CATALOGUE",
+    "brusselator_1d",
     "duffing",
     "henon_heiles",
     "henon_map",
+    "lattice_ode",
     "logistic_map",
     "lorenz",
+    "lorenz96",
     "rossler",
     "van_der_pol",
 ]

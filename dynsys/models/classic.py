@@ -18,6 +18,10 @@ function           model
 :func:`logistic_map`   logistic map (May 1976), :math:`r=4`
 :func:`particle`       the spinning soft particle, rotation-reduced (Tarama, Itino, Menzel &
                        Ohta 2014), the paper's parameters; catalogue name ``particle``
+``lorenz96``           Lorenz-96 on 40 sites, :math:`F = 8`
+                       (:func:`dynsys.models.lattice.lorenz96`; any size from Python)
+``brusselator_1d``     the Brusselator on 128 cells, zero flux, 256 states
+                       (:func:`dynsys.models.lattice.brusselator_1d`)
 =================  ======================================================
 
 Reference values may include ``ic_box``, the ``(low, high)`` range of each state from
@@ -128,7 +132,25 @@ CATALOGUE: dict[str, Callable[[], Model]] = {
     "henon_map": henon_map,
     "logistic_map": logistic_map,
     "particle": particle,
+    "lorenz96": lambda: _lattice("lorenz96"),
+    "brusselator_1d": lambda: _lattice("brusselator_1d"),
 }
+
+
+@cache
+def _lattice(key: str) -> Model:
+    """The catalogue's lattice models at their default sizes, with reference values."""
+    from dynsys.models import lattice
+
+    if key == "lorenz96":
+        m = lattice.lorenz96()
+        reference = {"initial_state": [8.0 + 0.01 * i / 40 for i in range(40)],
+                     "ic_box": [[-10.0, 10.0]] * 40}
+    else:
+        m = lattice.brusselator_1d()
+        reference = {"initial_state": [2.0] * 128 + [1.0] * 128,
+                     "ic_box": [[0.0, 4.0]] * 256}
+    return replace(m, metadata={**m.metadata, "reference": reference})
 
 
 @dataclass(frozen=True)
@@ -144,6 +166,8 @@ class Summary:
 #: Summaries of the models that are slow to build (:func:`particle`), so that listing the
 #: catalogue does not build them; ``tests/test_catalogue.py`` checks them against the models.
 _SUMMARIES = {
+    "brusselator_1d": Summary("Brusselator 1D (n = 128)", "ode", 256,
+                              "I. Prigogine and R. Lefever, J. Chem. Phys. 48, 1695 (1968)"),
     "particle": Summary("spinning particle (regular chart)", "ode", 4,
                         "M. Tarama, Y. Itino, A. M. Menzel, T. Ohta, Eur. Phys. J. Special "
                         "Topics 223(1) (2014), arXiv:1309.5438"),
