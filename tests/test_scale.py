@@ -120,6 +120,14 @@ def test_tape_interpreter_ops_and_register_reuse():
         run_tape(op, a, b, dst, consts, n_reg, t, y, np.zeros(0), out)
 
     ev(tp.op, tp.a, tp.b, tp.dst, tp.consts, tp.n_reg, 0.0, np.array([0.37]), out)
+    # common subexpressions are computed where first needed: Lorenz-96's right-hand side on
+    # 300 sites (about 600 subexpressions) needs a handful of registers, not one per value
+    m = lorenz96(300)
+    syms = {s_: i for i, s_ in enumerate(m.state_symbols)}
+    reps, red = sp.cse(list(m.equations))
+    big = build_tape(reps, list(enumerate(red)), 300, syms, {m.param_symbols[0]: 0},
+                     sp.Symbol("t"))
+    assert big.n_reg <= 16 < len(reps)
     xv = 0.37
     assert out[0] == pytest.approx(sum((xv + k) ** 2 for k in range(50)), rel=1e-15)
     assert out[1] == pytest.approx(math.exp(-xv) * math.cos(3 * xv), rel=1e-15)

@@ -80,7 +80,7 @@ __all__ = [
 ]
 
 #: Bump when the generated code changes, to invalidate disk caches.
-CODEGEN_VERSION = "5"
+CODEGEN_VERSION = "6"
 
 RHS_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
 MAT_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[:, ::1])
@@ -930,13 +930,16 @@ def compile_model(model: Model) -> CompiledModel:
                     f"the kernel module {mod.__file__} declares dimension {mod._DIM}, not the "
                     f"model's {model.dim}; it was not written by this version of dynsys or "
                     "has been modified (delete it to regenerate)")
-            if hasattr(mod, "_TAPES"):
+            tape = hasattr(mod, "_TAPES")
+            if tape:
                 _check_tapes(mod, model, key)
             _loaded[key] = CompiledModel(
                 rhs=mod.rhs, jac=mod.jac, dfdp=mod.dfdp, obs=mod.obs,
                 dim=model.dim, n_params=len(model.parameters),
-                n_obs=len(model.observables), key=key, rk4_run=mod.rk4_run,
-                lyapunov_rk4=mod.lyapunov_rk4, jsp=mod.jsp, jac_rows=mod._ROWS,
+                n_obs=len(model.observables), key=key,
+                # a tape module's rk4_step is a stub: its fused loops must never run
+                rk4_run=None if tape else mod.rk4_run,
+                lyapunov_rk4=None if tape else mod.lyapunov_rk4, jsp=mod.jsp, jac_rows=mod._ROWS,
                 jac_cols=mod._COLS, _module=mod,
             )
         return _loaded[key]

@@ -84,6 +84,7 @@ class _Emitter:
         self.code: list[tuple[int, int, int]] = []  # (op, a, b): a, b values or indices
         self.consts: list[float] = []
         self.memo: dict[sp.Basic, int] = {}
+        self.defs: dict[sp.Symbol, sp.Expr] = {}  # common subexpressions, evaluated on first use
         self.states, self.params, self.time = states, params, time
 
     def _push(self, op: int, a: int = -1, b: int = -1) -> int:
@@ -116,6 +117,8 @@ class _Emitter:
         if e.is_Number or e is sp.pi or e is sp.E:
             return self.const(float(e))
         if isinstance(e, sp.Symbol):
+            if e in self.defs:
+                return self.value(self.defs[e])
             if e in self.states:
                 return self._push(LOAD_Y, self.states[e])
             if e in self.params:
@@ -166,8 +169,9 @@ def build_tape(reps: list[tuple[sp.Symbol, sp.Expr]], outputs: list[tuple[int, s
     ``states`` and ``params`` map symbols to their indices in ``y`` and ``p``.
     """
     em = _Emitter(states, params, time)
-    for sym, expr in reps:
-        em.memo[sym] = em.value(expr)
+    # a subexpression is computed where it is first needed, not all before the outputs: its
+    # register then lives from its first to its last use only
+    em.defs = dict(reps)
     outs = []
     for k, expr in outputs:
         if not 0 <= k < n_out:
