@@ -4,9 +4,10 @@ Run ``python benchmarks/bench_scale.py`` (``--sizes 10,20,40,100,200,1000``, ``-
 prints two tables.
 
 1. **Building a model** (a fresh process and an empty kernel cache for each N, the package's
-   own compiled drivers already cached): SymPy time (model, sparse Jacobian, common
-   subexpressions, code or tape), numba time (loading the module, compiling its kernels), the
-   layout chosen (``straight`` code or ``tape``), expression nodes E and Jacobian non-zeros.
+   own compiled drivers already cached): ``model s``, building the SymPy model from its
+   stencil; ``kernels s``, the sparse Jacobian, common subexpressions, code or tape, writing
+   and verifying the module and compiling its kernels; the layout chosen (``straight`` code
+   or ``tape``), expression nodes E of the equations and Jacobian non-zeros.
    The same N in a second process that finds the cache is the ``cached`` column.
 2. **First exponents** (``k = 5``; N = 1000: ``k = 10``), RK4, dt = 0.01, T = 100 after a
    transient of 10, from ``8 + 0.01 i/N``:
@@ -19,7 +20,9 @@ prints two tables.
      modified Gram–Schmidt every 10 steps): what compiled code for this one model costs;
    * ``jitcode``       ``jitcode_lyap`` (optional: ``pip install jitcode``; it needs a C
      compiler) with the same ``k``, its default integrator (``dopri5``), sampled every 0.1;
-     first call includes generating and compiling its C code.
+     first call includes generating and compiling its C code.  Only up to ``--jitcode-max``
+     states (default 200): at N = 1000 jitcode was still generating its code symbolically
+     after 5 minutes.
 
 Ratios are ``dynsys warm / hand kernel`` and ``dynsys warm / jitcode warm``.  The machine and
 its load (``os.getloadavg``) are printed beside the tables.
@@ -173,6 +176,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="10,20,40,100,200,1000")
     ap.add_argument("--skip-jitcode", action="store_true")
+    ap.add_argument("--jitcode-max", type=int, default=200)
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     try:
@@ -190,21 +194,21 @@ def main() -> None:
             cached = _child(_CHILD, [str(n), str(k), str(T)], cache)
         hand = _hand_kernel(n, k, T)
         jit = None
-        if have_jitcode:
+        if have_jitcode and n <= args.jitcode_max:
             with tempfile.TemporaryDirectory() as d:
                 jit = _child(_JITCODE, [str(n), str(k), str(T)], d)
         rows.append((n, k, first, cached, hand, jit))
         print(f"  N = {n} done (load {os.getloadavg()[0]:.2f})", flush=True)
 
     print("\n1. Building a model: Lorenz-96, a new model (empty kernel cache)")
-    print(f"{'N':>6} {'layout':>8} {'nodes E':>8} {'nnz':>6} {'sympy s':>8} {'numba s':>8}"
+    print(f"{'N':>6} {'layout':>8} {'nodes E':>8} {'nnz':>6} {'model s':>8} {'kernels s':>9}"
           f" {'cached s':>9}")
     for n, _, first, cached, _, _ in rows:
         if first is None:
             continue
         cm = cached["model"] + cached["compile"] if cached else float("nan")
         print(f"{n:>6} {'tape' if first['tape'] else 'straight':>8} {first['nodes']:>8}"
-              f" {first['nnz']:>6} {first['model']:>8.2f} {first['compile']:>8.2f} {cm:>9.2f}")
+              f" {first['nnz']:>6} {first['model']:>8.2f} {first['compile']:>9.2f} {cm:>9.2f}")
     print("\n2. First k exponents, RK4 dt = 0.01, T = 100 + 10 (seconds)")
     print(f"{'N':>6} {'k':>3} {'first':>7} {'warm':>7} {'hand':>7} {'ratio':>6}"
           f" {'jitcode 1st':>11} {'jitcode':>8} {'ratio':>6} {'lambda1':>8}")

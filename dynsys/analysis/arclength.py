@@ -747,11 +747,12 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         step's chord.  Falls back to the secant when that Newton fails.
 
     counts
-        ``counts() -> (c_1, ...)``: numbers that :func:`tests` has just computed at the point
-        it was called on (e.g. unstable real eigenvalues and unstable complex pairs).  A step
-        across which one of them changes by more than one is halved (down to ``ds_min``), so
-        that two crossings close together (the Turing modes of a discretised PDE) are not
-        taken in one step, where a test function's two sign changes would cancel.
+        ``counts() -> (c_1, ...)``: numbers that ``tests`` has just computed at the point it
+        was called on, each changed by one at a single event (e.g. the unstable eigenvalues,
+        a complex pair counted once).  A step across which one of them changes by more than
+        one is halved (down to ``ds_min``), so that two crossings close together (the Turing
+        modes of a discretised PDE) are not taken in one step, where a test function's two
+        sign changes would cancel.
 
     Returns
     -------

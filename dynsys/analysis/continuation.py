@@ -277,7 +277,7 @@ class EquilibriumProblem:
         self._jb = np.empty((self.n, self.n))
         self._db = np.empty((self.n, self.pvec.size))
         self._at: np.ndarray | None = None
-        self._counts = (0, 0)
+        self._counts = (0,)
 
     def params_at(self, p: float) -> np.ndarray:
         pv = self.pvec.copy()
@@ -347,11 +347,13 @@ class EquilibriumProblem:
             return ("fold", "neimark_sacker", "branch_point", "flip")
         return ("fold", "hopf", "branch_point")
 
-    def unstable_counts(self) -> tuple[int, int]:
-        """``(real, complex pairs)`` eigenvalues with positive real part (maps: multipliers
-        outside the unit circle) at the point of the last :meth:`tests` call: the
-        ``counts`` hook of :func:`~dynsys.analysis.arclength.trace`, which keeps every
-        crossing in a step of its own."""
+    def unstable_counts(self) -> tuple[int]:
+        """The unstable real eigenvalues plus the unstable complex pairs (eigenvalues with
+        positive real part; maps: multipliers outside the unit circle) at the point of the last
+        :meth:`tests` call: the ``counts`` hook of :func:`~dynsys.analysis.arclength.trace`.
+        Each crossing (real, or a Hopf pair) changes it by one, and so does a pair that
+        splits into two real eigenvalues off the axis (no halving for that); two crossings
+        change it by two."""
         return self._counts
 
     def tests(self, u: np.ndarray, hu: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -359,8 +361,8 @@ class EquilibriumProblem:
         ev = self.eigenvalues_of(hu)
         out = (np.abs(ev) > 1.0) if self.is_map else (ev.real > 0.0)
         real = np.abs(ev.imag) <= _REAL_PAIR_TOL * (1.0 + np.abs(ev))
-        self._counts = (int(np.count_nonzero(out & real)),
-                        int(np.count_nonzero(out & ~real & (ev.imag > 0))))
+        self._counts = (int(np.count_nonzero(out & real))
+                        + int(np.count_nonzero(out & ~real & (ev.imag > 0))),)
         bordered = self._bordered
         bordered[:self.n] = hu
         bordered[self.n] = t
