@@ -121,8 +121,9 @@ def test_numpy_rhs_matches_sympy_substitution(key):
     rng = np.random.default_rng(0)
     yv = rng.uniform(-1, 1, m.dim)
     p = m.param_vector()
-    subs = dict(zip(m.state_symbols, yv)) | dict(zip(m.param_symbols, p)) | {m.time: 0.3}
-    exact = np.array([float(e.subs(subs)) for e in m.equations])
+    values = dict(zip(m.state_symbols, yv)) | dict(zip(m.param_symbols, p)) | {m.time: 0.3}
+    subs = {k: sp.Float(v, 30) for k, v in values.items()}
+    exact = np.array([float(e.xreplace(subs)) for e in m.equations])
     np.testing.assert_allclose(m.numpy_rhs()(0.3, yv), exact, rtol=1e-12, atol=1e-14)
     ys = rng.uniform(-1, 1, (m.dim, 7))
     assert m.numpy_rhs()(0.0, ys).shape == (m.dim, 7)
