@@ -52,6 +52,9 @@ ROWS += [
     ("lyapunov", LYAPUNOV + ["--y0", "1,,2"]),
     ("lyapunov", LYAPUNOV + ["--param", "sigma=inf"]),
     ("lyapunov", LYAPUNOV + ["--param", "sigma=1e300"]),
+    ("lyapunov", LYAPUNOV + ["--k", "0"]),
+    ("lyapunov", LYAPUNOV + ["--k", "nan"]),
+    ("lyapunov", LYAPUNOV + ["--k", "4"]),  # more exponents than states
     ("lyapunov", ["lyapunov", "no_such_model"]),
     ("lyapunov", ["lyapunov", "DIR"]),
     ("show", ["show", "no_such_model"]),
