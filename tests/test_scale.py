@@ -68,6 +68,7 @@ def test_sparse_jacobian_entries_are_the_nonzeros_of_sympys_jacobian():
 def tape_only(monkeypatch):
     """Every model compiled in the test goes to the tape layout."""
     monkeypatch.setattr(comp, "STRAIGHT_LINE_MAX_STATEMENTS", 0)
+    monkeypatch.setattr(comp, "STRAIGHT_LINE_MAX_DIM", 0)
 
 
 def _kernels(m: dynsys.Model, y: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
@@ -87,6 +88,7 @@ def test_tape_kernels_equal_straight_line_kernels_and_numpy(monkeypatch):
     straight = _kernels(m, y, p)
     assert not hasattr(m.compiled._module, "_TAPES")
     monkeypatch.setattr(comp, "STRAIGHT_LINE_MAX_STATEMENTS", 0)
+    monkeypatch.setattr(comp, "STRAIGHT_LINE_MAX_DIM", 0)
     m2 = _all_functions_model("all functions, tape")
     assert hasattr(m2.compiled._module, "_TAPES")
     tape = _kernels(m2, y, p)

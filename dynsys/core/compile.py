@@ -127,23 +127,28 @@ _MATH = frozenset({
 })
 _BUILTINS = frozenset({"abs", "min", "max"})
 _KERNELS = ("rhs", "jac", "dfdp", "obs", "jsp")
+#: smallest dimension whose tangent dynamics (Lyapunov spectra, Poincaré-map Jacobians) runs on
+#: the run-time kernel :attr:`CompiledModel.tangent` (``k`` vectors, J applied from its
+#: structural non-zeros) instead of a generated variational system of ``n + n^2 + 1``
+#: equations, whose code and compile time grow as ``n^3``.  Measured on Lorenz-96, full
+#: spectrum, T = 200, RK4, warm: the generated system with its fused straight-line loops is
+#: faster up to n = 6 (Lorenz, T = 1000: 7.3 vs 49 ms; n = 4: 4.6 vs 26 ms; n = 6: 9.3 vs
+#: 47 ms), the run-time kernel above, where the generated system ran in the generic loop
+#: (n = 7: 38 vs 138 ms; n = 10: 64 vs 253 ms), and it compiles in a fraction of the time.
+RUNTIME_TANGENT_MIN_DIM = 7
 #: largest state dimension whose module carries a straight-line ``rk4_step`` (larger ones get
 #: ``pass``: its text grows as 4 n lines and only the fused Lyapunov loops of flows of at most
 #: :data:`dynsys.analysis.lyapunov._FUSED_MAX_DIM` = 6 states and of their variational systems
 #: use it)
-#: smallest dimension whose tangent dynamics (Lyapunov spectra, Poincaré-map Jacobians) runs on
-#: the run-time kernel :attr:`CompiledModel.tangent` (``k`` vectors, J applied from its
-#: structural non-zeros) instead of a generated variational system of ``n + n^2 + 1``
-#: equations, whose code and compile time grow as ``n^3``; the crossover is measured by
-#: ``benchmarks/bench_scale.py``
-RUNTIME_TANGENT_MIN_DIM = 7
-STRAIGHT_LINE_MAX_DIM = 6 + 6 * 6 + 1
+STRAIGHT_LINE_MAX_DIM = 6 + 6 * 6 + 1  # a flow of 6 states with its variational system
 #: largest kernel (statements after common-subexpression elimination) written out
-#: straight-line; a model with a larger one runs every kernel on a tape
-#: (:mod:`dynsys.core.tape`), whose compile time does not depend on the model's size.
+#: straight-line; a model of more than :data:`STRAIGHT_LINE_MAX_DIM` states with a larger one
+#: runs every kernel on a tape (:mod:`dynsys.core.tape`), whose compile time does not depend on
+#: the model's size.  Smaller models (and the variational systems of flows of up to 6 states,
+#: which the fused Lyapunov loops need straight-line) are always written out.
 #: Straight-line compile time grows faster than linearly (Lorenz-96 right-hand sides: 250
 #: statements 44 s, 500 statements 138 s), see ``benchmarks/bench_scale.py``
-STRAIGHT_LINE_MAX_STATEMENTS = 200  # a flow of 6 states with its variational system
+STRAIGHT_LINE_MAX_STATEMENTS = 200
 #: largest ``_DIM`` a module may declare: a variational system of limits.MAX_STATES states
 _MAX_DIM = limits.MAX_STATES * (limits.MAX_STATES + 1) + 1
 _IMPORTS = ("import math\n\nfrom numba import cfunc\n\n"
@@ -655,7 +660,7 @@ def _model_key(model: Model) -> str:
     parts = [
         CODEGEN_VERSION,
         _TEMPLATE_HASH,  # a changed template gets a new file, never a refusal of the old one
-        str(STRAIGHT_LINE_MAX_STATEMENTS),  # which of the two layouts
+        f"{STRAIGHT_LINE_MAX_STATEMENTS} {STRAIGHT_LINE_MAX_DIM}",  # which of the two layouts
         model.kind,
         sp.srepr(model.time),
         sp.srepr(tuple(model.state_symbols)),
@@ -690,7 +695,8 @@ def _model_source(model: Model, key: str) -> str:
     header += _IMPORTS + "\n"
     pattern = (f"_JAC_ROWS = ({''.join(f'{r}, ' for r in rows)})\n"
                f"_JAC_COLS = ({''.join(f'{c}, ' for c in cols)})\n")
-    if max(k.statements for k in (rhs, jsp, dfdp, ob)) > STRAIGHT_LINE_MAX_STATEMENTS:
+    if (n > STRAIGHT_LINE_MAX_DIM
+            and max(k.statements for k in (rhs, jsp, dfdp, ob)) > STRAIGHT_LINE_MAX_STATEMENTS):
         syms = {sp.Symbol(f"_y{i}"): i for i in range(n)}
         pars = {sp.Symbol(f"_p{k}"): k for k in range(m)}
         jac = _Kernel("jac", "MAT_SIG", (n, n), jsp.reps,
