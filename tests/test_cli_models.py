@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -115,3 +116,14 @@ def test_diverging_lorenz_stops_at_the_step_limit_with_one_line():
 def test_spans_refused_at_once(args):
     res = run(*args)
     assert res.exit_code == 2 and res.output.count("Error:") == 1, res.output
+
+
+def test_lyapunov_k_prints_the_k_largest_without_the_sum_rule():
+    """``--k 2`` on Lorenz: two exponents, the largest ≈ 0.9 (Sprott 2003: 0.9056; T = 200 is
+    within 0.1), and no Kaplan-Yorke dimension or sum rule claimed for a partial spectrum."""
+    res = CliRunner().invoke(main, ["lyapunov", "lorenz", "--T", "200", "--transient", "10",
+                                    "--k", "2"])
+    assert res.exit_code == 0, res.output
+    lam = [float(v) for v in re.findall(r"([-+]\d+\.\d+) ±", res.output)]
+    assert len(lam) == 2 and abs(lam[0] - 0.906) < 0.1 and abs(lam[1]) < 0.1
+    assert "the 2 largest of 3 exponents" in res.output and "Kaplan-Yorke" not in res.output

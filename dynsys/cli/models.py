@@ -173,5 +173,10 @@ def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: flo
         return
     lam = ", ".join(f"{v:+.5f} ± {e:.1e}" for v, e in zip(out["exponents"], out["error"]))
     click.echo(f"{m.name}: lambda = ({lam})")
+    if len(out["exponents"]) < m.dim:  # the sum rule and D_KY need the whole spectrum
+        click.echo(f"the {len(out['exponents'])} largest of {m.dim} exponents: sum = "
+                   f"{sum(out['exponents']):+.6f}   <tr J> = {out['trace_average']:+.6f} "
+                   "(the sum of all of them)")
+        return
     click.echo(f"sum = {sum(out['exponents']):+.6f}   <tr J> = {out['trace_average']:+.6f}   "
                f"Kaplan-Yorke dimension = {out['kaplan_yorke']:.4f}")
