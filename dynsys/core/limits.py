@@ -7,7 +7,7 @@ below *before* the work starts, and exceeding it is one clear :class:`LimitError
 (a :class:`ValueError`; the CLI prints it as one line and exits with status 2).
 
 The limits are module constants so that a user who needs more can raise them
-deliberately (``dynsys.core.limits.MAX_STATES = 5000``); they are listed, with what a
+deliberately (``dynsys.core.limits.MAX_DENSE_ENTRIES = 10**8``); they are listed, with what a
 model file can and cannot do, in ``docs/security.md``.
 """
 
@@ -130,8 +130,8 @@ class LimitError(ValueError):
 def check_limit(what: str, size: int, limit: str) -> None:
     """Raise :class:`LimitError` if ``size`` exceeds ``dynsys.core.limits.<limit>``.
 
-    The limit is read when called, so raising it (``dynsys.core.limits.MAX_STATES = 5000``)
-    takes effect at once.
+    The limit is read when called, so raising it
+    (``dynsys.core.limits.MAX_DENSE_ENTRIES = 10**8``) takes effect at once.
     """
     bound = globals()[limit]
     if size > bound:
