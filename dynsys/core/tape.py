@@ -172,11 +172,10 @@ def build_tape(reps: list[tuple[sp.Symbol, sp.Expr]], outputs: list[tuple[int, s
     # a subexpression is computed where it is first needed, not all before the outputs: its
     # register then lives from its first to its last use only
     em.defs = dict(reps)
-    outs = []
     for k, expr in outputs:
         if not 0 <= k < n_out:
             raise ValueError(f"output index {k} outside 0..{n_out - 1}")
-        outs.append(em._push(OUT, k, em.value(expr)))
+        em._push(OUT, k, em.value(expr))
     # linear-scan register allocation over the SSA values: a value's register is freed after
     # its last use, before the instruction's own result takes one
     code = em.code
