@@ -30,6 +30,10 @@ from dynsys.core.modelfile import (
 )
 
 HOSTILE = Path(__file__).parent / "data" / "hostile"
+#: Seconds within which a refusal must come. A refusal takes milliseconds; the work it
+#: prevents took 24 s to over 300 s (symbolic blow-ups, parser recursion), so the bound tells
+#: them apart with room for a loaded 2-core machine, where 1 s was exceeded under load.
+QUICK = 5.0
 DOCS = Path(__file__).parent.parent / "docs" / "security.md"
 SYMS = {n: sp.Symbol(n, real=True) for n in ("x", "y", "a")}
 x, y = SYMS["x"], SYMS["y"]
@@ -91,6 +95,38 @@ def test_hostile_description_citation_and_names_through_the_api(sandbox):
     for text in (inject, inject[:60], "import os", "os_system_state", "exec_observable"):
         assert text not in sources
     assert _pwned(sandbox) == []
+
+
+@pytest.mark.parametrize("name", ["ａ", "ﬁ", "ℌ", "µ", "K"])
+def test_names_not_in_nfkc_form_are_refused_for_every_kind(name):
+    # fullwidth a, the fi ligature, black-letter H, the micro sign, the Kelvin sign
+    """Python reads identifiers in NFKC form, so ``ａ`` (fullwidth) in an expression is ``a``:
+    a name not already in that form could silently alias another. Every kind of name is
+    checked by the same rule: states, parameters, observables, and symbols given to the API."""
+    sym = sp.Symbol(name, real=True)
+    a = sp.Symbol("a", real=True)
+    with pytest.raises(ModelError, match="state name .* not in Unicode NFKC form"):
+        ODE("m", [sym], [-sym])
+    with pytest.raises(ModelError, match="parameter name .* not in Unicode NFKC form"):
+        ODE("m", [x], [-sym * x], {name: 1.0})
+    with pytest.raises(ModelError, match="observable name .* not in Unicode NFKC form"):
+        ODE("m", [x], [-a * x], {"a": 1.0}, observables={name: x})
+    with pytest.raises(ModelError, match="not in Unicode NFKC form"):
+        model_from_dict({"name": "m", "states": ["x"], "parameters": {name: 1.0},
+                         "equations": {"x": "-x"}})
+    # the NFKC form of the same name is an ordinary name
+    import unicodedata
+    normal = unicodedata.normalize("NFKC", name)
+    m = ODE("m", [x], [-sp.Symbol(normal, real=True) * x], {normal: 2.0})
+    assert m.param_vector().tolist() == [2.0]
+
+
+def test_look_alike_parameter_cannot_rewire_an_expression():
+    """``x' = -ａ x`` with ``a = 1`` was run as ``-a x`` (λ = -1 instead of the intended
+    parameter's +1): the expression itself is refused, naming the character."""
+    with pytest.raises(ModelFileError, match=r"'ａ' \(U\+FF41\), which Python reads as 'a'"):
+        model_from_dict({"name": "m", "states": ["x"], "parameters": {"a": 1.0},
+                         "equations": {"x": "-ａ*x"}})
 
 
 def test_printer_refuses_other_symbols_and_unsupported_constructs():
@@ -279,7 +315,7 @@ def _quick(call, expected, match):
     start = time.perf_counter()
     with pytest.raises(expected, match=match):
         call()
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < QUICK
 
 
 @pytest.mark.parametrize(
@@ -407,7 +443,9 @@ HOSTILE_FILES = {
     "bounds_nan.toml": (ModelFileError, "bound of parameter 'a' must be a finite number, got nan"),
     "bounds_reversed.toml": (ModelFileError, "bounds of parameter 'a' must have low <= high"),
     "bounds_strings.toml": (ModelFileError, "must be a finite number, got 'lo'"),
-    "deep_array.toml": (ModelFileError, "invalid TOML: RecursionError"),
+    "deep_array.toml": (LimitError, "nesting of brackets .*MAX_FILE_NESTING"),
+    "dotted_key_deep.toml": (LimitError, "nesting of brackets or dotted keys .*MAX_FILE_NESTING"),
+    "flow_nesting.yaml": (LimitError, "nesting of brackets or dotted keys .*MAX_FILE_NESTING"),
     "default_inf.toml": (ModelFileError, "parameter 'a' must be finite, got inf"),
     "default_nan.toml": (ModelFileError, "parameter 'a' must be finite, got nan"),
     "div_zero.toml": (ModelFileError, "not finite and real: zoo"),
@@ -424,6 +462,11 @@ HOSTILE_FILES = {
     "long_state_name.toml": (LimitError, "state name .*MAX_NAME_LENGTH"),
     "max_nan.toml": (ModelFileError, "invalid expression .*not comparable"),
     "merge_key.yaml": (ModelFileError, r"merge keys \(<<\) are not allowed"),
+    "nfkc_expression.toml": (ModelFileError, r"'ａ' \(U\+FF41\), which Python reads as 'a'"),
+    "nfkc_ligature.yaml": (ModelFileError, "state name 'ﬁ' is not in Unicode NFKC form.*'fi'"),
+    "nfkc_observable.toml": (ModelFileError, "observable name 'ℌ' is not in Unicode NFKC form"),
+    "nfkc_parameter.toml": (ModelFileError, "parameter name 'ａ' is not in Unicode NFKC form"),
+    "nfkc_states.toml": (ModelFileError, "state name 'ｘ' is not in Unicode NFKC form"),
     "name_int.toml": (ModelFileError, "'name' must be a string, got 5"),
     "nan_equation.toml": (ModelFileError, "number nan is not finite"),
     "nested_190.toml": (LimitError, "MAX_EXPRESSION_DEPTH"),
@@ -460,7 +503,7 @@ def test_hostile_files_are_one_clear_error(sandbox, name):
     start = time.perf_counter()
     with pytest.raises(expected, match=match) as info:
         load_model(path)
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < QUICK
     assert str(info.value).startswith(str(path))
     assert _pwned(sandbox) == []
 
@@ -528,7 +571,7 @@ def _fuzz(call, root: Path) -> None:
         call()
     except REFUSED:
         pass
-    assert time.perf_counter() - start < 1.0
+    assert time.perf_counter() - start < QUICK
     assert list(root.iterdir()) == []
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "MAX_EXPRESSION_DEPTH",
     "MAX_EXPRESSION_LENGTH",
     "MAX_EXPRESSION_NODES",
+    "MAX_FILE_NESTING",
     "MAX_GRID_POINTS",
     "MAX_ICS",
     "MAX_INTEGER_DIGITS",
@@ -52,6 +53,10 @@ __all__ = [
 
 #: Bytes in a model file (a real model is a few kB).
 MAX_MODEL_FILE_BYTES = 1 << 20
+#: Nesting of a model file's structure: brackets and braces, and the parts of a dotted TOML
+#: key (``a.b.c`` has 3). A model file needs 3 or 4; the text is scanned for this before a
+#: parser sees it.
+MAX_FILE_NESTING = 32
 #: Characters in one expression string.
 MAX_EXPRESSION_LENGTH = 10_000
 #: AST nodes in one expression.

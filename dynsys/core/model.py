@@ -26,6 +26,7 @@ from __future__ import annotations
 import keyword
 import math
 import numbers
+import unicodedata
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -74,6 +75,12 @@ def _check_name(name: Any, what: str) -> str:
     check_limit(f"length of {what} name {name[:20]!r}...", len(name), "MAX_NAME_LENGTH")
     if not name.isidentifier() or keyword.iskeyword(name):
         raise ModelError(f"{what} name {name!r} is not a valid identifier")
+    normal = unicodedata.normalize("NFKC", name)
+    if normal != name:
+        # Python reads identifiers in NFKC form: "ａ" and "ﬁ" in an expression are "a" and
+        # "fi", so a name that is not already in that form could never be told apart
+        raise ModelError(f"{what} name {name!r} is not in Unicode NFKC form; Python reads it "
+                         f"as {normal!r}: use {normal!r}")
     return name
 
 
@@ -208,14 +215,14 @@ def _check_symbol(symbol: Any, what: str) -> None:
     _check_name(symbol.name, what)
 
 
-def _as_symbol(x: str | sp.Symbol) -> sp.Symbol:
+def _as_symbol(x: str | sp.Symbol, what: str = "symbol") -> sp.Symbol:
     if isinstance(x, sp.Symbol):
         return x
-    return sp.Symbol(_check_name(x, "symbol"), real=True)
+    return sp.Symbol(_check_name(x, what), real=True)
 
 
 def _as_states(states: Iterable[str | sp.Symbol | State]) -> tuple[State, ...]:
-    return tuple(s if isinstance(s, State) else State(_as_symbol(s)) for s in states)
+    return tuple(s if isinstance(s, State) else State(_as_symbol(s, "state")) for s in states)
 
 
 def _as_parameters(
@@ -229,7 +236,7 @@ def _as_parameters(
             if isinstance(val, Parameter):
                 out.append(val)
             else:
-                out.append(Parameter(_as_symbol(key), val))
+                out.append(Parameter(_as_symbol(key, "parameter"), val))
         return tuple(out)
     return tuple(params)
 

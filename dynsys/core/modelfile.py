@@ -40,8 +40,10 @@ from __future__ import annotations
 import ast
 import math
 import os
+import re
 import stat
 import tomllib
+import unicodedata
 from collections.abc import Hashable, Mapping
 from functools import cache
 from pathlib import Path
@@ -210,6 +212,14 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], where: str = "
     check_limit(f"number of nodes of the expression{ctx} (at least its operators)",
                 sum(map(text.count, "+-*/%")), "MAX_EXPRESSION_NODES")
     source = text.strip()
+    normal = unicodedata.normalize("NFKC", source)
+    if normal != source:
+        # Python's parser folds identifiers to NFKC ("ａ" is read as "a"): refuse rather
+        # than let a look-alike name silently mean another symbol
+        odd = next((c for c in source if unicodedata.normalize("NFKC", c) != c), source)
+        raise ModelFileError(
+            f"expression{ctx} contains {odd!r} (U+{ord(odd):04X}), which Python reads as "
+            f"{unicodedata.normalize('NFKC', odd)!r}: write names in Unicode NFKC form")
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
@@ -382,11 +392,53 @@ def _yaml_loader() -> type:
     return Loader
 
 
+#: Tokens of a model file that matter for its nesting: strings and comments (matched whole, so
+#: brackets and dots inside them do not count), brackets, ``=``, ``.`` and line ends.
+_STRUCTURE = re.compile(
+    r'"""(?:[^"\\]|\\.|"(?!""))*"""'  # TOML multi-line basic string
+    r"|'''[\s\S]*?'''"  # multi-line literal string
+    r'|"(?:[^"\\\n]|\\.)*"'  # basic string
+    r"|'[^'\n]*'"  # literal string
+    r"|#[^\n]*"  # comment
+    r"|[\[\]{}=.\n]"
+)
+
+
+def _check_nesting(text: str, path: Path, toml: bool) -> None:
+    """Refuse a file whose structure nests deeper than ``MAX_FILE_NESTING``.
+
+    Counts the depth of brackets and braces and, in TOML, the parts of a dotted key (the
+    dots before a line's ``=`` or in a ``[table]`` header), in one regular-expression pass
+    over the text before any parser sees it: parsers are recursive, or quadratic in the
+    depth of what they build (Python's TOML parser takes about a minute on a 100 kB key of
+    50 000 parts).
+    """
+    depth = deepest = dots = 0
+    in_key = True
+    for token in _STRUCTURE.finditer(text):
+        c = token.group()
+        if c in ("[", "{"):
+            depth += 1
+        elif c in ("]", "}"):
+            depth = max(depth - 1, 0)
+        elif c == "=":
+            in_key = False
+        elif c == "\n":
+            in_key, dots = depth == 0, 0
+        elif c == "." and toml and in_key:
+            dots += 1
+        deepest = max(deepest, depth, dots + 1)
+        if deepest > limits.MAX_FILE_NESTING:
+            check_limit(f"{path}: nesting of brackets or dotted keys", deepest,
+                        "MAX_FILE_NESTING")
+
+
 def _load_data(path: Path) -> Any:
     suffix = path.suffix.lower()
     if suffix not in (".toml", ".yaml", ".yml"):
         raise ModelFileError(f"{path}: unknown model file type {suffix!r} (use .toml or .yaml)")
     text = _read_text(path)
+    _check_nesting(text, path, toml=suffix == ".toml")
     if suffix == ".toml":
         try:
             return tomllib.loads(text)

@@ -1,0 +1,5 @@
+name: look-alike ligature
+states: ["ﬁ", fi]
+equations:
+  "ﬁ": "-fi"
+  fi: "1"
