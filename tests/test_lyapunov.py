@@ -193,7 +193,7 @@ def test_divergent_trajectory_reports_status():
 def test_measures_exactly_T():
     """Issue "Trust": T shorter than (or not a multiple of) the renormalisation interval was
     silently measured over whole intervals (T=0.01 over 0.1); now exactly T is measured."""
-    for T, kwargs in ((0.01, {}), (0.25, {}), (0.005, {"dt": 0.01})):
+    for T, kwargs in ((0.01, {}), (0.25, {}), (0.005, {"dt": 0.001})):
         res = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=T, **kwargs)
         assert res.success[0] and res.meta["T"] == T
         assert res.t_running[-1] == pytest.approx(T, rel=1e-12)
@@ -379,3 +379,67 @@ def test_fused_loops_not_used_above_their_dimension_cap():
     assert ts.runtime and ts.kernels is None and ts.variational is None
     assert len(ts.base.rk4_run.signatures) == 0
     np.testing.assert_allclose(res.exponents[0], -np.arange(1, 8) / 10, atol=1e-6)
+
+
+# --------------------------------------------------------------- results that fail their checks
+def test_rk4_step_beyond_the_stability_bound_is_a_failure_not_a_spectrum():
+    """``dt = 0.7`` on Lorenz gave λ = (+53.6, +51.6, +27.2) with success (Σλ = +132 against
+    ⟨tr J⟩ = -13.67). The Jacobian at the initial state (1, 1, 1) has eigenvalues of modulus up
+    to 22.5 (computed here independently with NumPy), so dt·ρ = 15.8 > 2.785, the root of
+    |1 + z + z²/2 + z³/6 + z⁴/24| = 1 on the negative axis."""
+    from dynsys.analysis.lyapunov import RK4_STABILITY_BOUND
+    from dynsys.integration.steps import INCONSISTENT
+
+    m = lorenz()
+    y0 = [1.0, 1.0, 1.0]
+    rho = np.abs(np.linalg.eigvals(np.array(
+        m.jacobian.subs(dict(zip(m.state_symbols, y0)))
+        .subs(dict(zip(m.param_symbols, m.param_vector()))), dtype=float))).max()
+    assert 0.7 * rho > RK4_STABILITY_BOUND
+    r = lyapunov_spectrum(m, y0, T=1.0, dt=0.7)
+    assert r.status.tolist() == [INCONSISTENT] and not r.success.any()
+    assert f"({rho:.4g})" in r.message[0] and "stability bound 2.785" in r.message[0]
+    assert np.isnan(r.exponents).all() and math.isnan(r.kaplan_yorke[0])
+    # x' = π⁸ x with dt = 0.1 gave 242 instead of π⁸ = 9488.5 (one RK4 step multiplies by
+    # p(948.8) ≈ 948.8⁴/24, so ln p / dt = 242): refused the same way
+    u = sp.Symbol("u", real=True)
+    fast = dynsys.ODE("fast", [u], [sp.pi**8 * u])
+    r = lyapunov_spectrum(fast, [1.0], T=1.0, dt=0.1)
+    assert r.status.tolist() == [INCONSISTENT] and "(9489)" in r.message[0]
+    # at dt = 1e-4 (dt·ρ = 0.95) the same flow is measured to RK4's one-step error
+    # (hμ)⁵/120 per step, (hμ)⁴/120 = 6.8e-3 relative, checked at 1e-2
+    r = lyapunov_spectrum(fast, [1.0], T=1e-3, dt=1e-4, renorm=1e-4)
+    assert r.success.all() and r.exponents[0, 0] == pytest.approx(math.pi**8, rel=1e-2)
+
+
+def test_a_broken_sum_rule_is_a_failure():
+    """Lorenz at dt = 0.1 is within RK4's stability bound (dt·ρ ≈ 2.3) but far from
+    accurate: its exponents summed to -10.8 against ⟨tr J⟩ = -(σ + 1 + β) = -13.667 exactly.
+    At dt = 0.01 the sum rule holds to 1e-5 (test_lorenz_rk4_sum_rule)."""
+    from dynsys.analysis.lyapunov import SUM_RULE_RTOL
+
+    r = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=100.0, transient=10.0, dt=0.1)
+    assert not r.success.any()
+    assert "sum rule broken" in r.message[0] and "-13.6667" in r.message[0]
+    assert r.trace_average[0] == pytest.approx(-(10 + 1 + 8 / 3), rel=1e-12)
+    ok = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=100.0, transient=10.0, dt=0.01)
+    assert ok.success.all()
+    assert abs(ok.exponents[0].sum() - ok.trace_average[0]) < SUM_RULE_RTOL * 1e-3 * 13.7
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(T=1e-3, dt=0.01), r"T = 0.001 is shorter than one RK4 step dt = 0.01"),
+    (dict(T=1.0, dt=0.01, renorm=0.001), r"renorm = 0.001 is shorter than one RK4 step"),
+])
+def test_an_rk4_measurement_shorter_than_its_step_is_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], **kwargs)
+
+
+def test_a_measurement_too_short_to_resolve_is_a_failure():
+    """``T = 1e-300`` gave exponents (0, 0, 0) and a Kaplan-Yorke dimension of 3 with success:
+    a growth factor 1 + O(1e-299) is 1 in double precision. T = 0.03 on a linear flow is
+    still exact (test_measures_exactly_T)."""
+    r = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=1e-300)
+    assert not r.success.any() and "too short to resolve" in r.message[0]
+    assert np.isnan(r.exponents).all()

@@ -41,7 +41,13 @@ from dynsys.analysis.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
-from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
+from dynsys.integration.inputs import (
+    check_backend,
+    check_box,
+    check_iterations,
+    check_span,
+    positive,
+)
 
 if TYPE_CHECKING:
     import xarray
@@ -325,12 +331,8 @@ def classify(
         transient = check_span(transient, None, "classify transient")
     if ics is None:
         n = limits.check_count("initial conditions (n_ics)", n_ics, limits.MAX_ICS, minimum=1)
-        box = np.array(ic_box if ic_box is not None else [(-1.0, 1.0)] * model.dim, dtype=float)
-        if box.shape != (model.dim, 2):
-            raise ModelError(f"ic_box must have {model.dim} (low, high) pairs")
-        if not (np.all(np.isfinite(box)) and np.all(box[:, 0] <= box[:, 1])):
-            raise ModelError(f"ic_box must be finite (low, high) pairs with low <= high, "
-                             f"got {box.tolist()}")
+        box = check_box(ic_box if ic_box is not None else [(-1.0, 1.0)] * model.dim,
+                        model.dim)
         ics = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1], size=(n, model.dim))
     ics = model.state_vector(np.array(ics, dtype=float, ndmin=2))
     if ics.ndim != 2:

@@ -66,7 +66,7 @@ from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import System
-from dynsys.integration.inputs import check_backend, non_negative, positive
+from dynsys.integration.inputs import check_backend, check_box, non_negative, positive
 from dynsys.integration.jit import lazy
 from dynsys.integration.steps import SUCCESS
 
@@ -645,11 +645,8 @@ def find_equilibria(
     seed = limits.check_count("seed", seed, 2**63 - 1)
     if seeds is None:
         n_seeds = limits.check_count("n_seeds", n_seeds, limits.MAX_ICS, minimum=1)
-        box = np.array(box if box is not None else [(-2.0, 2.0)] * model.dim, dtype=float)
-        if box.shape != (model.dim, 2) or not np.all(np.isfinite(box)) or np.any(
-                box[:, 0] > box[:, 1]):
-            raise ModelError(f"box must be {model.dim} finite (low, high) pairs with "
-                             f"low <= high, got {box.tolist()}")
+        box = check_box(box if box is not None else [(-2.0, 2.0)] * model.dim, model.dim,
+                        "box")
         seeds = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1],
                                                     size=(n_seeds, model.dim))
     if isinstance(model, PoincareMap):

@@ -46,7 +46,13 @@ from dynsys.analysis.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
-from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
+from dynsys.integration.inputs import (
+    check_backend,
+    check_box,
+    check_iterations,
+    check_span,
+    positive,
+)
 
 if TYPE_CHECKING:
     import xarray
@@ -296,10 +302,8 @@ def follow(
     if not (np.isfinite(kick) and kick >= 0):
         raise ValueError(f"kick must be finite and >= 0, got {kick}")
     if sampler is None:
-        box = np.array(ic_box if ic_box is not None else [(-1.0, 1.0)] * model.dim, dtype=float)
-        if box.shape != (model.dim, 2) or not np.all(np.isfinite(box)) or \
-                not np.all(box[:, 0] <= box[:, 1]):
-            raise ModelError(f"ic_box must be {model.dim} finite (low, high) pairs")
+        box = check_box(ic_box if ic_box is not None else [(-1.0, 1.0)] * model.dim,
+                        model.dim)
 
         def sampler(rng: np.random.Generator, k: int) -> np.ndarray:
             return rng.uniform(box[:, 0], box[:, 1], size=(k, model.dim))

@@ -96,6 +96,7 @@ from dynsys.integration.inputs import (
 from dynsys.integration.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.integration.steps import (
     DOPRI5,
+    INCONSISTENT,
     RK4,
     STATUS_MESSAGES,
     SUCCESS,
@@ -634,8 +635,13 @@ class TangentSystem:
             error = _block_error(cum, t_run, run.blocks)
             half = running[:, n_rec // 2:, :]
             spread = half.std(axis=1) if half.shape[1] > 1 else np.full((b, kk), np.nan)
-        messages = tuple(STATUS_MESSAGES[int(s)] for s in status)
+            full = total / t_meas[:, None] if kv == n else None  # all n exponents, unordered
         adaptive = (run.code == DOPRI5 or backend == "scipy") and not is_map  # scipy: DOP853
+        messages = _check_consistency(
+            model, run.dt if run.code == RK4 and not (adaptive or is_map or return_map) else None,
+            t_meas, Y0, P, y_end, exps, full, trace, status)
+        for a in (exps, error, spread, running):  # failed members carry no numbers
+            a[status == INCONSISTENT] = np.nan
         return LyapunovResult(
             exponents=exps, error=error, spread=spread, t_running=t_run, running=running,
             kaplan_yorke=np.array([kaplan_yorke(e) for e in exps]), trace_average=trace,
@@ -651,6 +657,93 @@ class TangentSystem:
                    if return_map else {})),
             return_time=return_time,
         )
+
+
+#: :math:`|h\mu|` up to which an RK4 step is stable for a real eigenvalue :math:`\mu < 0`:
+#: the root of :math:`|1 + z + z^2/2 + z^3/6 + z^4/24| = 1` at :math:`z \approx -2.785`
+#: (Hairer & Wanner, *Solving ODEs II*, Fig. IV.2.1; on the imaginary axis the bound is
+#: :math:`2\sqrt2`). Beyond it a decaying direction grows, and for :math:`\mu > 0` the
+#: step's growth factor is already 15 % below :math:`e^{h\mu}`.
+RK4_STABILITY_BOUND = 2.785
+#: Relative tolerance of the sum rule :math:`\sum_i\lambda_i = \langle\operatorname{tr}J
+#: \rangle` of a full spectrum, relative to :math:`\sum_i|\lambda_i| + |\langle\operatorname
+#: {tr}J\rangle|`. Both sides are computed on the same trajectory, so an accurate run meets it
+#: to the integration error (Lorenz, RK4 with ``dt = 0.01``: about 1e-6 relative); RK4's
+#: one-step error in :math:`\ln\det` is :math:`\sum_i (h\mu_i)^5/120`, so 1 % is broken only
+#: by steps near the stability bound.
+SUM_RULE_RTOL = 1e-2
+#: Smallest logarithmic growth :math:`T\,\max|\lambda|` that a measurement resolves: 1e-10 is
+#: a million times the 1e-16 to which a growth factor is known in double precision.
+_RESOLVED = 1e-10
+
+
+def _check_consistency(model: Model | PoincareMap, dt: float | None, t_meas: np.ndarray,
+                       Y0: np.ndarray, P: np.ndarray, y_end: np.ndarray, exps: np.ndarray,
+                       full: np.ndarray | None, trace: np.ndarray,
+                       status: np.ndarray) -> tuple[str, ...]:
+    r"""Messages of a batch of spectra, marking as
+    :data:`~dynsys.integration.steps.INCONSISTENT` (in place, in ``status``) the members that
+    ran to the end with a result that cannot be trusted:
+
+    - exponents that are not finite (tangent vectors that overflowed within one interval);
+    - a measurement time ``t_meas`` so short that the growth it measures,
+      :math:`T(\max_i|\lambda_i| + |\langle\operatorname{tr}J\rangle|)`, is below
+      :data:`_RESOLVED` (``T = 1e-300`` gave exponents of 0 and a Kaplan–Yorke dimension of 3);
+    - an RK4 step ``dt`` with :math:`dt\,\max|\operatorname{eig}J| >`
+      :data:`RK4_STABILITY_BOUND` at the initial or the final state;
+    - a full spectrum (``full``, all exponents when the whole tangent space was integrated,
+      else ``None``) that breaks the sum rule
+      :math:`\sum_i\lambda_i = \langle\operatorname{tr}J
+angle` (maps:
+      :math:`\langle\ln|\det J|
+angle`) by more than :data:`SUM_RULE_RTOL`.
+    """
+    messages = [STATUS_MESSAGES[int(code)] for code in status]
+    for i in np.flatnonzero(status == SUCCESS):
+        why = None
+        if not np.isfinite(exps[i]).all():
+            why = ("exponents are not finite (the tangent vectors overflowed: use a shorter "
+                   "renormalisation interval)")
+        elif t_meas[i] * (np.abs(exps[i]).max() + abs(np.nan_to_num(trace[i]))) < _RESOLVED:
+            why = (f"T = {t_meas[i]:g} is too short to resolve the exponents (a growth factor "
+                   f"is known to 1e-16, an exponent to 1e-16 / T = {1e-16 / t_meas[i]:.2g})")
+        elif dt is not None:
+            for where, y in (("initial", Y0[i]), ("final", y_end[i])):
+                rho = _spectral_radius(model, y, P[i])
+                if dt * rho > RK4_STABILITY_BOUND:
+                    why = (f"the RK4 step dt = {dt:g} times the largest |eigenvalue| of the "
+                           f"Jacobian at the {where} state ({rho:.4g}) is {dt * rho:.3g}, beyond "
+                           f"RK4's stability bound {RK4_STABILITY_BOUND}: use a smaller dt"
+                           + (f" (< {RK4_STABILITY_BOUND / rho:.3g})" if where == "initial"
+                              else "") + " or the adaptive method")
+                    break
+        if why is None and full is not None and np.isfinite(trace[i]):
+            total = float(full[i].sum())
+            if abs(total - trace[i]) > SUM_RULE_RTOL * (np.abs(full[i]).sum() + abs(trace[i])):
+                why = (f"the exponents sum to {total:.6g} but <tr J> along the same "
+                       f"trajectory is {trace[i]:.6g} (sum rule broken: the step is too large "
+                       "for an accurate result)")
+        if why is not None:
+            status[i] = INCONSISTENT
+            messages[i] = f"{STATUS_MESSAGES[INCONSISTENT]}: {why}"
+    return tuple(messages)
+
+
+def _spectral_radius(model: Model, y: np.ndarray, p: np.ndarray) -> float:
+    r""":math:`\max|\operatorname{eig}J(y)|`: dense eigenvalues up to 200 states, else ARPACK's
+    largest-magnitude one on the sparse Jacobian (or, if it does not converge, the bound
+    :math:`\|J\|_1`, which is never smaller)."""
+    cm = model.compiled
+    if model.dim <= 200:
+        return float(np.abs(np.linalg.eigvals(cm.eval_jac(0.0, y, p))).max())
+    from scipy.sparse.linalg import ArpackNoConvergence, eigs
+
+    J = cm.eval_jac_sparse(0.0, y, p)
+    try:
+        return float(np.abs(eigs(J, k=1, which="LM", tol=1e-3, return_eigenvectors=False,
+                                 v0=np.ones(model.dim))).max())
+    except ArpackNoConvergence:
+        return float(abs(J).sum(axis=0).max())
 
 
 class _Run(NamedTuple):
@@ -693,7 +786,14 @@ def _flow_schedule(T: Any, transient: Any, renorm: Any,
     T = positive("T", T)
     transient = non_negative("transient", transient)
     check_span(T + transient, st.dt if rk4 else None, "lyapunov_spectrum")
-    renorm_v = (10 * st.dt if rk4 else 0.1) if renorm is None else positive("renorm", renorm)
+    if rk4 and T < st.dt * (1 - 1e-9):
+        raise ValueError(f"T = {T:g} is shorter than one RK4 step dt = {st.dt:g}")
+    if renorm is None:
+        renorm_v = 10 * st.dt if rk4 else 0.1
+    else:
+        renorm_v = positive("renorm", renorm)
+        if rk4 and renorm_v < st.dt * (1 - 1e-9):
+            raise ValueError(f"renorm = {renorm_v:g} is shorter than one RK4 step dt = {st.dt:g}")
     intervals = T / renorm_v  # each costs at least one step
     if intervals > limits.MAX_STEPS:
         raise limits.LimitError(
@@ -793,8 +893,8 @@ def lyapunov_spectrum(
         ``"dopri5"`` with ``rtol``, ``atol``, ``max_step`` (default otherwise).
     renorm
         Re-orthonormalisation interval: default ``10 * dt`` (RK4), 0.1 (DOPRI5),
-        1 iteration (maps).  Keep :math:`e^{(\lambda_1-\lambda_k)\,\mathrm{renorm}}`
-        far below :math:`1/\epsilon`.
+        1 iteration (maps); an RK4 interval, and ``T``, at least one step.  Keep
+        :math:`e^{(\lambda_1-\lambda_k)\,\mathrm{renorm}}` far below :math:`1/\epsilon`.
     k
         Number of exponents returned (default all).  Models of at least
         :data:`_RUNTIME_TANGENT_MIN_DIM` states integrate only ``k`` tangent vectors (the

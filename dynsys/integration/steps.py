@@ -72,6 +72,7 @@ from dynsys.integration.jit import A1, A2, INLINE, NOALLOC, f8, i8
 __all__ = [
     "DIVERGED",
     "DOPRI5",
+    "INCONSISTENT",
     "LEFT_BOUND",
     "MAX_STEPS",
     "NO_RETURN",
@@ -105,6 +106,9 @@ LEFT_BOUND = -2
 MAX_STEPS = -3
 #: an orbit of a Poincaré map that did not return to its section within ``max_return_time``
 NO_RETURN = -4
+#: a result that ran to the end but fails a check of its own consistency (an RK4 step
+#: beyond the stability bound of the Jacobian, a sum rule broken); its message says which
+INCONSISTENT = -5
 STATUS_MESSAGES = {
     SUCCESS: "success: reached the end of the time span",
     TERMINAL_EVENT: "success: a terminal event occurred",
@@ -112,6 +116,7 @@ STATUS_MESSAGES = {
     LEFT_BOUND: "diverged: the state left the bound max|y_i| <= bound",
     MAX_STEPS: "failed: maximum number of steps reached",
     NO_RETURN: "failed: no return to the section within max_return_time",
+    INCONSISTENT: "failed: the result fails a consistency check",
 }
 
 
