@@ -338,6 +338,7 @@ def classify(
     if ics.ndim != 2:
         raise ModelError(f"ics must have shape (k, {model.dim}), got {ics.shape}")
     limits.check_count("initial conditions (ics)", ics.shape[0], limits.MAX_ICS, minimum=1)
+    limits.check_work("classify", ics.shape[0], transient)
     reached = detect(model, ics, p, transient=transient, options=opts, spectrum=spectrum,
                      backend=backend)  # per initial condition
     groups: list[tuple[Attractor, list[int]]] = []

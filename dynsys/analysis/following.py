@@ -298,6 +298,7 @@ def follow(
         _, transient = check_iterations(1, transient)
     else:
         transient = check_span(transient, None, "follow transient")
+    limits.check_work("follow", len(vals) * n, transient)
     kick = float(kick)
     if not (np.isfinite(kick) and kick >= 0):
         raise ValueError(f"kick must be finite and >= 0, got {kick}")

@@ -33,11 +33,17 @@ with states, parameters and common subexpressions renamed ``_y0, _p0, _c0, ...``
 module is written, and before a cached one is executed, its source is checked
 against a whitelist of the fixed layout (:func:`verify_kernel_source`); anything
 else — a poisoned cache file, say — raises :class:`UnsafeKernelError` and is not run.
+A cached module is read only as a regular file of at most
+:data:`~dynsys.core.limits.MAX_KERNEL_MODULE_BYTES`, opened without blocking
+(:func:`~dynsys.core.safe_read.read_regular_file`), from a cache directory that is the
+user's own and not writable by others (:func:`cache_dir`).  numba's cache files beside the
+modules are not checked: the directory is trusted like the code (``docs/security.md``).
 """
 
 from __future__ import annotations
 
 import ast
+import contextlib
 import hashlib
 import math
 import os
@@ -58,6 +64,8 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from dynsys.core import limits
 from dynsys.core.model import ModelError
+from dynsys.core.outputs import _pid_alive, write_atomic
+from dynsys.core.safe_read import read_regular_file
 from dynsys.core.tape import build_tape, check_tape
 
 if TYPE_CHECKING:
@@ -99,7 +107,17 @@ def build_count() -> int:
 
 
 def cache_dir() -> Path:
-    """Directory holding generated kernel sources and numba's cache of them."""
+    """Directory holding generated kernel sources and numba's cache of them.
+
+    ``$DYNSYS_CACHE_DIR/kernels``, else ``$XDG_CACHE_HOME/dynsys/kernels`` (by default
+    ``~/.cache/dynsys/kernels``); created private (mode 0700) if absent.
+
+    Raises
+    ------
+    UnsafeKernelError
+        If the directory (a symbolic link to one is followed) is not owned by the current
+        user or is writable by group or others: the code loaded from it would be theirs.
+    """
     root = os.environ.get("DYNSYS_CACHE_DIR")
     if root:
         path = Path(root)
@@ -107,12 +125,23 @@ def cache_dir() -> Path:
         base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         path = Path(base) / "dynsys"
     path = path / "kernels"
-    path.mkdir(parents=True, exist_ok=True)
+    path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    if hasattr(os, "geteuid"):  # POSIX owners and modes
+        info = path.stat()
+        if info.st_uid != os.geteuid() or info.st_mode & 0o022:
+            who = (f"owned by uid {info.st_uid}, not by you (uid {os.geteuid()})"
+                   if info.st_uid != os.geteuid()
+                   else f"writable by group or others (mode {info.st_mode & 0o7777:o})")
+            raise UnsafeKernelError(
+                f"refusing to use the kernel cache {path}: it is {who}, and whoever can write "
+                "there can run code as you; make it yours and private (chmod 700) or set "
+                "DYNSYS_CACHE_DIR to a private directory")
     return path
 
 
 class UnsafeKernelError(ValueError):
-    """A kernel module's source is not of the fixed generated form; it was not executed."""
+    """A kernel module, or the cache directory holding it, is not trusted; nothing from it
+    was executed."""
 
 
 #: The names a kernel may use besides its arguments: locals ``_c0 _y0 _p0 ...``,
@@ -719,6 +748,35 @@ def _model_source(model: Model, key: str) -> str:
     return header + "\n\n".join(funcs) + f"\n\n_DIM = {n}\n" + pattern + "\n" + _TEMPLATE
 
 
+#: The temporaries of writes of kernel modules: ``.dynsys_kernels_<key>.py.<pid>.tmp.py``
+#: (:func:`~dynsys.core.outputs.write_atomic`) and ``dynsys_kernels_<key>.<pid>.tmp`` (as
+#: earlier versions of dynsys named them).
+_TEMPORARY = re.compile(r"\.dynsys_kernels_[0-9a-f]+\.py\.([0-9]{1,9})\.tmp\.py"
+                        r"|dynsys_kernels_[0-9a-f]+\.([0-9]{1,9})\.tmp")
+
+
+def _write_module(path: Path, source: str) -> None:
+    """Write ``source`` to ``path`` atomically (a temporary renamed over it, removed if the
+    write fails), after removing the temporaries that dead processes left in its directory.
+
+    Raises
+    ------
+    OSError
+        If the module cannot be written (a full disk, say), naming it and the remedies.
+    """
+    for name in os.listdir(path.parent):
+        match = _TEMPORARY.fullmatch(name)
+        if match and not _pid_alive(int(match[1] or match[2])):
+            with contextlib.suppress(OSError):  # removed meanwhile by another process
+                os.unlink(path.parent / name)
+    try:
+        write_atomic(path, lambda tmp: tmp.write_text(source, encoding="utf-8"))
+    except OSError as exc:
+        raise OSError(exc.errno, f"cannot write the kernel module {path}: {exc.strerror or exc} "
+                      "(free space there, or set DYNSYS_CACHE_DIR to another directory)"
+                      ) from None
+
+
 def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleType:
     """Import the generated module ``key`` from the cache, writing it first if absent.
 
@@ -726,13 +784,19 @@ def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleTyp
     atomically, so concurrent processes may share the cache.  The source is checked
     with :func:`verify_kernel_source` before it is written and, read back from the
     cache, before it is executed; what runs is the checked text itself (no bytecode
-    cache is used).
+    cache is used).  A cached module is read as a regular file of at most
+    :data:`~dynsys.core.limits.MAX_KERNEL_MODULE_BYTES` bytes, opened without blocking
+    (:func:`~dynsys.core.safe_read.read_regular_file`; a symbolic link is followed and
+    what it points at is checked).
 
     Raises
     ------
     UnsafeKernelError
-        If the source, new or cached, is not of the generated form; the message names
-        the file (delete it to regenerate).
+        If the cache directory is not private (:func:`cache_dir`), or the cached file is
+        not a regular file, is too large, or is not of the generated form, or a new source
+        is not; the message names the file (delete it to regenerate).
+    OSError
+        If a new module cannot be written; no temporary file is left.
     """
     global _builds
     if not re.fullmatch(r"[0-9a-f]{8,64}", key):
@@ -743,9 +807,14 @@ def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleTyp
     path = cache_dir() / f"{name}.py"
     if path.exists():
         try:
-            source = path.read_text(encoding="utf-8")
+            data = read_regular_file(path, "MAX_KERNEL_MODULE_BYTES", UnsafeKernelError)
+        except ValueError as exc:  # UnsafeKernelError, or a LimitError for its size
+            raise UnsafeKernelError(f"refusing to load the cached kernel module {exc} (delete "
+                                    "it to regenerate)") from None
+        try:
+            source = data.decode("utf-8")
             verify_kernel_source(source)
-        except (UnsafeKernelError, OSError, UnicodeDecodeError) as exc:
+        except (UnsafeKernelError, UnicodeDecodeError) as exc:
             raise UnsafeKernelError(
                 f"refusing to load the cached kernel module {path}: {exc}; it was not written "
                 "by this version of dynsys or has been modified (delete it to regenerate)"
@@ -753,9 +822,7 @@ def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleTyp
     else:
         source = make_source()
         verify_kernel_source(source)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(source, encoding="utf-8")
-        os.replace(tmp, path)
+        _write_module(path, source)
     module = ModuleType(name)
     module.__file__ = str(path)
     code = compile(source, str(path), "exec", dont_inherit=True)

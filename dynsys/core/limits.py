@@ -31,6 +31,7 @@ __all__ = [
     "MAX_GRID_POINTS",
     "MAX_ICS",
     "MAX_INTEGER_DIGITS",
+    "MAX_KERNEL_MODULE_BYTES",
     "MAX_MINMAX_ARGUMENTS",
     "MAX_MODEL_NODES",
     "MAX_MODEL_FILE_BYTES",
@@ -44,15 +45,22 @@ __all__ = [
     "MAX_STEPS",
     "MAX_TEXT_LENGTH",
     "MAX_TRANSIENT",
+    "MAX_WORK",
     "MAX_WORKERS",
     "SYMBOLIC_SECONDS",
     "check_count",
     "check_limit",
     "check_steps",
+    "check_work",
 ]
 
 #: Bytes in a model file (a real model is a few kB).
 MAX_MODEL_FILE_BYTES = 1 << 20
+#: Bytes of a generated kernel module read back from the cache (:mod:`dynsys.core.compile`).
+#: A module has about 35 bytes per expression node of its model (measured: Lorenz-96 of 200
+#: sites, 2400 nodes, 85 kB; of 1000 sites, 12 000 nodes, 418 kB; a Brusselator of 1000 cells,
+#: 47 000 nodes, 1.5 MB), so a model of :data:`MAX_MODEL_NODES` writes about 70 MB; twice that.
+MAX_KERNEL_MODULE_BYTES = 1 << 27
 #: Nesting of a model file's structure: brackets and braces, and the parts of a dotted TOML
 #: key (``a.b.c`` has 3). A model file needs 3 or 4; the text is scanned for this before a
 #: parser sees it.
@@ -122,6 +130,12 @@ DEFAULT_MAX_STEPS = 10**7
 #: parameters, chaotic b₃ = 0.844), so the cap is about a minute per initial condition
 #: and grid point: a long but deliberate run, while a typo such as ``1e12`` is refused.
 MAX_TRANSIENT = 1e7
+#: Total length of the trajectories one call or command integrates: time units of a flow, or
+#: iterations of a map (returns of a Poincaré map), summed over all initial conditions and
+#: parameter values (``follow`` with 1000 values, 100 ICs and a transient of 1000 is 1e8).
+#: Each factor has its own limit; this bounds their product. At the particle's 5 µs per time
+#: unit (measured, see :data:`MAX_TRANSIENT`) 1e10 is about 14 CPU hours.
+MAX_WORK = 1e10
 #: Worker processes of one sweep: four per CPU.
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
 #: Magnitude of any number given on the command line (times, steps, values).
@@ -188,3 +202,14 @@ def check_steps(span: float, step: float, what: str = "integration") -> int:
             f"limit of {MAX_STEPS:.0e} (dynsys.core.limits.MAX_STEPS)"
         )
     return int(math.ceil(n))
+
+
+def check_work(what: str, trajectories: int, length: float) -> None:
+    """Raise :class:`LimitError` if ``trajectories`` runs of ``length`` each (time units or
+    iterations) exceed :data:`MAX_WORK` in all."""
+    total = float(trajectories) * float(length)
+    if not total <= MAX_WORK:  # NaN fails too
+        raise LimitError(
+            f"{what}: {trajectories} trajectories of length {length:g} (time units or "
+            f"iterations) are {total:.3g} in all, over the limit of {MAX_WORK:.0e} "
+            "(dynsys.core.limits.MAX_WORK)")

@@ -39,9 +39,7 @@ from __future__ import annotations
 
 import ast
 import math
-import os
 import re
-import stat
 import tomllib
 import unicodedata
 from collections.abc import Hashable, Mapping
@@ -54,6 +52,7 @@ import sympy as sp
 from dynsys.core import limits
 from dynsys.core.limits import LimitError, check_limit
 from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
+from dynsys.core.safe_read import read_regular_file
 
 __all__ = [
     "FUNCTIONS", "ModelFileError", "load_model",
@@ -331,26 +330,10 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], where: str = "
 
 
 def _read_text(path: Path) -> str:
-    """The UTF-8 text of a regular file of at most ``MAX_MODEL_FILE_BYTES`` bytes.
-
-    The file is opened without blocking (a FIFO named ``m.toml`` cannot hang the
-    reader) and checked through the open descriptor, so the file checked is the file read.
-    """
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
-    except OSError as exc:
-        raise ModelFileError(f"cannot read model file {path}: {exc.strerror}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise ModelFileError(f"{path}: not a regular file")
-        check_limit(f"{path}: size in bytes", info.st_size, "MAX_MODEL_FILE_BYTES")
-    except BaseException:
-        os.close(fd)
-        raise
-    with os.fdopen(fd, "rb") as f:
-        data = f.read(limits.MAX_MODEL_FILE_BYTES + 1)
-    check_limit(f"{path}: size in bytes", len(data), "MAX_MODEL_FILE_BYTES")
+    """The UTF-8 text of a regular file of at most ``MAX_MODEL_FILE_BYTES`` bytes, read by
+    :func:`~dynsys.core.safe_read.read_regular_file` (without blocking: a FIFO named
+    ``m.toml`` cannot hang the reader)."""
+    data = read_regular_file(path, "MAX_MODEL_FILE_BYTES", ModelFileError)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -189,7 +189,9 @@ def check_phase_diagram(
     if not 0 < float(transient) <= limits.MAX_TRANSIENT:  # NaN fails too
         raise ModelError(f"transient must be in (0, {limits.MAX_TRANSIENT:g}] time units, "
                          f"got {transient!r}")
-    limits.check_count("grid points", len(gamma) * len(b3), limits.MAX_GRID_POINTS, minimum=1)
+    points = limits.check_count("grid points", len(gamma) * len(b3), limits.MAX_GRID_POINTS,
+                                minimum=1)
+    limits.check_work("phase diagram", points * n_ics, float(transient))
     model = reduced_particle()
     for pick in (np.min, np.max):  # parameter ranges are intervals: the extremes suffice
         model.param_vector({**params, "gamma": pick(gamma), "b3": pick(b3)})
