@@ -16,12 +16,14 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
     the points on a Poincaré section repeat with period :math:`k` (``k``
     distinct points; for maps the iterates themselves); the orbit is refined by
     shooting (:func:`dynsys.analysis.periodic.find_periodic_orbit`), which gives the
-    period and the Floquet multipliers.  A period-doubled orbit is a
-    :math:`k = 2m` orbit whose period-:math:`m` parent has a multiplier below
-    :math:`-1` (recorded as ``parent`` when found; :attr:`Attractor.period_doubled`).
-    Any other period-:math:`k` orbit — e.g. the period-3 orbit of a periodic window inside
-    chaos, born in a saddle-node, with no flip parent — is named by its period alone: it is
-    ``periodic`` with ``period_k == 3``, never a period doubling;
+    period and the Floquet multipliers.  Every orbit is named by its least period
+    (:func:`least_period`).  A period-doubled orbit is a :math:`k = 2m` orbit with a flip
+    parent (:func:`flip_parent`: a period-:math:`m` orbit with a multiplier below :math:`-1`,
+    half the period, lying between the points it split into; recorded as ``parent``,
+    :attr:`Attractor.period_doubled`).  Any other period-:math:`k` orbit — e.g. the orbit of a
+    periodic window inside chaos, born in a saddle-node, which coexists with unstable flipped
+    cycles of other periods — is named by its period alone: ``periodic`` with ``period_k == k``,
+    never a period doubling;
 ``chaotic``
     no repetition, and the largest Lyapunov exponent is positive beyond its
     error bar, :math:`\lambda_1 > z\,\sigma_{\lambda_1}` and
@@ -72,12 +74,16 @@ if TYPE_CHECKING:
     import xarray
 
 __all__ = [
-    "ATTRACTOR_KINDS", "Attractor", "DetectOptions", "detect", "failed_trajectory",
-    "repetition_period", "torus_analysis",
+    "ATTRACTOR_KINDS", "PARENT_PERIOD_RTOL", "Attractor", "DetectOptions", "detect",
+    "failed_trajectory", "flip_parent", "least_period", "repetition_period", "torus_analysis",
 ]
 
 ATTRACTOR_KINDS = ("equilibrium", "periodic", "quasi_periodic", "chaotic", "divergent",
                    "unresolved", "unknown")
+
+#: Largest relative difference between a flip parent's period and half the period of the
+#: doubled orbit (:func:`flip_parent`).
+PARENT_PERIOD_RTOL = 0.05
 
 
 @dataclass(frozen=True)
@@ -174,7 +180,8 @@ class Attractor(Result):
         Number of distinct section points of a periodic orbit, else ``None``.
     equilibrium, orbit, parent
         The refined equilibrium, periodic orbit, and for a period-doubled
-        orbit the unstable period-:math:`k/2` parent orbit (if located).
+        orbit the unstable period-:math:`k/2` parent orbit (if located;
+        :func:`flip_parent`).
     lyapunov, lyapunov_error
         Exponents (decreasing) and their standard errors (``None`` when the
         exponents are exact consequences of an equilibrium or orbit).
@@ -206,7 +213,8 @@ class Attractor(Result):
     @property
     def period_doubled(self) -> bool:
         """A periodic orbit born by period doubling: ``k = 2m`` with a flip parent of period
-        ``m`` located.  ``False`` for a window's own orbit (e.g. period 3 inside chaos)."""
+        ``m`` located (:func:`flip_parent`).  ``False`` for a window's own orbit (e.g. period 3
+        inside chaos), whatever unstable cycles coexist with it."""
         return self.kind == "periodic" and self.parent is not None
 
     def to_dict(self) -> dict[str, Any]:
@@ -255,6 +263,107 @@ def repetition_period(points: np.ndarray, tol: float, max_period: int) -> int | 
         if np.max(np.abs(pts[k:] - pts[:-k])) <= tol:
             return k
     return None
+
+
+def least_period(orbit: np.ndarray, k: int, rtol: float = 1e-6) -> int:
+    r"""The least period of a period-:math:`k` point: the name of its orbit.
+
+    Parameters
+    ----------
+    orbit
+        ``(q, dim)``: the point :math:`x_0` and its successive images :math:`x_1, x_2, \dots`
+        (iterates of a map, or returns to a Poincaré section); ``q = k + 1`` for the full
+        period (fewer rows only test the periods they reach).
+    k
+        A period of :math:`x_0`: :math:`x_k = x_0`.
+    rtol
+        :math:`x_m` equals :math:`x_0` when :math:`\lVert x_m - x_0\rVert_\infty \le`
+        ``rtol`` :math:`(1 + \lVert x_0\rVert_\infty)` (refined orbits are exact to about
+        ``1e-7``).
+
+    Returns
+    -------
+    int
+        The least :math:`m` dividing :math:`k` with :math:`x_m = x_0`; ``k`` if none is smaller.
+        A fixed point found as a period-3 point has least period 1.
+    """
+    x = np.asarray(orbit, dtype=float)
+    tol = rtol * (1.0 + float(np.max(np.abs(x[0]))))
+    for m in range(1, k):
+        if k % m == 0 and m < x.shape[0] and np.max(np.abs(x[m] - x[0])) <= tol:
+            return m
+    return k
+
+
+def flip_parent(orbit: PeriodicOrbit, points: np.ndarray, candidate: PeriodicOrbit,
+                candidate_points: np.ndarray, *,
+                period_rtol: float = PARENT_PERIOD_RTOL) -> bool:
+    r"""Is ``candidate`` the orbit that ``orbit`` was born from in a period doubling?
+
+    Parameters
+    ----------
+    orbit
+        A periodic orbit of period :math:`T` with :math:`k = 2m` section points.
+    points
+        ``(k, dim)``: those points :math:`P_0, \dots, P_{k-1}` in the order visited (maps: the
+        iterates).
+    candidate
+        An orbit found with :math:`m` returns (maps: a period-:math:`m` point), of period
+        :math:`T_c`, on the same section.
+    candidate_points
+        ``(m + 1, dim)``: ``candidate.point`` :math:`Q_0` and its returns (iterates)
+        :math:`Q_1, \dots, Q_m`.
+    period_rtol
+        Tolerance of condition 3.
+
+    Returns
+    -------
+    bool
+        ``True`` when all of
+
+        1. the candidate converged and has a real multiplier below :math:`-1`
+           (:attr:`~dynsys.analysis.periodic.PeriodicOrbit.flip`);
+        2. its least period is :math:`m` (:func:`least_period`: not a fixed point of a map
+           taken as a period-:math:`m` point, whose multipliers are powers of its own);
+        3. its period is half the orbit's, :math:`|T_c - T/2| \le` ``period_rtol``
+           :math:`T/2` (maps: :math:`T_c = m`, :math:`T = k` exactly);
+        4. it lies between the points it split into: each :math:`Q_i` (:math:`i < m`) is, for
+           some :math:`j < m`, no farther from the midpoint of :math:`P_j` and :math:`P_{j+m}`
+           than half their distance,
+           :math:`\lVert Q_i - (P_j + P_{j+m})/2\rVert_\infty \le
+           \tfrac12\lVert P_j - P_{j+m}\rVert_\infty`.
+
+    Notes
+    -----
+    At a flip the doubled orbit leaves its parent along the eigenvector of the multiplier
+    :math:`-1`, so that :math:`P_j, P_{j+m} = Q_j \pm a e + O(a^2)` and :math:`T = 2T_c + O(a^2)`
+    in its amplitude :math:`a`: condition 4 holds with the ratio of the two sides
+    :math:`O(a)`, and condition 3 with a relative error :math:`O(a^2)`.  The periods are
+    refined by shooting to about ``1e-7``, so the tolerances are set by how far the doubled
+    orbit has grown from its parent, not by the numerics.  Measured over the whole stable range
+    of each doubled orbit, the ratio of condition 4 is at most 0.32 for the logistic map's
+    2-cycle (exactly :math:`\sqrt{(r - 3)/(r + 1)}`), 0.43 for the Hénon map's, 0.27 for
+    Rössler's first two doublings and 0.51 for the spinning particle's cascade; :math:`T/2T_c`
+    stays within 1 % of 1.  A coexisting cycle that is not the parent — of :math:`p` turns,
+    offered as the parent of an orbit of :math:`2p \pm 1` turns in a periodic window — has
+    :math:`T/2T_c \approx 1 \pm 1/2p`, at least 6 % off for :math:`p \le 8`; so
+    ``period_rtol = 0.05`` separates the two.
+    """
+    k = np.shape(points)[0]
+    if k % 2 or not (candidate.success and candidate.flip):
+        return False
+    m = k // 2
+    q = np.asarray(candidate_points, dtype=float)
+    if q.shape[0] < m + 1 or least_period(q, m) != m:
+        return False
+    half = 0.5 * orbit.period
+    if abs(candidate.period - half) > period_rtol * half:
+        return False
+    p = np.asarray(points, dtype=float)
+    mid = 0.5 * (p[:m] + p[m:])  # (m, dim)
+    radius = 0.5 * np.max(np.abs(p[:m] - p[m:]), axis=1)  # (m,)
+    dist = np.max(np.abs(q[:m, None, :] - mid[None, :, :]), axis=2)  # (m, m): Q_i to mid_j
+    return bool(np.all(np.any(dist <= radius[None, :], axis=1)))
 
 
 def torus_analysis(points: np.ndarray, times: np.ndarray | None = None,
@@ -342,7 +451,9 @@ def _periodic(model: Model, pts: np.ndarray, times: np.ndarray | None, k: int, p
               backend: str) -> Attractor:
     """Shoot the period-``k`` orbit (and a flip parent) from the detection's section crossings.
 
-    The period guesses come from the crossing times (flows), so no return is integrated again.
+    The period guesses come from the crossing times (flows); the orbit is named by its
+    :func:`least_period`, and a period-``k/2`` orbit shot from the midpoint of ``pts[0]`` and
+    ``pts[k/2]`` is its parent if :func:`flip_parent` accepts it.
     """
     def shoot(y0: np.ndarray, n: int) -> PeriodicOrbit:
         if model.kind == "map":
@@ -357,7 +468,7 @@ def _periodic(model: Model, pts: np.ndarray, times: np.ndarray | None, k: int, p
         # an orbit still contracting slowly onto a cycle (a multiplier near -1) can repeat
         # only every 2m returns, and shooting then finds the period-m cycle run k/m times:
         # name the orbit by its least period
-        m = _least_period(model, orbit.point, p, k, section, opts, backend)
+        m = least_period(_returns(model, orbit.point, p, k, section, opts, backend), k)
         if m == 1 and model.kind == "map":  # a fixed point of a map is an equilibrium
             return _equilibrium(model, orbit.point, p, samples, dt, backend)
         if m < k:
@@ -371,31 +482,30 @@ def _periodic(model: Model, pts: np.ndarray, times: np.ndarray | None, k: int, p
     parent = None
     if k % 2 == 0:
         half = shoot(0.5 * (pts[0] + pts[k // 2]), k // 2)
-        parent = half if half.success and half.flip else None
+        # the returns of the candidate are integrated only for a converged flipped orbit
+        if half.success and half.flip and flip_parent(
+                orbit, pts[:k], half, _returns(model, half.point, p, k // 2, section, opts,
+                                               backend)):
+            parent = half
     return Attractor("periodic", orbit.point, samples, dt, section_points=pts,
                      section_times=times, period_k=k, orbit=orbit, parent=parent,
                      lyapunov=orbit.lyapunov,
                      message=f"{k} distinct section point(s); orbit {orbit.stability}"
-                     + (f"; parent period-{k // 2} orbit has a multiplier below -1"
-                        if parent is not None else ""))
+                     + (f"; parent period-{k // 2} orbit (period {parent.period:.6g}) has a "
+                        "multiplier below -1" if parent is not None else ""))
 
 
-def _least_period(model: Model, x: np.ndarray, p: np.ndarray, k: int,
-                  section: Hyperplane | None, opts: DetectOptions, backend: str) -> int:
-    """Least ``m`` dividing ``k`` with :math:`P^m(x) = x` (to ``1e-6 (1 + |x|)``)."""
+def _returns(model: Model, x: np.ndarray, p: np.ndarray, n: int, section: Hyperplane | None,
+             opts: DetectOptions, backend: str) -> np.ndarray:
+    """``x`` and its first ``n`` iterates (maps) or returns to ``section`` (flows; fewer if it
+    stops returning), ``(<= n + 1, dim)``."""
     if model.kind == "map":
-        orbit = iterate(model, x, k, p).y[0]
-    else:
-        assert section is not None
-        ret = PoincareMap(model, section, p, max_return_time=opts.window, rtol=opts.rtol,
-                          atol=opts.atol, max_steps=opts.max_steps,
-                          backend=backend).crossings(x[None, :], k)
-        orbit = np.vstack([x, ret.y[0, :int(ret.count[0])]])
-    tol = 1e-6 * (1.0 + float(np.max(np.abs(x))))
-    for m in range(1, k):
-        if k % m == 0 and m < orbit.shape[0] and np.max(np.abs(orbit[m] - x)) <= tol:
-            return m
-    return k
+        return iterate(model, x, n, p).y[0]
+    assert section is not None
+    ret = PoincareMap(model, section, p, max_return_time=opts.window, rtol=opts.rtol,
+                      atol=opts.atol, max_steps=opts.max_steps,
+                      backend=backend).crossings(x[None, :], n)
+    return np.vstack([x, ret.y[0, :int(ret.count[0])]])
 
 
 def detect(

@@ -27,7 +27,9 @@ From the scan it finds the bifurcations between neighbouring values and refines 
     chaos (:math:`k = 0`, :math:`\lambda_1 > 0`) at one value, a period-:math:`k` orbit at
     the next: a periodic window opens by a saddle-node of :math:`F^k`, located from
     :math:`F^k(x) = x,\ \det(DF^k - I) = 0`.  The window is named by its own period
-    :math:`k` (the least period of the orbit found there), not as a period doubling.
+    :math:`k` (:func:`~dynsys.analysis.detection.least_period` of the orbit found there, the
+    rule by which :func:`~dynsys.analysis.detection.detect` names orbits), not as a period
+    doubling.
 ``chaos``
     a periodic orbit at one value, chaos at the next (the end of a cascade or of a window,
     e.g. by a crisis); located by bisection on the detected period only.
@@ -356,6 +358,7 @@ def orbit_diagram(
         raise ValueError(f"values of {parameter!r} must be finite and not empty")
     limits.check_count("parameter values", vals.size, limits.MAX_GRID_POINTS)
     n_keep, n_transient = check_iterations(n_keep, n_transient)
+    limits.check_work("orbit diagram", vals.size, n_transient + n_keep)
     limits.check_limit("orbit diagram (bytes)", 8 * vals.size * n_keep * system.dim,
                        "MAX_RESULT_BYTES")
     max_period = limits.check_count("max_period", max_period, 10_000, minimum=1)
@@ -397,7 +400,7 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
                   per: np.ndarray, lam: np.ndarray, jp: int, n_transient: int, n_keep: int,
                   tol: float, max_period: int, n_bisect: int, h: float) -> list[Bifurcation]:
     """Scan neighbouring values for period changes; refine each bracket."""
-    from dynsys.analysis.detection import repetition_period
+    from dynsys.analysis.detection import least_period
 
     def period_at(r: float, start: np.ndarray) -> int:
         p = P[0].copy()
@@ -449,12 +452,10 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
                                                                     vals.size - 1)]))
             if got is not None and near[0] <= got[0] <= near[1]:
                 value, method, state = got[0], "multiplier", tuple(float(v) for v in got[1])
-                if kind == "window":
+                if kind == "window":  # named by its least period, as detect names orbits
                     p = P[i].copy()
                     p[jp] = value
-                    pts = system.iterate(got[1][None, :], 2 * k, p[None, :])[0]
-                    k = repetition_period(pts, 1e-6 * (1 + float(np.max(np.abs(pts)))),
-                                          k) or k
+                    k = least_period(system.iterate(got[1][None, :], k, p[None, :])[0], k)
         out.append(Bifurcation(kind, value, (a, b), pa, k if kind == "window" else pb,
                                method, state))
     return out

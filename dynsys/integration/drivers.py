@@ -285,9 +285,12 @@ def _run(batch: Any, core: Any, args: tuple, batched: tuple[int, ...]) -> None:
         batch(*args)
 
 
-def _messages(status: np.ndarray, t_final: np.ndarray) -> tuple[str, ...]:
-    return tuple(STATUS_MESSAGES[int(s)] + ("" if s >= 0 else f" (at t = {tf:.10g})")
-                 for s, tf in zip(status, t_final))
+def _messages(status: np.ndarray, where: np.ndarray, at: str = "at t = {:.10g}"
+              ) -> tuple[str, ...]:
+    """The status message of each trajectory; a failed one says where, by the format ``at``
+    (flows: the last time reached; maps: the iteration)."""
+    return tuple(STATUS_MESSAGES[int(s)] + ("" if s >= 0 else f" ({at.format(w)})")
+                 for s, w in zip(status, where.tolist()))
 
 
 def _bound(bound: float | None) -> float:
@@ -592,7 +595,11 @@ def iterate(
     -------
     Trajectory
         ``t`` holds the iteration numbers (counted from the end of the
-        transient), ``y`` the orbit ``(k, n // every + 1, dim)``.
+        transient), ``y`` the orbit ``(k, n // every + 1, dim)``.  The message of a
+        trajectory that diverged names its first non-finite or out-of-bound iterate,
+        counted from ``y0`` with the transient (``at iteration 5``: :math:`y_5`; 0 when ``y0``
+        is out of bound); its ``t_final`` is the last good iterate's number counted, like
+        ``t``, from the end of the transient.
     """
     if not isinstance(model, Model):
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
@@ -612,9 +619,13 @@ def iterate(
     _run(_iterate_batch, _iterate_core, args, batched=(4, 5, 7, 8, 9))
     status = info_i[:, 0].copy()
     t_final = (info_i[:, 2] - transient).astype(float)
+    # the failed iterate's number from y0 (transient included): the one after the good ones,
+    # or 0 for a y0 already out of bound; ``t_final`` counts from the end of the transient
+    failed_at = info_i[:, 2] + (np.max(np.abs(Y0), axis=1) <= bnd)
     return Trajectory(
         t=np.arange(n_out, dtype=float) * every, y=out, status=status,
-        message=_messages(status, t_final), nfev=info_i[:, 1].copy(), t_final=t_final,
+        message=_messages(status, failed_at, "at iteration {:d}"),
+        nfev=info_i[:, 1].copy(), t_final=t_final,
         y_final=y_end, params=P, state_names=model.state_names, param_names=model.param_names,
         meta=make_meta("iterate", model=model.name, kind="map", n=n, transient=transient,
                        every=every, bound=bound),

@@ -30,10 +30,13 @@ name                rule (reduced regular chart; tolerances in :data:`TOL`)
 ``quasi_periodic_II``  period-1 cycle whose :math:`(X, Y)` loop winds around :math:`s = 0`
                     (:math:`\psi` advances by :math:`\pi` per cycle)
 ``period_doubled``  periodic with :math:`k \ge 2` section points and a flip parent of
-                    period :math:`k/2` located (:attr:`Attractor.period_doubled`; the
-                    period is ``attractor.period_k`` and ``attractor.orbit.period``)
-``periodic_k``      a periodic window's own cycle: :math:`k \ge 2` section points, no
-                    flip parent
+                    :math:`k/2` section points and half the period, lying between the
+                    points it split into (:attr:`Attractor.period_doubled`,
+                    :func:`~dynsys.analysis.detection.flip_parent`; the period is
+                    ``attractor.period_k`` and ``attractor.orbit.period``)
+``periodic_k``      any other cycle of :math:`k \ge 2` section points, e.g. a periodic
+                    window's own cycle: the generic name
+                    (:func:`~dynsys.analysis.classification.generic_name`)
 ``chaotic``         generic type ``chaotic``
 ``divergent``       generic type ``divergent``
 ==================  ========================================================================
@@ -42,6 +45,15 @@ A cycle of the reduced system is quasi-periodic in real space: the co-moving
 frame rotates by :math:`\int_0^T\dot\phi\,dt` per period, incommensurate with
 :math:`2\pi` in general.  Anything not covered (e.g. a torus of the reduced
 system) keeps its generic type.
+
+:math:`k` counts the returns to the detection's section (through the mean of the
+attractor, normal to its principal axis), which can be fewer than the loops of the cycle:
+the stable cycle of the periodic window at :math:`\gamma = 1`, :math:`b_3 = 0.856`
+(period 14.0454, three maxima of :math:`v` per period; born in a fold of cycles at
+:math:`b_3 = 0.85326`, it flips at 0.85940, by :func:`~dynsys.analysis.cycles.continue_cycle`)
+has a small middle loop that does not reach the section, so it is ``periodic_2``.  It is not
+``period_doubled``: the flipped cycles that coexist with it (of period 10.03 at 0.856, 5.05 at
+0.854) have periods far from half its own.  Its doubling at 0.86 is ``period_doubled``.
 
 Revolution I vs II (evidence, ``docs/analysis.md``): at :math:`\gamma = 1` there are
 two branches of fixed points with :math:`\omega \ne 0`.  The :math:`\omega Y < 0`
@@ -62,6 +74,7 @@ from functools import cache
 
 import numpy as np
 
+from dynsys.analysis.classification import generic_name
 from dynsys.analysis.detection import Attractor
 from dynsys.core.model import Model
 
@@ -158,9 +171,8 @@ def particle_state(attractor: Attractor, model: Model, params: np.ndarray) -> st
         return "revolution_I" if pt[iw] * pt[iy] < 0 else "revolution_II"
     if kind == "periodic" and attractor.orbit is not None:
         if (attractor.period_k or 1) >= 2:
-            # a window's own cycle (no flip parent) is named by its period, as by ``classify``
             return ("period_doubled" if attractor.period_doubled
-                    else f"periodic_{attractor.period_k}")
+                    else generic_name(attractor, model, params))
         winds = abs(_cycle_winding(model, attractor)) >= 0.5
         return "quasi_periodic_II" if winds else "quasi_periodic_I"
     return kind

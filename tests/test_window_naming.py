@@ -1,0 +1,166 @@
+"""Periodic windows are named by their own period; a period doubling needs its flip parent.
+
+The spinning particle (γ = 1) has a periodic window inside the chaos of its cascade: at
+b₃ = 0.856 a stable cycle of period 14.0454 (three maxima of v per period), which coexists
+with unstable cycles that have flipped long before (the one of period 10.03 has a multiplier
+−3.89).  Such a cycle is no parent: its period is not half the window's.  Inside the window
+the cycle doubles (k = 2 → 4 section points at b₃ = 0.86), and that orbit is
+``period_doubled``.  Map divergence messages name the iteration of the first bad iterate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynsys.analysis.classification import Classification, classify
+from dynsys.analysis.detection import detect, flip_parent, least_period
+from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.poincare import principal_section
+from dynsys.integration.drivers import iterate
+from dynsys.models.classic import henon_map, logistic_map
+from dynsys.models.particle.naming import IC_BOX, particle_state
+from dynsys.models.particle.reduced import reduced_particle
+
+
+def _particle(b3: float) -> Classification:
+    return classify(reduced_particle(), {"gamma": 1.0, "b3": b3}, n_ics=8, seed=0,
+                    ic_box=IC_BOX, namer=particle_state)
+
+
+def _orbit(period: float, mu: float, point: np.ndarray | float) -> PeriodicOrbit:
+    """A converged orbit with one non-trivial multiplier ``mu`` (and the trivial 1)."""
+    return PeriodicOrbit(point=np.atleast_1d(np.asarray(point, dtype=float)), period=period,
+                         multipliers=np.array([mu, 1.0], dtype=complex), trivial=1)
+
+
+def test_flip_parent_on_constructed_data() -> None:
+    # a 2-cycle P0 = 0.4, P1 = 0.85 of period 10 (two returns); its parent's returns are
+    # Q0 = Q1 = 0.7: between P0 and P1 (midpoint 0.625, half-distance 0.225)
+    child = _orbit(10.0, 0.5, 0.4)
+    pts = np.array([[0.4], [0.85]])
+
+    def parent(period: float = 5.0, mu: float = -1.3, q: float = 0.7) -> tuple:
+        return _orbit(period, mu, q), np.array([[q], [q]])
+
+    assert flip_parent(child, pts, *parent())
+    assert flip_parent(child, pts, *parent(period=5.2))  # 4 % off half the period
+    assert not flip_parent(child, pts, *parent(period=7.0))  # a cycle of another period
+    assert not flip_parent(child, pts, *parent(q=0.9))  # 0.275 from the midpoint: far away
+    assert not flip_parent(child, pts, *parent(mu=-0.9))  # no multiplier below -1
+    assert not flip_parent(child, pts, *parent(mu=-1.3 + 0.1j))  # complex, not a flip
+    failed = PeriodicOrbit(point=np.array([0.7]), period=5.0,
+                           multipliers=np.array([-1.3, 1.0], dtype=complex), status=-1)
+    assert not flip_parent(child, pts, failed, np.array([[0.7], [0.7]]))
+    # an odd number of section points has no parent
+    assert not flip_parent(child, pts[:1], *parent())
+    # k = 6 (m = 3): a fixed point is a period-3 point, with the multiplier cubed, but its
+    # least period is 1: rejected even though it lies between the points
+    six = np.array([[0.3], [0.6], [0.8], [0.5], [0.7], [0.9]])
+    fixed = _orbit(3.0, -4.3, 0.55)
+    assert not flip_parent(_orbit(6.0, 0.2, 0.3), six, fixed, np.full((4, 1), 0.55))
+    three = np.array([[0.4], [0.65], [0.85], [0.4]])  # a genuine 3-cycle between the pairs
+    assert flip_parent(_orbit(6.0, 0.2, 0.3), six, _orbit(3.0, -1.2, 0.4), three)
+
+
+def test_least_period() -> None:
+    two = np.array([[0.2, 1.0], [0.7, -1.0]])
+    assert least_period(np.vstack([two, two, two[:1]]), 4) == 2
+    assert least_period(np.full((4, 2), 0.3), 3) == 1
+    assert least_period(np.array([[0.1], [0.5], [0.9], [0.1]]), 3) == 3
+    # a point within 1e-6 (1 + |x|) counts as the same; a shorter record tests fewer periods
+    assert least_period(np.array([[1.0], [1.0 + 1e-6], [1.0]]), 2) == 1
+    assert least_period(np.array([[1.0], [2.0]]), 4) == 4
+
+
+def test_particle_window_is_periodic_not_period_doubled() -> None:
+    """b₃ = 0.856: every IC that leaves revolution II reaches the window's cycle (both mirror
+    copies).  Each copy is the same cycle: period 14.0454 (shooting to 1e-7, the copies agree
+    to 1e-8; the quoted value is rounded to 5e-5), one multiplier -0.1688."""
+    c = _particle(0.856)
+    cycles = [a for a in c.attractors if a.kind == "periodic"]
+    assert cycles and set(c.states) == {"revolution_II", "periodic_2"}
+    m = reduced_particle()
+    iv = m.state_names.index("v")
+    for rep in cycles:
+        a = rep.attractor
+        assert rep.state == "periodic_2" and a.period_k == 2
+        assert not a.period_doubled and a.parent is None
+        assert a.orbit.stability == "stable"
+        assert a.orbit.period == pytest.approx(14.0454, abs=5e-5)
+        assert a.orbit.period == pytest.approx(cycles[0].attractor.orbit.period, abs=1e-8)
+        mu = np.delete(a.orbit.multipliers, a.orbit.trivial).real
+        assert mu.min() == pytest.approx(-0.1688, abs=1e-4)
+        # three loops per period (three maxima of v), of which the section catches two
+        n = int(np.ceil(a.orbit.period / a.sample_dt))
+        v = np.append(a.samples[:n, iv], a.samples[:2, iv])
+        assert int(np.sum((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:]))) == 3
+    # the flipped cycle that coexists with the window, shot as detect shoots a parent (from
+    # the midpoint, half the period): a multiplier below -1, but a period 0.7 times half the
+    # window's, and far from between the window's section points
+    a = next(r.attractor for r in cycles if 2 in r.ics)
+    p = m.param_vector({"gamma": 1.0, "b3": 0.856})
+    pts, times = a.section_points, a.section_times
+    sec = principal_section(a.samples, direction=1)
+    other = find_periodic_orbit(m, 0.5 * (pts[0] + pts[1]), p, period=(times[2] - times[0]) / 2,
+                                section=sec, tol=1e-7, rtol=1e-10, atol=1e-11)
+    assert other.success and other.flip
+    assert other.period == pytest.approx(10.0332, abs=1e-3)
+    returns = np.vstack([other.point, other.point])  # conditions 3 and 4 decide
+    assert not flip_parent(a.orbit, pts[:2], other, returns)
+    assert not flip_parent(a.orbit, pts[:2], other, returns, period_rtol=0.5)  # far away
+
+
+def test_particle_doubling_inside_the_window_stays_period_doubled() -> None:
+    """b₃ = 0.86, past the window cycle's flip: 4 section points, the parent is the window's
+    cycle (2 section points, period 13.86, multiplier -1.16) with half the period to 1 %."""
+    c = _particle(0.86)
+    doubled = [r.attractor for r in c.attractors if r.state == "period_doubled"]
+    assert doubled and c.state == "period_doubled"
+    for a in doubled:
+        assert a.period_k == 4 and a.parent is not None and a.parent.flip
+        assert a.parent.period == pytest.approx(a.orbit.period / 2, rel=1e-2)
+        assert a.parent.period == pytest.approx(13.8617, abs=1e-3)
+
+
+def test_logistic_six_window_has_no_fixed_point_parent() -> None:
+    """Logistic r = 3.629: the 6-cycle of a window (saddle-node of f^6).  Newton for a period-3
+    point from the midpoint lands on the fixed point 1 - 1/r, a period-3 point with the
+    multiplier (2 - r)^3 = -4.32: not a parent (least period 1).  At r = 3.845 the 3-cycle's
+    doubling keeps its parent."""
+    lm = logistic_map()
+    a = detect(lm, [[0.2]], lm.param_vector({"r": 3.629}), transient=3000)[0]
+    assert (a.kind, a.period_k, a.period_doubled) == ("periodic", 6, False)
+    b = detect(lm, [[0.2]], lm.param_vector({"r": 3.845}), transient=3000)[0]
+    assert (b.kind, b.period_k, b.period_doubled) == ("periodic", 6, True)
+    assert b.parent.period == 3.0
+
+
+def _hand_henon(x: np.ndarray, a: float, b: float, bound: float, n: int) -> int:
+    """The number of the first iterate of the Hénon map beyond ``bound`` (or non-finite)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        for j in range(1, n + 1):
+            x = np.array([1.0 - a * x[0] ** 2 + x[1], b * x[0]])
+            if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
+                return j
+    raise AssertionError("no divergence")
+
+
+def test_map_divergence_names_the_iteration() -> None:
+    hm = henon_map()
+    x0 = np.array([0.1, 0.1])
+    at_bound = _hand_henon(x0, 5.0, 0.3, 1e6, 50)  # iterate 5 is -1.2e10
+    blow_up = _hand_henon(x0, 5.0, 0.3, np.inf, 50)  # iterate 10 is -inf
+    assert (at_bound, blow_up) == (5, 10)
+    for transient in (0, 1000):
+        tr = iterate(hm, x0, 20, {"a": 5.0}, transient=transient, bound=1e6)
+        assert tr.message[0].endswith(f"(at iteration {at_bound})")
+        assert tr.t_final[0] == at_bound - 1 - transient  # last good iterate, from the end
+        tr = iterate(hm, x0, 20, {"a": 5.0}, transient=transient)
+        assert tr.message[0].endswith(f"(at iteration {blow_up})")
+    tr = iterate(hm, [[2e6, 0.0]], 5, {"a": 5.0}, bound=1e6)  # y0 itself out of bound
+    assert tr.message[0].endswith("(at iteration 0)")
+    # classify (transient 1000): the divergent attractor's message, not "at t = -996"
+    c = classify(hm, {"a": 5.0}, ics=x0[None, :])
+    assert c.states == ("divergent",)
+    assert c.attractors[0].attractor.message.endswith(f"(at iteration {at_bound})")
