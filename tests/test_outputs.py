@@ -15,6 +15,7 @@ from dynsys.core.outputs import (
     OutputError,
     OutputLock,
     check_output,
+    dumps_json,
     locked,
     same_file,
     write_atomic,
@@ -152,3 +153,112 @@ def test_shared_cli_types_refuse_bad_values(args, message):
     res = CliRunner().invoke(_probe, args)
     assert res.exit_code == 2
     assert message in res.output
+
+
+def _dead_pid() -> int:
+    """The pid of a process that has exited (and been reaped)."""
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_lock_refuses_a_second_run_in_the_same_process(tmp_path):
+    target = tmp_path / "d.nc"
+    with OutputLock(target) as first:
+        second = OutputLock(target)
+        with pytest.raises(OutputError, match=f"another run \\(pid {os.getpid()}\\) is writing"):
+            second.acquire()
+        second.release()  # the refused lock removes nothing
+        assert first.path.read_text() == str(os.getpid())
+    assert not first.path.exists()
+
+
+def test_a_file_that_appears_under_the_lock_is_never_replaced(tmp_path):
+    target = tmp_path / "d.nc"
+    with OutputLock(target):
+        target.write_text("a user's file")
+        with pytest.raises(OutputError, match="appeared or changed while this run held its lock"
+                           ) as info:
+            write_atomic(target, lambda tmp: tmp.write_text("result"))
+    kept = tmp_path / f"d.new-{os.getpid()}.nc"
+    assert str(kept) in str(info.value)
+    assert target.read_text() == "a user's file"
+    assert kept.read_text() == "result"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["d.nc", kept.name])
+
+
+def test_a_folder_that_appears_under_the_lock_is_never_replaced(tmp_path):
+    target = tmp_path / "run.zarr"
+    kept = tmp_path / f"run.new-{os.getpid()}.zarr"
+    kept.mkdir()  # taken: the next free name is used
+
+    def write(tmp):
+        tmp.mkdir()
+        (tmp / "result").write_text("new")
+
+    with OutputLock(target):
+        target.mkdir()
+        (target / "mine").write_text("keep")
+        with pytest.raises(OutputError, match=f"result is in '.*run.new-{os.getpid()}-2.zarr'"):
+            write_atomic(target, write)
+    assert sorted(p.name for p in target.iterdir()) == ["mine"]
+    assert (tmp_path / f"run.new-{os.getpid()}-2.zarr" / "result").read_text() == "new"
+
+
+def test_the_lock_lets_its_run_replace_what_it_found_and_what_it_wrote(tmp_path):
+    target = tmp_path / "d.nc"
+    target.write_text("old")  # there when the run started (a --force run, or a resume)
+    with OutputLock(target):
+        write_atomic(target, lambda tmp: tmp.write_text("first"))
+        write_atomic(target, lambda tmp: tmp.write_text("second"))
+        target.write_text("changed by someone else")
+        with pytest.raises(OutputError, match="appeared or changed"):
+            write_atomic(target, lambda tmp: tmp.write_text("third"))
+    assert target.read_text() == "changed by someone else"
+
+
+@pytest.mark.parametrize("how", ["lock", "write"])
+def test_temporaries_of_dead_processes_are_removed_live_ones_kept(tmp_path, how):
+    dead = _dead_pid()
+    stale = [tmp_path / f".d.nc.{dead}.tmp.nc", tmp_path / f".d.nc.{dead}.old"]
+    kept = [tmp_path / f".d.nc.{os.getppid()}.tmp.nc",  # a live process's write in progress
+            tmp_path / f".e.nc.{dead}.tmp.nc",          # another output's
+            tmp_path / f"d.nc.{dead}.tmp.nc"]           # not a name write_atomic makes
+    if how == "lock":  # (write_atomic itself uses this process's name)
+        kept.append(tmp_path / f".d.nc.{os.getpid()}.tmp.nc")
+    stale[0].write_text("half")
+    stale[1].mkdir()
+    (stale[1] / "chunk").write_text("old")
+    for p in kept:
+        p.write_text("x")
+    target = tmp_path / "d.nc"
+    if how == "lock":
+        with OutputLock(target):
+            assert not any(p.exists() for p in stale)
+    else:
+        write_atomic(target, lambda tmp: tmp.write_text("new"))
+        assert target.read_text() == "new"
+    assert not any(p.exists() for p in stale)
+    assert all(p.read_text() == "x" for p in kept)
+
+
+def _refuse(constant: str) -> None:
+    raise ValueError(f"not strict JSON: {constant}")
+
+
+def test_dumps_json_writes_strict_json_with_null_for_non_finite_numbers():
+    import json
+
+    import numpy as np
+
+    obj = {"a": float("nan"), "b": [np.inf, -np.inf, np.float32(1.5), np.int64(7)],
+           "c": np.array([[1.0, np.nan], [np.inf, 2.0]]), "d": (np.float64(-np.inf),),
+           "e": {"f": complex(1.0, np.nan), "g": np.bool_(True), "h": None, "i": "NaN"},
+           3: np.nan}
+    text = dumps_json(obj, sort_keys=True)
+    assert json.loads(text, parse_constant=_refuse) == {
+        "a": None, "b": [None, None, 1.5, 7], "c": [[1.0, None], [None, 2.0]], "d": [None],
+        "e": {"f": [1.0, None], "g": True, "h": None, "i": "NaN"}, "3": None}
+    assert "NaN" not in text.replace('"NaN"', "") and "Infinity" not in text
+    with pytest.raises(TypeError):
+        dumps_json({"x": object()})

@@ -37,7 +37,6 @@ line, before any work starts. A trajectory that runs out of integration steps is
 
 from __future__ import annotations
 
-import json
 from typing import TYPE_CHECKING
 
 import click
@@ -45,6 +44,7 @@ import click
 from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
 from dynsys.cli.models import BACKENDS
 from dynsys.core.limits import MAX_ICS, MAX_SPAN
+from dynsys.core.outputs import dumps_json
 
 if TYPE_CHECKING:
     from dynsys.analysis.classification import Namer
@@ -174,6 +174,6 @@ def classify(model: str | None, gamma: float | None, b3: float | None, extra: di
     result = run_classify(m, params, n_ics=n_ics, seed=seed, ic_box=box, transient=transient,
                           namer=_namer(name), backend=backend)
     if as_json:
-        click.echo(json.dumps(result.to_dict()))
+        click.echo(dumps_json(result.to_dict()))
     else:
         click.echo(result.summary())

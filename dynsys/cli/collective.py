@@ -22,8 +22,6 @@ same time is refused.
 
 from __future__ import annotations
 
-import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -32,6 +30,7 @@ import click
 
 from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
 from dynsys.core.limits import MAX_PARTICLES, MAX_RESULT_BYTES
+from dynsys.core.outputs import dumps_json
 
 if TYPE_CHECKING:
     from dynsys.collective.results import CollectiveResult
@@ -167,5 +166,4 @@ def collective(model: str, n: int, rho: float, eta: float | None, params: dict[s
         result = {"model": model, "n": n, "rho": rho, "t": t, "seed": seed,
                   "params": instance.to_dict(), "phi": phi, "phi_v": float(ds["phi_v"][-1]),
                   "kinetic_energy": energy, "out": out}
-        json.dump(result, sys.stdout)
-        sys.stdout.write("\n")
+        click.echo(dumps_json(result))

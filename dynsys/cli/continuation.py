@@ -26,7 +26,9 @@
   otherwise one line per branch and per special point.  ``--plot`` draws the
   one-parameter branches (first state against ``NAME``, or the amplitude of cycles; stable
   solid, unstable dashed, AUTO labels) and the two-parameter curves in the
-  ``(NAME, NAME2)`` plane; an existing figure is replaced only with ``--force``.
+  ``(NAME, NAME2)`` plane; an existing figure is replaced only with ``--force``, and the
+  figure is locked while the command runs (a second run drawing it is refused; a file that
+  appears there meanwhile is not replaced: :mod:`dynsys.core.outputs`).
 
 ``MODEL`` is a catalogue name (``dynsys models``, including ``particle``) or a model file.
 Bad input — an unknown model or parameter, a malformed or empty range, a value outside a
@@ -37,7 +39,6 @@ does not converge, an existing ``--plot`` without ``--force`` — exits with sta
 
 from __future__ import annotations
 
-import json
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -45,6 +46,7 @@ import click
 import numpy as np
 
 from dynsys.cli.main import Count, Number, assignments, output_path
+from dynsys.core.outputs import dumps_json, write_atomic
 
 if TYPE_CHECKING:
     from dynsys.analysis.branch import Branch, SpecialPoint
@@ -188,7 +190,6 @@ def _plot(path: Any, one: list[Branch], two: list[Branch], name: str,
     import matplotlib.pyplot as plt
 
     from dynsys.analysis.branch import overlay
-    from dynsys.core.outputs import write_atomic
 
     ncols = 2 if two else 1
     fig, axes = plt.subplots(1, ncols, figsize=(6 * ncols, 4.5), squeeze=False)
@@ -268,7 +269,7 @@ def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str
                                  f"{m.name!r} ({', '.join(m.state_names)})",
                                  param_hint="--from")
     target = None if plot is None else output_path(plot, force=force, what="--plot",
-                                                   suffixes=(".png", ".pdf", ".svg"))
+                                                   suffixes=(".png", ".pdf", ".svg"), lock=True)
     if cycles:
         try:
             import dynsys.analysis.cycles  # noqa: F401
@@ -299,7 +300,7 @@ def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str
     if target is not None:
         _plot(target, [*branches, *cycle_branches], curves, name, name2)
     if as_json:
-        click.echo(json.dumps({"model": m.name,
+        click.echo(dumps_json({"model": m.name,
                                "branches": [branch_summary(b) for b in all_branches]}))
     else:
         for b in all_branches:
@@ -354,12 +355,13 @@ def _equilibria_at(m: Model, params: dict[str, float]) -> list[np.ndarray]:
     far outside :math:`[-2, 2]^3`); seeded, so the run is reproducible.
     """
     from dynsys.analysis.equilibria import find_equilibria
+    from dynsys.integration.inputs import check_box
 
     rng = np.random.default_rng(0)
     boxes = [np.array([(-s, s)] * m.dim, dtype=float) for s in SEED_SCALES]
     ref = m.metadata.get("reference", {}).get("ic_box")
     if ref is not None:
-        boxes.insert(0, np.array(ref, dtype=float).reshape(m.dim, 2))
+        boxes.insert(0, check_box(ref, m.dim, "the model's reference ic_box"))
     seeds = np.vstack([rng.uniform(b[:, 0], b[:, 1], size=(SEEDS_PER_SCALE, m.dim))
                        for b in boxes])
     res = find_equilibria(m, params, seeds=seeds)

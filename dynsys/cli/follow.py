@@ -8,8 +8,10 @@ fixed by ``--fix NAME=VALUE``.  The initial conditions are drawn from the model'
 
 ``--out`` receives the result: NetCDF (``.nc``, the Dataset of
 :meth:`~dynsys.analysis.following.FollowResult.to_xarray`) or JSON (``.json``, the object
-printed by ``--json``); it is never replaced without ``--force``.  With ``--json`` one object
-is printed::
+printed by ``--json``); it is never replaced without ``--force``.  ``--out`` and ``--plot``
+are locked while the command runs (a second run writing either is refused), and a file that
+appears at either meanwhile is not replaced (:mod:`dynsys.core.outputs`).  With ``--json`` one
+object is printed::
 
     {"param": NAME, "values": [...],
      "attractors": [{"id": 1, "state": NAME, "basin_fraction": [f or null per value]}, ...]}
@@ -21,7 +23,6 @@ an unknown parameter, ``N`` below 2, an existing ``--out``) exits with status 2 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -31,6 +32,7 @@ import numpy as np
 
 from dynsys.cli.main import SEED, Count, Number, assignments, output_path
 from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_SPAN
+from dynsys.core.outputs import dumps_json, write_atomic
 
 if TYPE_CHECKING:
     from dynsys.core.model import Model
@@ -69,11 +71,9 @@ def param_range(ctx: click.Context, param: click.Parameter,
 
 def write_result(path: Path, result: Any, payload: dict[str, Any]) -> None:
     """Write ``result`` to ``path``: NetCDF of ``result.to_xarray()`` or the JSON ``payload``,
-    through a temporary file renamed over ``path``."""
-    from dynsys.core.outputs import write_atomic
-
+    through a temporary file renamed over ``path`` (:func:`~dynsys.core.outputs.write_atomic`)."""
     if path.suffix == ".json":
-        write_atomic(path, lambda tmp: tmp.write_text(json.dumps(payload)))
+        write_atomic(path, lambda tmp: tmp.write_text(dumps_json(payload), encoding="utf-8"))
     else:
         write_atomic(path, lambda tmp: result.to_xarray().to_netcdf(tmp))
 
@@ -83,8 +83,6 @@ def save_figure(path: Path, ax: Any) -> None:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
-    from dynsys.core.outputs import write_atomic
-
     fig = np.ravel(ax)[0].figure
     write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight"))
 
@@ -115,10 +113,11 @@ def output_options(plot_help: str) -> Callable[[_F], _F]:
 
 
 def output_paths(out: str, figure: str | None, force: bool) -> tuple[Path, Path | None]:
-    """The checked ``--out`` and ``--plot`` paths (``None`` without ``--plot``)."""
-    out_path = output_path(out, force=force, suffixes=OUT_SUFFIXES)
+    """The checked ``--out`` and ``--plot`` paths (``None`` without ``--plot``), locked until
+    the command returns (:func:`~dynsys.cli.main.output_path`)."""
+    out_path = output_path(out, force=force, suffixes=OUT_SUFFIXES, lock=True)
     fig_path = None if figure is None else output_path(figure, force=force, what="--plot",
-                                                       suffixes=FIGURE_SUFFIXES)
+                                                       suffixes=FIGURE_SUFFIXES, lock=True)
     return out_path, fig_path
 
 
@@ -141,7 +140,7 @@ def write_outputs(out_path: Path, fig_path: Path | None, result: Any, payload: d
     if fig_path is not None:
         save_figure(fig_path, result.plot())
     if as_json:
-        click.echo(json.dumps(payload))
+        click.echo(dumps_json(payload))
     else:
         for line in lines:
             click.echo(line)

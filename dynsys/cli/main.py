@@ -5,9 +5,11 @@ Sub-commands live next to the analyses they drive (``classify_cli``,
 
 Bad input has one error path: every value passes a shared parameter type of this module
 (:class:`Number`, :class:`Count`, :data:`SEED`, :func:`assignments`), and any
-:class:`ValueError` (model, limit, output and sweep errors are all ``ValueError``\\ s) or
-:class:`OSError` raised by a command is printed as one ``Error:`` line with exit status 2,
-never a traceback. Set ``DYNSYS_DEBUG=1`` to see the traceback instead.
+:class:`ValueError` (model, limit, output and sweep errors are all ``ValueError``\\ s),
+:class:`TypeError` (a value of the wrong kind, e.g. in a model file's reference table),
+:class:`ArithmeticError` (an overflow that a value caused) or :class:`OSError` raised by a
+command is printed as one ``Error:`` line with exit status 2, never a traceback. Set
+``DYNSYS_DEBUG=1`` to see the traceback instead.
 """
 
 from __future__ import annotations
@@ -169,15 +171,24 @@ def merge_params(named: Mapping[str, Any], extra: Mapping[str, Any],
 
 
 def output_path(path: Any, *, force: bool, what: str = "--out",
-                suffixes: tuple[str, ...] | None = None) -> Any:
-    """:func:`dynsys.core.outputs.check_output` with its error as a one-line usage error."""
-    from dynsys.core.outputs import OutputError, check_output
+                suffixes: tuple[str, ...] | None = None, lock: bool = False) -> Any:
+    """:func:`dynsys.core.outputs.check_output` with its error as a one-line usage error.
+
+    With ``lock`` the checked path is also locked (:class:`~dynsys.core.outputs.OutputLock`)
+    until the command returns: a second run writing it is refused (exit status 2), and
+    :func:`~dynsys.core.outputs.write_atomic` does not replace a file that appears there
+    meanwhile.
+    """
+    from dynsys.core.outputs import OutputError, OutputLock, check_output
 
     try:
-        return check_output(path, force=force, what=what, suffixes=suffixes)
+        checked = check_output(path, force=force, what=what, suffixes=suffixes)
     except OutputError as exc:
         raise click.BadParameter(str(exc).removeprefix(f"{what}: "),
                                  param_hint=what) from None
+    if lock:
+        click.get_current_context().with_resource(OutputLock(checked))
+    return checked
 
 
 class _LazyGroup(click.Group):
@@ -196,7 +207,7 @@ class _LazyGroup(click.Group):
             return super().invoke(ctx)
         except (click.ClickException, click.exceptions.Exit, click.Abort):
             raise
-        except (ValueError, OSError, MemoryError) as exc:
+        except (ValueError, TypeError, ArithmeticError, OSError, MemoryError) as exc:
             if os.environ.get("DYNSYS_DEBUG"):
                 raise
             raise InputError(_one_line(exc)) from None

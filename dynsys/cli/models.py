@@ -17,7 +17,6 @@ status 1 and one line saying which.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -25,6 +24,7 @@ import click
 
 from dynsys.cli.main import Number, assignments
 from dynsys.core.limits import MAX_SPAN
+from dynsys.core.outputs import dumps_json
 
 if TYPE_CHECKING:
     from dynsys.core.model import Model
@@ -169,7 +169,7 @@ def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: flo
            "kaplan_yorke": float(res.kaplan_yorke[0]),
            "trace_average": float(res.trace_average[0]), "meta": res.to_dict().get("meta", {})}
     if as_json:
-        click.echo(json.dumps(out))
+        click.echo(dumps_json(out))
         return
     lam = ", ".join(f"{v:+.5f} ± {e:.1e}" for v, e in zip(out["exponents"], out["error"]))
     click.echo(f"{m.name}: lambda = ({lam})")

@@ -9,7 +9,8 @@ principal section through the attractor at the first value,
 reference state (else the centre of its default box).
 
 ``--out`` receives NetCDF (``.nc``, :meth:`~dynsys.analysis.orbit_diagram.OrbitDiagram.to_xarray`)
-or JSON (``.json``); never replaced without ``--force``.  ``--json`` prints
+or JSON (``.json``); never replaced without ``--force``, locked while the command runs (as for
+``dynsys follow``).  ``--json`` prints
 ``{"param", "values", "lyapunov", "period", "bifurcations": [{"kind", "value", "bracket",
 "period_before", "period_after", "method"}, ...]}``.  ``--plot FIG.png`` draws the diagram with
 :math:`\\lambda_1` in a panel below.  Bad input exits with status 2 and one ``Error:`` line.

@@ -24,8 +24,10 @@ Nothing is lost or clobbered:
 * an existing ``--out`` is replaced only with ``--force``, or when it is this very
   sweep's own result (its ``sweep_checksum`` attribute is the store's: a resumed run);
   an existing ``--plot`` only with ``--force``;
-* ``--out`` is locked (``OUT.lock``) while the run lasts, so a second run writing it
-  is refused, and the NetCDF is written to a temporary file renamed over ``--out``;
+* ``--out`` and ``--plot`` are locked (``OUT.lock``, ``FIG.lock``) while the run lasts,
+  so a second run writing them is refused, and the NetCDF is written to a temporary file
+  renamed over ``--out``; a file that appears at ``--out`` or ``--plot`` during the run
+  (or a resumed ``--out`` that changes) is not replaced (:mod:`dynsys.core.outputs`);
 * the store is never deleted, so the checkpoint outlives any failure to write the
   result. Delete it yourself once ``--out`` is written (re-running the command then
   recomputes everything and needs ``--force``);
@@ -35,7 +37,6 @@ Nothing is lost or clobbered:
 from __future__ import annotations
 
 import contextlib
-import json
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -45,7 +46,7 @@ import numpy as np
 
 from dynsys.cli.main import SEED, Count, Number, assignments, output_path
 from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_TRANSIENT, MAX_WORKERS
-from dynsys.core.outputs import OutputLock, same_file, write_atomic
+from dynsys.core.outputs import dumps_json, locked, same_file, write_atomic
 
 __all__ = ["phase_diagram"]
 
@@ -247,7 +248,7 @@ def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_
         raise click.BadParameter("needs a tile store: --store NAME.zarr", param_hint="--tile")
     with _no_new_empty_folders(out, store, plot):
         target, checkpoint, figure = _paths(out, store, plot, force)
-        with OutputLock(target), _client(scheduler) as client:
+        with locked(target, figure), _client(scheduler) as client:
             ds = particle_diagram(gamma, b3, params=extra, n_ics=n_ics, seed=seed,
                                   transient=transient, store=checkpoint, workers=workers,
                                   client=client, progress=progress, tile=tile)
@@ -255,11 +256,11 @@ def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_
             if figure is not None:
                 _plot(ds, figure)
     if as_json:
-        click.echo(json.dumps({
-            "gamma": ds["gamma"].values.tolist(),
-            "b3": ds["b3"].values.tolist(),
-            "state": ds["state"].values.tolist(),
-            "basin": np.where(np.isnan(ds["basin"].values), None, ds["basin"].values).tolist(),
+        click.echo(dumps_json({
+            "gamma": ds["gamma"].values,
+            "b3": ds["b3"].values,
+            "state": ds["state"].values,
+            "basin": ds["basin"].values,
             "params": extra,
             "seed": seed,
         }))

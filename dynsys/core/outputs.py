@@ -5,11 +5,20 @@ Every command or function that writes a result uses the same three steps:
 1. :func:`check_output` *before* the work starts: the path is not empty, its folder
    exists (or can be made) and is writable, the needed optional writer is installed,
    and an existing file or folder is only replaced with ``force=True``;
-2. :class:`OutputLock` while the run lasts, so that a second run writing the same
-   output is refused instead of interleaving with the first;
+2. :class:`OutputLock` (or :func:`locked`) from then until the result is written, so that
+   a second run writing the same output is refused instead of interleaving with the first
+   (a second ``dynsys`` command exits with status 2). Taking the lock notes what is at the
+   output (nothing, or the file the run may replace) and removes the temporaries that
+   runs killed earlier left next to it (:func:`remove_stale`);
 3. :func:`write_atomic` (a sibling temporary file or folder renamed over the target),
    so that a failed write leaves the previous content, and the caller removes its
-   checkpoint only after the write returned.
+   checkpoint only after the write returned. Under the lock it first checks that the
+   target is still what the lock found: a file or folder that appeared (or changed) at
+   the target while the run lasted is never replaced, with or without ``force``; the
+   run's result is kept beside it as ``<stem>.new-<pid><suffix>`` and the write fails.
+
+:func:`dumps_json` is the one encoder of the JSON that dynsys prints or writes: strict
+JSON, with NaN and infinities as ``null``.
 
 All failures are :class:`OutputError` (a :class:`ValueError`), one line each.
 """
@@ -19,15 +28,22 @@ from __future__ import annotations
 import contextlib
 import errno
 import importlib.util
+import json
 import os
+import re
 import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
-__all__ = ["OutputError", "OutputLock", "check_output", "locked", "same_file", "write_atomic"]
+__all__ = ["OutputError", "OutputLock", "check_output", "dumps_json", "locked", "remove_stale",
+           "same_file", "write_atomic"]
 
 #: Optional packages needed to write a suffix.
 _WRITERS = {".zarr": "zarr"}
+
+#: What is at a path: ``None`` (nothing) or its device, inode, size and modification time.
+_State = tuple[int, int, int, int] | None
 
 
 class OutputError(ValueError):
@@ -98,15 +114,88 @@ def check_output(path: str | os.PathLike, *, force: bool = False, what: str = "o
     return p
 
 
+def dumps_json(obj: Any, **kwargs: Any) -> str:
+    """``obj`` as strict JSON text: the one encoder of every JSON that dynsys prints or writes.
+
+    ``obj`` is converted by :func:`dynsys.core.results.jsonable` first: NumPy arrays and
+    tuples become lists, NumPy scalars Python numbers, complex numbers ``[re, im]``, and
+    NaN and ±inf become ``null`` (JSON has no such numbers; strict readers such as
+    JavaScript's ``JSON.parse`` refuse ``NaN`` and ``Infinity``). A ``null`` is only
+    a number that was not finite: whether a computation failed is said by the status and
+    message of its result.
+
+    Parameters
+    ----------
+    obj
+        Nested dicts, lists, tuples, numbers, strings, arrays, results.
+    **kwargs
+        Passed to :func:`json.dumps` (``indent``, ``sort_keys``, ...).
+
+    Raises
+    ------
+    TypeError
+        For an object JSON cannot represent.
+    """
+    from dynsys.core.results import jsonable
+
+    return json.dumps(jsonable(obj), allow_nan=False, **kwargs)
+
+
+def _kept(target: Path) -> Path:
+    """A free name next to ``target`` for a result that must not replace it:
+    ``<stem>.new-<pid><suffix>`` (``<stem>.new-<pid>-<n><suffix>`` if that is taken)."""
+    name = f"{target.stem}.new-{os.getpid()}"
+    kept, n = target.with_name(name + target.suffix), 1
+    while kept.exists() or kept.is_symlink():
+        n += 1
+        kept = target.with_name(f"{name}-{n}{target.suffix}")
+    return kept
+
+
+def remove_stale(path: str | os.PathLike) -> None:
+    """Remove the temporaries of :func:`write_atomic` that dead processes left next to ``path``.
+
+    These are ``.<name>.<pid>.tmp<suffix>`` files or folders and ``.<name>.<pid>.old``
+    folders whose process ``pid`` is no longer alive on this machine (a run killed while
+    it wrote); those of live processes, this one included, are kept. :class:`OutputLock`
+    and :func:`write_atomic` call it; a lock file left by a dead process is taken over by
+    the next :class:`OutputLock`.
+    """
+    target = Path(path)
+    pattern = re.compile(rf"\.{re.escape(target.name)}\.([0-9]+)\.(?:tmp{re.escape(target.suffix)}"
+                         r"|old)")
+    try:
+        names = os.listdir(target.parent)
+    except OSError:  # no folder (yet): nothing left there
+        return
+    for name in names:
+        match = pattern.fullmatch(name)
+        if match and not _pid_alive(int(match[1])):
+            with contextlib.suppress(OSError):  # removed meanwhile by another run
+                _remove(target.parent / name)
+
+
 def write_atomic(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp)`` for a sibling temporary path, then rename it over ``path``.
 
     The previous content of ``path`` (a file, or a folder such as a Zarr store)
     survives any failure of ``write``; the temporary is removed then. On success
     the old content is replaced in one rename (for a folder: the old one is moved
-    aside first and deleted after the new one is in place).
+    aside first and deleted after the new one is in place). Temporaries left by
+    processes that died (killed during a write) are removed first.
+
+    While this process holds the :class:`OutputLock` of ``path``, the target must still be
+    what the lock found when it was taken (or what this process last wrote there).
+
+    Raises
+    ------
+    OutputError
+        ``path`` appeared or changed while the lock was held: it is left as it is, and the
+        new content is kept in ``<stem>.new-<pid><suffix>`` next to it (the message names
+        it).
     """
     target = Path(path)
+    remove_stale(target)
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp{target.suffix}")
     _remove(tmp)
     try:
@@ -114,6 +203,13 @@ def write_atomic(path: str | os.PathLike, write: Callable[[Path], None]) -> Path
     except BaseException:
         _remove(tmp)
         raise
+    lock = _HELD.get(_key(target))
+    if lock is not None and _state(target) != lock.found:
+        kept = _kept(target)
+        os.replace(tmp, kept)
+        raise OutputError(f"{str(target)!r} appeared or changed while this run held its lock "
+                          f"(written by another program?): it is left as it is, and this run's "
+                          f"result is in {str(kept)!r}")
     if tmp.is_dir() and target.exists():
         old = target.with_name(f".{target.name}.{os.getpid()}.old")
         _remove(old)
@@ -122,6 +218,8 @@ def write_atomic(path: str | os.PathLike, write: Callable[[Path], None]) -> Path
         _remove(old)
     else:
         os.replace(tmp, target)
+    if lock is not None:
+        lock.found = _state(target)
     return target
 
 
@@ -133,19 +231,43 @@ def _remove(p: Path) -> None:
 
 
 def _pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this machine (``False`` for pids no process has)."""
+    if pid <= 0:
+        return False
     try:
         os.kill(pid, 0)
+    except OverflowError:
+        return False
     except OSError as exc:
         return exc.errno == errno.EPERM
     return True
 
 
+def _state(p: Path) -> _State:
+    try:
+        st = os.lstat(p)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def _key(target: Path) -> Path:
+    """The absolute path of ``target`` (its folder resolved) that :data:`_HELD` is keyed by."""
+    return target.parent.resolve() / target.name
+
+
+#: The locks this process holds, by :func:`_key` of the output they guard.
+_HELD: dict[Path, OutputLock] = {}
+
+
 class OutputLock:
     """An exclusive lock file ``<path>.lock`` naming the process that writes ``path``.
 
-    A second run that tries to write the same output while the first is alive is
-    refused with :class:`OutputError`; a lock left by a process that died is
-    taken over.
+    A second run that tries to write the same output while the first is alive, in another
+    process or in this one, is refused with :class:`OutputError`; a lock left by a process
+    that died is taken over. Taking the lock removes the temporaries dead processes left
+    next to ``path`` and notes what is at ``path`` (:attr:`found`), which
+    :func:`write_atomic` requires to be unchanged when it replaces ``path``.
 
     Examples
     --------
@@ -154,19 +276,36 @@ class OutputLock:
     """
 
     def __init__(self, path: str | os.PathLike) -> None:
-        target = Path(path)
-        self.path = target.with_name(target.name + ".lock")
+        self.target = Path(path)
+        self.path = self.target.with_name(self.target.name + ".lock")
+        #: What was at the target when the lock was taken (or after this process wrote it).
+        self.found: _State = None
+        self._key: Path | None = None
+
+    def _holder(self) -> int | None:
+        """The pid of the live run that holds the existing lock file, or ``None`` if stale."""
+        try:
+            pid = int(self.path.read_text().strip() or 0)
+        except (OSError, ValueError):
+            return None
+        if pid == os.getpid():
+            return pid if _key(self.target) in _HELD else None
+        return pid if _pid_alive(pid) else None
 
     def acquire(self) -> None:
+        """Take the lock.
+
+        Raises
+        ------
+        OutputError
+            Another live run holds it, or the lock file cannot be created.
+        """
         for _ in range(2):
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
-                try:
-                    pid = int(self.path.read_text().strip() or 0)
-                except (OSError, ValueError):
-                    pid = 0
-                if pid and _pid_alive(pid) and pid != os.getpid():
+                pid = self._holder()
+                if pid is not None:
                     raise OutputError(
                         f"{str(self.path)!r}: another run (pid {pid}) is writing this output"
                     ) from None
@@ -177,10 +316,18 @@ class OutputLock:
                                   f"{exc.strerror}") from None
             with os.fdopen(fd, "w") as fh:
                 fh.write(str(os.getpid()))
+            self._key = _key(self.target)
+            _HELD[self._key] = self
+            remove_stale(self.target)
+            self.found = _state(self.target)
             return
         raise OutputError(f"{str(self.path)!r}: could not take the lock")
 
     def release(self) -> None:
+        """Remove the lock file (if this object holds the lock)."""
+        if _HELD.get(self._key) is not self:
+            return
+        del _HELD[self._key]
         with contextlib.suppress(OSError):
             self.path.unlink()
 
@@ -193,9 +340,11 @@ class OutputLock:
 
 
 @contextlib.contextmanager
-def locked(*paths: str | os.PathLike) -> Iterator[None]:
-    """Hold :class:`OutputLock` on every path (in order) for the duration of the block."""
+def locked(*paths: str | os.PathLike | None) -> Iterator[None]:
+    """Hold :class:`OutputLock` on every path (in order; ``None`` entries skipped) for the
+    duration of the block."""
     with contextlib.ExitStack() as stack:
         for p in paths:
-            stack.enter_context(OutputLock(p))
+            if p is not None:
+                stack.enter_context(OutputLock(p))
         yield
