@@ -108,14 +108,14 @@ ROWS += [
     ("collective", COLLECTIVE + ["--out", "DIR"]),
     ("collective", ["collective", "vicsek", "--n", "16", "--rho", "0.05", "--t", "2",
                     "--species", "0", "--out", "OUT/r.nc"]),
-    # each factor within its limit, their product (MAX_WORK) not: these ran for ever (DIR: an
-    # existing folder, as the output check makes a missing one before the work is checked)
+    # each factor within its limit, their product (MAX_WORK) not: these ran for ever (and the
+    # output's missing folder, made when the output is locked, is removed again)
     ("follow", ["follow", "logistic_map", "--param", "r=3:4:1000000", "--ics", "100000",
-                "--out", "DIR/f.nc"]),
+                "--out", "OUT/f.nc"]),
     ("follow", ["follow", "lorenz", "--param", "rho=20:30:3", "--transient", "1e9",
-                "--out", "DIR/f.nc"]),
+                "--out", "OUT/f.nc"]),
     ("orbit-diagram", ["orbit-diagram", "logistic_map", "--param", "r=3:4:200",
-                       "--transient", "1e8", "--out", "DIR/o.nc"]),
+                       "--transient", "1e8", "--out", "OUT/o.nc"]),
     ("classify", ["classify", "lorenz", "--ics", "100000", "--transient", "1e6"]),
 ]
 

@@ -262,3 +262,20 @@ def test_dumps_json_writes_strict_json_with_null_for_non_finite_numbers():
     assert "NaN" not in text.replace('"NaN"', "") and "Infinity" not in text
     with pytest.raises(TypeError):
         dumps_json({"x": object()})
+
+
+def test_a_missing_folder_is_made_only_for_the_run_and_removed_if_left_empty(tmp_path):
+    """The check before the work makes nothing (a run refused after it left an empty folder
+    behind); the lock makes the folder and removes it again if nothing was written."""
+    target = tmp_path / "a" / "b" / "d.nc"
+    assert check_output(target) == target
+    assert list(tmp_path.iterdir()) == []
+    with OutputLock(target):
+        assert target.parent.is_dir()
+    assert list(tmp_path.iterdir()) == []
+    with OutputLock(target):
+        write_atomic(target, lambda tmp: tmp.write_text("result"))
+    assert target.read_text() == "result" and not (tmp_path / "a" / "b" / "d.nc.lock").exists()
+    (tmp_path / "f").write_text("a file")
+    with pytest.raises(OutputError, match=r"cannot create folder .*/f': .*/f' is a file"):
+        check_output(tmp_path / "f" / "d.nc")

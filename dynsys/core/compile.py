@@ -64,7 +64,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from dynsys.core import limits
 from dynsys.core.model import ModelError
-from dynsys.core.outputs import _pid_alive, write_atomic
+from dynsys.core.outputs import pid_alive, write_atomic
 from dynsys.core.safe_read import read_regular_file
 from dynsys.core.tape import build_tape, check_tape
 
@@ -766,7 +766,7 @@ def _write_module(path: Path, source: str) -> None:
     """
     for name in os.listdir(path.parent):
         match = _TEMPORARY.fullmatch(name)
-        if match and not _pid_alive(int(match[1] or match[2])):
+        if match and not pid_alive(int(match[1] or match[2])):
             with contextlib.suppress(OSError):  # removed meanwhile by another process
                 os.unlink(path.parent / name)
     try:

@@ -36,7 +36,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["OutputError", "OutputLock", "check_output", "dumps_json", "locked", "remove_stale",
+__all__ = ["OutputError", "OutputLock", "check_output", "dumps_json", "locked", "pid_alive",
+           "remove_stale",
            "same_file", "write_atomic"]
 
 #: Optional packages needed to write a suffix.
@@ -104,14 +105,37 @@ def check_output(path: str | os.PathLike, *, force: bool = False, what: str = "o
         raise OutputError(f"{what}: {text!r} is a directory")
     if (p.exists() or p.is_symlink()) and not force:
         raise OutputError(f"{what}: {text!r} exists; pass --force (force=True) to replace it")
-    folder = p.parent
+    # the folder is made when the output is locked or written, not here: a run refused after
+    # this check leaves nothing behind; its nearest existing ancestor must be a writable folder
+    folder = p.parent.absolute()
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    missing = folder != p.parent.absolute()
+    if not folder.is_dir():
+        raise OutputError(f"{what}: cannot create folder {str(p.parent)!r}: "
+                          f"{str(folder)!r} is a file")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{what}: cannot create folder {str(folder)!r}: "
-                          f"{exc.strerror or exc}") from None
-    _probe_writable(folder)
+        _probe_writable(folder)
+    except OutputError as exc:
+        if not missing:
+            raise OutputError(f"{what}: {exc}") from None
+        raise OutputError(f"{what}: cannot create folder {str(p.parent)!r}: {exc}") from None
     return p
+
+
+def _make_folder(target: Path) -> list[Path]:
+    """Make the missing folders of ``target``'s parent; return those made, deepest first."""
+    made = []
+    folder = target.parent.absolute()
+    while not folder.exists() and folder != folder.parent:
+        made.append(folder)
+        folder = folder.parent
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create folder {str(target.parent)!r}: "
+                          f"{exc.strerror or exc}") from None
+    return made
 
 
 def dumps_json(obj: Any, **kwargs: Any) -> str:
@@ -170,7 +194,7 @@ def remove_stale(path: str | os.PathLike) -> None:
         return
     for name in names:
         match = pattern.fullmatch(name)
-        if match and not _pid_alive(int(match[1])):
+        if match and not pid_alive(int(match[1])):
             with contextlib.suppress(OSError):  # removed meanwhile by another run
                 _remove(target.parent / name)
 
@@ -195,6 +219,7 @@ def write_atomic(path: str | os.PathLike, write: Callable[[Path], None]) -> Path
         it).
     """
     target = Path(path)
+    _make_folder(target)
     remove_stale(target)
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp{target.suffix}")
     _remove(tmp)
@@ -230,7 +255,7 @@ def _remove(p: Path) -> None:
         p.unlink()
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     """Whether a process ``pid`` runs on this machine (``False`` for pids no process has)."""
     if pid <= 0:
         return False
@@ -281,6 +306,7 @@ class OutputLock:
         #: What was at the target when the lock was taken (or after this process wrote it).
         self.found: _State = None
         self._key: Path | None = None
+        self._made: list[Path] = []
 
     def _holder(self) -> int | None:
         """The pid of the live run that holds the existing lock file, or ``None`` if stale."""
@@ -290,7 +316,7 @@ class OutputLock:
             return None
         if pid == os.getpid():
             return pid if _key(self.target) in _HELD else None
-        return pid if _pid_alive(pid) else None
+        return pid if pid_alive(pid) else None
 
     def acquire(self) -> None:
         """Take the lock.
@@ -300,6 +326,14 @@ class OutputLock:
         OutputError
             Another live run holds it, or the lock file cannot be created.
         """
+        self._made = _make_folder(self.target)
+        try:
+            self._take()
+        except BaseException:
+            self._remove_made()
+            raise
+
+    def _take(self) -> None:
         for _ in range(2):
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -330,6 +364,13 @@ class OutputLock:
         del _HELD[self._key]
         with contextlib.suppress(OSError):
             self.path.unlink()
+        self._remove_made()
+
+    def _remove_made(self) -> None:
+        """Remove the folders :meth:`acquire` made, if the run left them empty."""
+        for folder in self._made:
+            with contextlib.suppress(OSError):
+                folder.rmdir()
 
     def __enter__(self) -> OutputLock:
         self.acquire()
