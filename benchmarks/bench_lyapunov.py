@@ -66,6 +66,7 @@ import tempfile
 import time
 
 import numpy as np
+from requirements import require
 
 T, TRANSIENT, DT, RENORM_STEPS = 1000.0, 100.0, 0.01, 10
 Y0 = [1.0, 1.0, 1.0]
@@ -411,6 +412,8 @@ def main() -> None:
     names = args.only.split(",") if args.only else list(IMPLEMENTATIONS)
     if "dynsys rk4" not in names:
         names.insert(0, "dynsys rk4")
+    if "pynamicalsys" in names:
+        require("pynamicalsys")
     print(f"Lorenz spectrum, T = {T:g} after transient {TRANSIENT:g}, y0 = {Y0}, RK4 dt = {DT:g},"
           f" QR every {RENORM_STEPS} steps; {os.cpu_count()} cores; numpy {np.__version__}, "
           f"scipy {scipy.__version__}, numba {numba.__version__} "

@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from requirements import require
 
 from dynsys.analysis.classification import classify
 from dynsys.models.particle.naming import IC_BOX, particle_state
@@ -75,6 +76,7 @@ def main() -> None:
     ap.add_argument("--plot", default=None,
                     help="also draw the local diagram to this file (and save it beside, .nc)")
     args = ap.parse_args()
+    require("zarr", *(() if args.no_dask else ("dask.distributed",)))
 
     gamma, b3 = np.linspace(*GAMMA, args.n), np.linspace(*B3, args.n)
     points = args.n * args.n

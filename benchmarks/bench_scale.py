@@ -18,11 +18,11 @@ prints two tables.
    * ``hand kernel``   a hand-written numba kernel of the same computation (state and ``k``
      tangent vectors, the Lorenz-96 Jacobian applied in closed form, the same RK4 stages,
      modified Gram–Schmidt every 10 steps): what compiled code for this one model costs;
-   * ``jitcode``       ``jitcode_lyap`` (optional: ``pip install jitcode``; it needs a C
-     compiler) with the same ``k``, its default integrator (``dopri5``), sampled every 0.1;
-     first call includes generating and compiling its C code.  Only up to ``--jitcode-max``
-     states (default 200): at N = 1000 jitcode was still generating its code symbolically
-     after 5 minutes.
+   * ``jitcode``       ``jitcode_lyap`` (the ``bench`` extra; ``--skip-jitcode`` without it;
+     it needs a C compiler) with the same ``k``, its default integrator (``dopri5``),
+     sampled every 0.1; first call includes generating and compiling its C code.  Only up
+     to ``--jitcode-max`` states (default 200): at N = 1000 jitcode was still generating its
+     code symbolically after 5 minutes.
 
 Ratios are ``dynsys warm / hand kernel`` and ``dynsys warm / jitcode warm``.  The machine and
 its load (``os.getloadavg``) are printed beside the tables.
@@ -39,6 +39,7 @@ import tempfile
 import time
 
 import numpy as np
+from requirements import require
 
 _CHILD = r'''
 import json, sys, time
@@ -179,12 +180,9 @@ def main() -> None:
     ap.add_argument("--jitcode-max", type=int, default=200)
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
-    try:
-        import jitcode  # noqa: F401
-
-        have_jitcode = not args.skip_jitcode
-    except ImportError:
-        have_jitcode = False
+    have_jitcode = not args.skip_jitcode
+    if have_jitcode:
+        require("jitcode")
     print(f"machine: {os.cpu_count()} cores, load average before {os.getloadavg()}")
     rows = []
     for n in sizes:
