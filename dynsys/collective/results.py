@@ -42,7 +42,13 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from dynsys.core.outputs import OutputError, OutputLock, check_output, write_atomic
+from dynsys.core.outputs import (
+    OutputError,
+    OutputLock,
+    check_output,
+    remove_stale,
+    write_atomic,
+)
 from dynsys.core.results import Result, jsonable, make_meta, new_axis, version_attrs
 
 from .box import Box
@@ -344,6 +350,7 @@ def run_to_file(out: str | os.PathLike,
     if digest is not None and not force and out.exists():
         done = _completed(out, digest)
         if done is not None:
+            remove_stale(out)  # of a run killed after its result was in place
             say(f"{out} already holds the complete result of this run; nothing to do")
             return done
     out = check_output(out, force=force, what=what, suffixes=SUFFIXES)

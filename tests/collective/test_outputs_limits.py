@@ -155,6 +155,13 @@ def test_complete_output_is_reported_not_recomputed(tmp_path, steps):
     assert again.exit_code == 0 and "already holds the complete result" in again.output
     assert steps == [] and out.read_bytes() == written
     assert again.stdout.splitlines()[-1] == first.stdout.splitlines()[-1]
+    # a run killed after its rename but before removing the old copy left ``.r.nc.<pid>.old``:
+    # the rerun that finds the complete result removes it (a dead pid: a finished child's)
+    child = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                           capture_output=True, text=True, check=True)
+    stale = tmp_path / f".r.nc.{int(child.stdout)}.old"
+    stale.mkdir()
+    assert run_cli(*MODEL1, "--out", out).exit_code == 0 and not stale.exists()
     other = run_cli(*MODEL1, "--seed", "1", "--out", out)  # another run: not a re-run
     assert other.exit_code == 2 and "exists" in other.output and out.read_bytes() == written
     assert run_cli(*MODEL1, "--out", out, "--force").exit_code == 0 and steps
