@@ -602,3 +602,29 @@ def test_security_doc_lists_every_model_file_limit_with_its_value():
     doc = DOCS.read_text()
     for name, value in table.items():
         assert re.search(rf"\| {re.escape(name)} \| {re.escape(str(value))} \|", doc), name
+
+
+def test_show_of_a_small_file_with_high_powers_is_quick(tmp_path):
+    """``(x+y+z+a)**60/(x+1)`` three times (a 155-byte file) ran past 300 s in ``simplify``
+    in ``dynsys show``; no symbolic step of loading a model simplifies now, and each is
+    bounded by SYMBOLIC_SECONDS. The divergence is checked term by term: d/dx of the first
+    equation is 60 u**59/(x+1) - u**60/(x+1)**2 and the other two give 60 u**59/(x+1)."""
+    from click.testing import CliRunner
+
+    from dynsys.cli import main
+
+    path = tmp_path / "powers.toml"
+    eq = '"(x+y+z+a)**60/(x+1)"'
+    path.write_text(f'name = "powers"\nstates = ["x", "y", "z"]\n[parameters]\na = 1.0\n'
+                    f'[equations]\nx = {eq}\ny = {eq}\nz = {eq}\n')
+    start = time.perf_counter()
+    res = CliRunner().invoke(main, ["show", str(path)])
+    assert time.perf_counter() - start < QUICK
+    assert res.exit_code == 0, res.output
+    div = res.output.split("divergence (tr J): ")[1].strip()
+    a_, u = sp.Symbol("a", real=True), sp.Symbol("x", real=True)
+    y_, z_ = sp.symbols("y z", real=True)
+    s = u + y_ + z_ + a_
+    expected = 180 * s**59 / (u + 1) - s**60 / (u + 1) ** 2
+    got = parse_expression(div, {"x": u, "y": y_, "z": z_, "a": a_})
+    assert sp.expand(got - expected) == 0
