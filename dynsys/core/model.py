@@ -47,7 +47,7 @@ Kind = Literal["ode", "map"]
 
 __all__ = [
     "ALLOWED_FUNCTIONS", "Kind", "Model", "ModelError", "ODE", "Map", "Parameter", "State",
-    "TIME", "check_limit",
+    "TIME", "check_box", "check_limit",
 ]
 
 #: The default independent variable (time for flows, iteration index for maps).
@@ -99,6 +99,32 @@ def _finite(value: Any, what: str) -> float:
     if not math.isfinite(x):
         raise ModelError(f"{what} must be a finite number, got {x}")
     return x
+
+
+def check_box(box: Any, dim: int, what: str = "ic_box") -> np.ndarray:
+    """``box`` as a ``(dim, 2)`` array of finite ``(low, high)`` pairs, ``low <= high``.
+
+    The width ``high - low`` must be finite too: ``[-1e308, 1e308]`` has finite ends but
+    an infinite width, and sampling it uniformly overflows.
+
+    Raises
+    ------
+    ModelError
+        For a box of another shape, non-numbers, non-finite ends or widths, or ``low > high``.
+    """
+    try:
+        b = np.array(box, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} must be {dim} (low, high) pairs of numbers, "
+                         f"got {box!r:.80}") from None
+    if b.shape != (dim, 2):
+        raise ModelError(f"{what} must have {dim} (low, high) pairs, got shape {b.shape}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        width = b[:, 1] - b[:, 0]
+    if not (np.isfinite(b).all() and np.isfinite(width).all() and (width >= 0).all()):
+        raise ModelError(f"{what} must be finite (low, high) pairs with low <= high and a "
+                         f"finite width high - low, got {b.tolist()}")
+    return b
 
 
 @dataclass(frozen=True)

@@ -51,7 +51,7 @@ import sympy as sp
 
 from dynsys.core import limits
 from dynsys.core.limits import LimitError, check_limit
-from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
+from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State, check_box
 from dynsys.core.safe_read import read_regular_file
 
 __all__ = [
@@ -573,11 +573,17 @@ def _model_from_dict(data: Mapping[str, Any], source: str) -> Model:
     obs = {k: parse_expression(v, symbols, f"observable {k!r}") for k, v in raw_obs.items()}
 
     ctor = ODE if kind == "ode" else Map
-    return ctor(
+    model = ctor(
         name, states, eqs, params, time=time, observables=obs,
         citation=_string(data, "citation", ""), description=_string(data, "description", ""),
         metadata={"source": source, "reference": dict(reference)},
     )
+    # the reference values that analyses read are checked now, not when a command uses them
+    if "initial_state" in reference:
+        model.state_vector(reference["initial_state"])
+    if "ic_box" in reference:
+        check_box(reference["ic_box"], model.dim, "reference ic_box")
+    return model
 
 
 def load_model(path: str | Path) -> Model:

@@ -27,7 +27,7 @@ import numpy as np
 from numba.extending import overload
 
 from dynsys.core import limits
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model, ModelError, check_box
 
 __all__ = [
     "BACKENDS",
@@ -141,32 +141,6 @@ def non_negative(name: str, value: Any) -> float:
 #: (:func:`scipy.integrate.solve_ivp` and :func:`scipy.optimize.root` on the model's NumPy
 #: callables; see :mod:`dynsys.integration.scipy_drivers`).
 BACKENDS = ("numba", "scipy")
-
-
-def check_box(box: Any, dim: int, what: str = "ic_box") -> np.ndarray:
-    """``box`` as a ``(dim, 2)`` array of finite ``(low, high)`` pairs, ``low <= high``.
-
-    The width ``high - low`` must be finite too: ``[-1e308, 1e308]`` has finite ends but
-    an infinite width, and sampling it uniformly overflows.
-
-    Raises
-    ------
-    ModelError
-        For a box of another shape, non-numbers, non-finite ends or widths, or ``low > high``.
-    """
-    try:
-        b = np.array(box, dtype=float)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} must be {dim} (low, high) pairs of numbers, "
-                         f"got {box!r:.80}") from None
-    if b.shape != (dim, 2):
-        raise ModelError(f"{what} must have {dim} (low, high) pairs, got shape {b.shape}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        width = b[:, 1] - b[:, 0]
-    if not (np.isfinite(b).all() and np.isfinite(width).all() and (width >= 0).all()):
-        raise ModelError(f"{what} must be finite (low, high) pairs with low <= high and a "
-                         f"finite width high - low, got {b.tolist()}")
-    return b
 
 
 def check_backend(backend: Any, model: Model | None = None) -> str:
