@@ -110,11 +110,11 @@ ROWS += [
                     "--species", "0", "--out", "OUT/r.nc"]),
     # each factor within its limit, their product (MAX_WORK) not: these ran for ever (and the
     # output's missing folder, made when the output is locked, is removed again)
-    ("follow", ["follow", "logistic_map", "--param", "r=3:4:1000000", "--ics", "100000",
+    ("follow", ["follow", "logistic_map", "--sweep", "r=3:4:1000000", "--ics", "100000",
                 "--out", "OUT/f.nc"]),
-    ("follow", ["follow", "lorenz", "--param", "rho=20:30:3", "--transient", "1e9",
+    ("follow", ["follow", "lorenz", "--sweep", "rho=20:30:3", "--transient", "1e9",
                 "--out", "OUT/f.nc"]),
-    ("orbit-diagram", ["orbit-diagram", "logistic_map", "--param", "r=3:4:200",
+    ("orbit-diagram", ["orbit-diagram", "logistic_map", "--sweep", "r=3:4:200",
                        "--transient", "1e8", "--out", "OUT/o.nc"]),
     ("classify", ["classify", "lorenz", "--ics", "100000", "--transient", "1e6"]),
 ]

@@ -152,3 +152,20 @@ def test_subprocess() -> None:
     bad = subprocess.run([sys.executable, "-m", "dynsys", "classify", "--b3", "x"],
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize(("model", "unit"), [("lorenz", "per unit time"),
+                                              ("logistic_map", "per iterate")])
+def test_exponents_carry_their_unit(model: str, unit: str) -> None:
+    """classify and lyapunov say per unit time for a flow, per iterate for a map."""
+    args = ["classify", model, "--ics", "2", "--transient", "50"]
+    res = CliRunner().invoke(main, [*args, "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["meta"]["lyapunov_unit"] == unit
+    text = CliRunner().invoke(main, args)
+    assert f"lyapunov {unit} (" in text.stdout
+    lyap = ["lyapunov", model, "--T", "50", "--transient", "0"]
+    res = CliRunner().invoke(main, [*lyap, "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["unit"] == unit
+    assert f": lambda {unit} = (" in CliRunner().invoke(main, lyap).stdout

@@ -15,6 +15,7 @@ import importlib.util
 import json
 import math
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -56,7 +57,7 @@ def run(args, cwd=None):
 
 @pytest.fixture(scope="module")
 def lorenz_json():
-    res = run(["continue", "lorenz", "--param", "rho=0.5:30", "--json"])
+    res = run(["continue", "lorenz", "--sweep", "rho=0.5:30", "--json"])
     assert res.exit_code == 0, res.output
     return json.loads(res.output)
 
@@ -93,7 +94,7 @@ def test_downward_sweep():
     """START > STOP: from rho = 30 down. C+ is followed through the pitchfork onto C- (a
     branch that folds back), so the branch point is not switched at again: each Hopf point
     is reported once."""
-    res = run(["continue", "lorenz", "--param", "rho=30:0.5", "--json"])
+    res = run(["continue", "lorenz", "--sweep", "rho=30:0.5", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     hopf = [sp for b in d["branches"] for sp in b["special_points"] if sp["type"] == "hopf"]
@@ -105,7 +106,7 @@ def test_downward_sweep():
 
 
 def test_from_and_text_output():
-    res = run(["continue", "lorenz", "--param", "rho=20:30", "--from", "7,7,19"])
+    res = run(["continue", "lorenz", "--sweep", "rho=20:30", "--from", "7,7,19"])
     assert res.exit_code == 0, res.output
     lines = res.output.splitlines()
     assert lines[0].startswith("equilibrium branch in rho")
@@ -119,7 +120,7 @@ def test_two_param_and_plot(tmp_path):
     model = tmp_path / "bt.toml"
     model.write_text(BT_TOML)
     fig = tmp_path / "bt.png"
-    args = ["continue", str(model), "--param", "b1=-1:0.5", "--two-param", "b2=-0.5:0.5",
+    args = ["continue", str(model), "--sweep", "b1=-1:0.5", "--two-param", "b2=-0.5:0.5",
             "--json", "--plot", str(fig)]
     res = run(args)
     assert res.exit_code == 0, res.output
@@ -145,7 +146,7 @@ def test_two_param_and_plot(tmp_path):
 def test_cycles():
     """--cycles continues the cycle born at the Hopf point: its first point has the onset
     period 2 pi / omega = 0.65283 (the issue); without the cycles module: exit 2."""
-    args = ["continue", "lorenz", "--param", "rho=20:30", "--from", "7,7,19", "--cycles",
+    args = ["continue", "lorenz", "--sweep", "rho=20:30", "--from", "7,7,19", "--cycles",
             "--json"]
     res = run(args)
     if importlib.util.find_spec("dynsys.analysis.cycles") is None:
@@ -186,7 +187,7 @@ def test_cycles_two_param_period_doubling(tmp_path):
 
     path = tmp_path / "lure.toml"
     path.write_text(LURE_TOML)
-    res = run(["continue", str(path), "--param", "alpha=1.5:0.6", "--from", "0,0,0",
+    res = run(["continue", str(path), "--sweep", "alpha=1.5:0.6", "--from", "0,0,0",
                "--cycles", "--two-param", "beta=1:0.9", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
@@ -208,32 +209,35 @@ def test_cycles_two_param_period_doubling(tmp_path):
 
 
 BAD = [
-    (["nope", "--param", "rho=0.5:30"], "unknown model"),
-    (["lorenz", "--param", "nope=0.5:30"], "unknown parameter"),
-    (["lorenz", "--param", "rho=0.5"], "NAME=START:STOP"),
-    (["lorenz", "--param", "rho0.5:30"], "NAME=START:STOP"),
-    (["lorenz", "--param", "rho=1:1"], "differ"),
-    (["lorenz", "--param", "rho=a:3"], "not a number"),
-    (["lorenz", "--param", "rho=nan:3"], "finite"),
-    (["lorenz", "--param", "rho=1:inf"], "finite"),
-    (["lorenz", "--param", "rho=1:1e300"], "limit"),
-    (["lorenz", "--param", "rho=1:3", "--fix", "rho=2"], "continued parameter"),
-    (["lorenz", "--param", "rho=1:3", "--fix", "nope=2"], "unknown parameter"),
-    (["lorenz", "--param", "rho=1:3", "--fix", "sigma=2", "--fix", "sigma=3"], "twice"),
-    (["lorenz", "--param", "rho=1:3", "--fix", "sigma=nan"], "finite"),
-    (["lorenz", "--param", "rho=1:3", "--from", "1,2"], "3 states"),
-    (["lorenz", "--param", "rho=1:3", "--from", "1,2,x"], "not a number"),
-    (["lorenz", "--param", "rho=1:3", "--two-param", "rho=1:2"], "continued parameter"),
-    (["lorenz", "--param", "rho=1:3", "--two-param", "nope=1:2"], "unknown parameter"),
-    (["lorenz", "--param", "rho=1:3", "--two-param", "beta=1:1"], "differ"),
-    (["lorenz", "--param", "rho=1:3", "--fix", "beta=1", "--two-param", "beta=1:2"],
+    (["nope", "--sweep", "rho=0.5:30"], "unknown model"),
+    (["lorenz", "--sweep", "nope=0.5:30"], "unknown parameter"),
+    (["lorenz", "--sweep", "rho=0.5"], "NAME=START:STOP"),
+    (["lorenz", "--sweep", "rho0.5:30"], "NAME=START:STOP"),
+    (["lorenz", "--sweep", "rho=1:1"], "differ"),
+    (["lorenz", "--sweep", "rho=a:3"], "not a number"),
+    (["lorenz", "--sweep", "rho=nan:3"], "finite"),
+    (["lorenz", "--sweep", "rho=1:inf"], "finite"),
+    (["lorenz", "--sweep", "rho=1:1e300"], "limit"),
+    (["lorenz", "--sweep", "rho=1:3", "--param", "rho=2"], "continued parameter"),
+    (["lorenz", "--sweep", "rho=1:3", "--param", "nope=2"], "unknown parameter"),
+    (["lorenz", "--sweep", "rho=1:3", "--param", "sigma=2", "--param", "sigma=3"], "twice"),
+    (["lorenz", "--sweep", "rho=1:3", "--param", "sigma=nan"], "finite"),
+    (["lorenz", "--sweep", "rho=1:3", "--from", "1,2"], "3 states"),
+    (["lorenz", "--sweep", "rho=1:3", "--from", "1,2,x"], "not a number"),
+    (["lorenz", "--sweep", "rho=1:3", "--two-param", "rho=1:2"], "continued parameter"),
+    (["lorenz", "--sweep", "rho=1:3", "--two-param", "nope=1:2"], "unknown parameter"),
+    (["lorenz", "--sweep", "rho=1:3", "--two-param", "beta=1:1"], "differ"),
+    (["lorenz", "--sweep", "rho=1:3", "--param", "beta=1", "--two-param", "beta=1:2"],
      "give one"),
-    (["logistic_map", "--param", "r=2:3", "--two-param", "r=1:2"], "continued parameter"),
-    (["lorenz", "--param", "rho=1:3", "--plot", "fig.txt"], ".png"),
-    (["lorenz", "--param", "rho=1:3", "--max-points", "1"], "range"),
-    (["logistic_map", "--param", "r=2:5"], "outside its range"),      # r in [0, 4]
-    (["lorenz", "--param", "beta=-1:3"], "outside its range"),        # beta >= 0
-    (["lorenz", "--param", "rho=1:3", "--two-param", "beta=1:-2"], "outside its range"),
+    (["lorenz", "--sweep", "rho=1:3:10"], "without N"),
+    (["lorenz"], "Missing option '--sweep'"),
+    (["lorenz", "--sweep", "rho=1:3", "--param", "sigma=1:2"], "one swept parameter"),
+    (["logistic_map", "--sweep", "r=2:3", "--two-param", "r=1:2"], "continued parameter"),
+    (["lorenz", "--sweep", "rho=1:3", "--plot", "fig.txt"], ".png"),
+    (["lorenz", "--sweep", "rho=1:3", "--max-points", "1"], "range"),
+    (["logistic_map", "--sweep", "r=2:5"], "outside its range"),      # r in [0, 4]
+    (["lorenz", "--sweep", "beta=-1:3"], "outside its range"),        # beta >= 0
+    (["lorenz", "--sweep", "rho=1:3", "--two-param", "beta=1:-2"], "outside its range"),
 ]
 
 
@@ -252,7 +256,7 @@ def test_start_does_not_converge(tmp_path):
     model = tmp_path / "none.toml"
     model.write_text(NO_EQUILIBRIUM)
     for extra in (["--from", "0.3"], []):
-        res = run(["continue", str(model), "--param", "mu=1:2", *extra])
+        res = run(["continue", str(model), "--sweep", "mu=1:2", *extra])
         assert res.exit_code == 2, res.output
         lines = [ln for ln in res.output.splitlines() if ln.strip()]
         assert len(lines) == 1 and lines[0].startswith("Error:")
@@ -265,7 +269,7 @@ def test_map_two_param():
     follows both to b = -1.5 (inside a in [-1.5, 3.5]): the flip curve a = 3(1-b)^2/4 has
     its 1:2 resonance at (a, b) = (3, -1), the fold curve its 1:1 resonance at (-1, -1)
     (closed forms derived in tests/test_codim2_maps.py)."""
-    res = run(["continue", "henon_map", "--param", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5",
+    res = run(["continue", "henon_map", "--sweep", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5",
                "--max-points", "600", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
@@ -289,7 +293,7 @@ def test_map_two_param():
 def test_map_two_param_docs_command():
     """The fold/flip command of docs/continuation-two-parameter.md, verbatim (default
     options, text output): the same two codimension-2 points as the JSON run above."""
-    res = run(["continue", "henon_map", "--param", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5"])
+    res = run(["continue", "henon_map", "--sweep", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5"])
     assert res.exit_code == 0, res.output
     lines = [ln.strip() for ln in res.output.splitlines()]
     assert [ln for ln in lines if ln.startswith(("R1 ", "R2 "))] == [
@@ -302,7 +306,7 @@ def test_map_two_param_neimark_sacker():
     with the 1:3 resonance at a = 5/4 (cos theta = 1 - sqrt(1 + a) = -1/2) and the 1:2
     resonance at a = 3 (cos theta = -1).  The command of docs/continuation-two-parameter.md,
     verbatim."""
-    res = run(["continue", "henon_map", "--param", "b=0:-1.5", "--two-param", "a=0.5:3.5"])
+    res = run(["continue", "henon_map", "--sweep", "b=0:-1.5", "--two-param", "a=0.5:3.5"])
     assert res.exit_code == 0, res.output
     lines = res.output.splitlines()
     assert any(ln.startswith("neimark_sacker curve in (b, a)") for ln in lines)
@@ -313,8 +317,71 @@ def test_map_two_param_neimark_sacker():
 
 
 def test_errors_name_the_option_as_typed():
-    """The message names ``--param`` / ``--two-param``, not the Python parameter's name."""
+    """The message names ``--sweep`` / ``--two-param`` (``--param`` in the deprecated
+    spelling), not the Python parameter's name."""
+    res = run(["continue", "lorenz", "--sweep", "rho=nan:3"])
+    assert res.exit_code == 2 and "Invalid value for --sweep:" in res.output
     res = run(["continue", "lorenz", "--param", "rho=nan:3"])
     assert res.exit_code == 2 and "Invalid value for --param:" in res.output
-    res = run(["continue", "lorenz", "--param", "rho=1:3", "--two-param", "sigma=1:1"])
+    res = run(["continue", "lorenz", "--sweep", "rho=1:3", "--two-param", "sigma=1:1"])
     assert res.exit_code == 2 and "Invalid value for --two-param:" in res.output
+
+
+def test_text_prints_zero_for_rounding_noise_and_the_json_keeps_it(lorenz_json):
+    """The origin of Lorenz is (0, 0, 0) exactly; the continuation gives components like
+    4.7e-164, far below what it resolves (ZERO_TOL relative to the state's size): the text
+    prints 0, the JSON keeps the digits."""
+    from dynsys.cli.continuation import ZERO_TOL, _num
+
+    res = run(["continue", "lorenz", "--sweep", "rho=0.5:30"])
+    assert res.exit_code == 0, res.output
+    (bp,) = [ln for ln in res.output.splitlines() if ln.strip().startswith("BP ")]
+    assert bp.strip() == "BP  branch_point     rho = 1  state = (0, 0, 0)"
+    assert not any("e-1" in ln or "e-2" in ln for ln in res.output.splitlines())
+    (raw,) = [sp for b in lorenz_json["branches"] for sp in b["special_points"]
+              if sp["type"] == "branch_point"]
+    assert all(abs(v) < ZERO_TOL for v in raw["state"])
+    assert _num(4.74557e-164, 1.0, ".6g") == "0" and _num(-3e-13, 0.5, ".6g") == "0"
+    assert _num(1e-9, 1.0, ".6g") == "1e-09"                 # resolved: printed
+    assert _num(1e-10, 1e3, ".6g") == "0"                    # below 1e-12 of the scale
+    assert _num(2.5e-3, 1e3, ".6g") == "0.0025"
+
+
+def test_mirror_branches_are_marked(lorenz_json):
+    """C+ and C- of Lorenz are mirror images under (x, y, z) -> (-x, -y, z), a symmetry of
+    the equations; the origin's branch is its own image, not a copy."""
+    res = run(["continue", "lorenz", "--sweep", "rho=0.5:30"])
+    heads = [ln for ln in res.output.splitlines() if ln.startswith("equilibrium branch")]
+    assert [h.split(":")[0] for h in heads] == [
+        "equilibrium branch in rho (branch 1)", "equilibrium branch in rho (branch 2)",
+        "equilibrium branch in rho (branch 3, mirror image of branch 2 under (x, y, z) -> "
+        "(-x, -y, z))"]
+    marks = [(b.get("mirror_of"), b.get("mirror_signs")) for b in lorenz_json["branches"]]
+    assert marks == [(None, None), (None, None), (1, [-1, -1, 1])]
+    c_plus, c_minus = lorenz_json["branches"][1:]
+    assert [sp["param"] for sp in c_plus["special_points"]] == pytest.approx(
+        [sp["param"] for sp in c_minus["special_points"]], abs=1e-12)
+
+
+def test_mirror_signs_checks_the_symmetry_of_the_model(tmp_path):
+    """The same branches are no mirror images for a model without the symmetry (a constant
+    added to x' breaks it), nor is a branch a mirror image of itself or of another one."""
+    from dynsys.analysis.branch import mirror_signs
+    from dynsys.analysis.continuation import continue_equilibrium, switch_branch
+    from dynsys.core.modelfile import load_model
+    from dynsys.models.classic import lorenz
+
+    m = lorenz()
+    origin = continue_equilibrium(m, "rho", 30, start=0.5, x0=[0, 0, 0])
+    (bp,) = origin.points_of("branch_point")
+    plus, minus = (switch_branch(m, bp, 30, param="rho", direction=d) for d in (1, -1))
+    assert plus.states[-1][0] * minus.states[-1][0] < 0
+    np.testing.assert_array_equal(mirror_signs(plus, minus, m), [-1, -1, 1])
+    np.testing.assert_array_equal(mirror_signs(minus, plus, m), [-1, -1, 1])
+    assert mirror_signs(plus, plus, m) is None
+    assert mirror_signs(origin, plus, m) is None
+    path = tmp_path / "skewed.toml"
+    path.write_text('name = "skewed Lorenz"\nstates = ["x", "y", "z"]\n[parameters]\n'
+                    'sigma = 10.0\nrho = 28.0\nbeta = 2.6666666666666665\n[equations]\n'
+                    'x = "sigma*(y - x) + 1e-6"\ny = "x*(rho - z) - y"\nz = "x*y - beta*z"\n')
+    assert mirror_signs(plus, minus, load_model(path)) is None

@@ -15,7 +15,7 @@ from dynsys.analysis.classification import classify
 from dynsys.cli import main
 from dynsys.models.classic import logistic_map
 
-ARGS = ["follow", "logistic_map", "--param", "r=2.9:3.3:3", "--ics", "20", "--transient",
+ARGS = ["follow", "logistic_map", "--sweep", "r=2.9:3.3:3", "--ics", "20", "--transient",
         "2000"]
 
 
@@ -56,15 +56,20 @@ def test_json_out_file_is_the_printed_object(tmp_path: Path) -> None:
 
 
 BAD = [
+    (["--sweep", "r=2.9:3.3"], "NAME=START:STOP:N"),
+    (["--sweep", "r=3:3:3"], "differ"),
+    (["--sweep", "r=2.9:3.3:1"], "range"),
+    (["--sweep", "r=2.9:nan:3"], "finite"),
+    (["--sweep", "q=2.9:3.3:3"], "no parameter"),
+    (["--sweep", "r=2.9:3.3:3", "--param", "r=1"], "followed parameter"),
+    (["--sweep", "r=2.9:3.3:3", "--param", "q=1"], "q"),
+    (["--sweep", "r=2.9:3.3:3", "--ics", "0"], "range"),
+    (["--sweep", "r=2.9:3.3:3", "--transient", "10.5"], "iterations"),
+    ([], "Missing option '--sweep'"),
+    (["--sweep", "r=2.9:3.3:3", "--param", "r=2.9:3.3:3"], "one swept parameter"),
+    # the deprecated spellings are checked as strictly
     (["--param", "r=2.9:3.3"], "NAME=START:STOP:N"),
-    (["--param", "r=3.3:2.9:3"], "START must be less than STOP"),
-    (["--param", "r=2.9:3.3:1"], "range"),
-    (["--param", "r=2.9:nan:3"], "finite"),
-    (["--param", "q=2.9:3.3:3"], "no parameter"),
     (["--param", "r=2.9:3.3:3", "--fix", "r=1"], "followed parameter"),
-    (["--param", "r=2.9:3.3:3", "--fix", "q=1"], "q"),
-    (["--param", "r=2.9:3.3:3", "--ics", "0"], "range"),
-    (["--param", "r=2.9:3.3:3", "--transient", "10.5"], "iterations"),
 ]
 
 
@@ -87,9 +92,9 @@ def test_particle_follows_the_papers_coexistence(tmp_path: Path) -> None:
     """MODEL ``particle``: at γ = 1 revolution II coexists with quasi-periodic I at b₃ = 0.8 and
     with quasi-periodic II at b₃ = 0.9 (Tarama, Itino, Menzel & Ohta 2014, the coexistence the
     README's tour checks with classify); the revolution II attractor keeps its IDs."""
-    res = CliRunner().invoke(main, ["follow", "particle", "--param", "b3=0.8:0.9:2", "--fix",
-                                    "gamma=1", "--ics", "6", "--out", str(tmp_path / "p.json"),
-                                    "--json"])
+    res = CliRunner().invoke(main, ["follow", "particle", "--sweep", "b3=0.8:0.9:2",
+                                    "--param", "gamma=1", "--ics", "6", "--out",
+                                    str(tmp_path / "p.json"), "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     at = [{a["state"] for a in d["attractors"] if a["basin_fraction"][i] is not None}

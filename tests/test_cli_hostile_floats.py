@@ -31,9 +31,9 @@ FIELDS = {
 COMMANDS = {
     "classify": ["classify", "M", "--ics", "2", "--transient", "1"],
     "lyapunov": ["lyapunov", "M", "--T", "1", "--transient", "0"],
-    "follow": ["follow", "M", "--param", "a=0.5:1:2", "--ics", "2", "--transient", "1",
+    "follow": ["follow", "M", "--sweep", "a=0.5:1:2", "--ics", "2", "--transient", "1",
                "--out", "OUT"],
-    "continue": ["continue", "M", "--param", "a=0.5:1", "--max-points", "20"],
+    "continue": ["continue", "M", "--sweep", "a=0.5:1", "--max-points", "20"],
 }
 
 

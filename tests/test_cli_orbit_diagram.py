@@ -16,7 +16,7 @@ from dynsys.cli import main
 
 def test_logistic_period_doublings_and_window(tmp_path: Path) -> None:
     out, fig = tmp_path / "od.nc", tmp_path / "od.png"
-    res = CliRunner().invoke(main, ["orbit-diagram", "logistic_map", "--param", "r=2.9:3.9:201",
+    res = CliRunner().invoke(main, ["orbit-diagram", "logistic_map", "--sweep", "r=2.9:3.9:201",
                                     "--transient", "2000", "--out", str(out), "--plot",
                                     str(fig), "--json"])
     assert res.exit_code == 0, res.output
@@ -34,7 +34,7 @@ def test_logistic_period_doublings_and_window(tmp_path: Path) -> None:
 
 
 def test_flow_through_a_section(tmp_path: Path) -> None:
-    res = CliRunner().invoke(main, ["orbit-diagram", "rossler", "--param", "c=2.5:3.3:5",
+    res = CliRunner().invoke(main, ["orbit-diagram", "rossler", "--sweep", "c=2.5:3.3:5",
                                     "--section", "x=0:+", "--transient", "300", "--keep", "70",
                                     "--out", str(tmp_path / "r.json"), "--json"])
     assert res.exit_code == 0, res.output
@@ -47,12 +47,14 @@ def test_flow_through_a_section(tmp_path: Path) -> None:
 
 
 BAD = [
-    (["logistic_map", "--param", "r=3:4"], "NAME=START:STOP:N"),
-    (["logistic_map", "--param", "q=3:4:5"], "no parameter"),
-    (["logistic_map", "--param", "r=3:4:5", "--section", "x=0"], "map"),
-    (["rossler", "--param", "c=3:4:5", "--section", "q=0"], "unknown state"),
-    (["rossler", "--param", "c=3:4:5", "--section", "x=0:up"], "DIR"),
-    (["logistic_map", "--param", "r=3:4:5", "--coordinate", "y"], "unknown state"),
+    (["logistic_map", "--sweep", "r=3:4"], "NAME=START:STOP:N"),
+    (["logistic_map", "--sweep", "q=3:4:5"], "no parameter"),
+    (["logistic_map", "--sweep", "r=4:3:5"], "START < STOP"),
+    (["logistic_map", "--sweep", "r=3:4:5", "--section", "x=0"], "map"),
+    (["rossler", "--sweep", "c=3:4:5", "--section", "q=0"], "unknown state"),
+    (["rossler", "--sweep", "c=3:4:5", "--section", "x=0:up"], "DIR"),
+    (["logistic_map", "--sweep", "r=3:4:5", "--coordinate", "y"], "unknown state"),
+    (["logistic_map", "--sweep", "r=3:4:5", "--param", "r=1"], "swept parameter"),
     (["logistic_map", "--param", "r=3:4:5", "--fix", "r=1"], "swept parameter"),
 ]
 
@@ -69,6 +71,37 @@ def test_bad_input_is_one_line_exit_2(tmp_path: Path, args: list[str], message: 
 def test_never_overwrites_without_force(tmp_path: Path) -> None:
     out = tmp_path / "x.nc"
     out.write_text("keep")
-    res = CliRunner().invoke(main, ["orbit-diagram", "logistic_map", "--param", "r=3:3.2:3",
+    res = CliRunner().invoke(main, ["orbit-diagram", "logistic_map", "--sweep", "r=3:3.2:3",
                                     "--out", str(out)])
     assert res.exit_code == 2 and out.read_text() == "keep"
+
+
+@pytest.mark.parametrize(("args", "unit", "what"), [
+    (["logistic_map", "--sweep", "r=3.4:3.9:3", "--transient", "200", "--keep", "50"],
+     "per iterate", "map"),
+    (["rossler", "--sweep", "c=2.5:3.3:3", "--section", "x=0:+", "--transient", "100",
+      "--keep", "20"], "per return", "Poincaré map"),
+])
+def test_lambda1_carries_its_unit(tmp_path: Path, args: list[str], unit: str,
+                                  what: str) -> None:
+    """λ₁ of an orbit diagram is per iterate of the map: per return to the section for a
+    flow, not per unit time; so say the JSON, the NetCDF, the text and the figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from dynsys.analysis.orbit_diagram import OrbitDiagram
+
+    out = tmp_path / "od.nc"
+    res = CliRunner().invoke(main, ["orbit-diagram", *args, "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["lyapunov_unit"] == unit
+    ds = xr.open_dataset(out)
+    assert ds["lambda1"].attrs["units"] == unit
+    assert ds["lambda1"].attrs["long_name"] == "largest Lyapunov exponent"
+    text = CliRunner().invoke(main, ["orbit-diagram", *args, "--out", str(tmp_path / "t.json")])
+    assert text.stdout.splitlines()[0] == (f"lambda_1 {unit}: the largest exponent of the "
+                                           f"{what} at each value (--json, --out)")
+    od = OrbitDiagram(parameter="r", values=np.array([1.0, 2.0]), points=np.zeros((2, 3)),
+                      coordinate="x", lyapunov=np.array([0.1, -0.2]), lyapunov_unit=unit)
+    ax, ax2 = od.plot()
+    assert ax2.get_ylabel() == rf"$\lambda_1$ {unit}"

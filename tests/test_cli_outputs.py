@@ -18,10 +18,10 @@ from click.testing import CliRunner, Result
 from dynsys.cli.main import COMMANDS, main
 from dynsys.core.outputs import OutputLock
 
-FOLLOW = ["follow", "logistic_map", "--param", "r=3.2:3.6:2", "--ics", "4", "--transient", "50"]
-ORBIT = ["orbit-diagram", "logistic_map", "--param", "r=3.4:3.6:3", "--transient", "50",
+FOLLOW = ["follow", "logistic_map", "--sweep", "r=3.2:3.6:2", "--ics", "4", "--transient", "50"]
+ORBIT = ["orbit-diagram", "logistic_map", "--sweep", "r=3.4:3.6:3", "--transient", "50",
          "--keep", "20"]
-CONTINUE = ["continue", "logistic_map", "--param", "r=0.5:2.5"]
+CONTINUE = ["continue", "logistic_map", "--sweep", "r=0.5:2.5"]
 PHASE = ["phase-diagram", "--gamma", "1", "--b3", "0.5", "--ics", "1", "--transient", "50"]
 COLLECTIVE = ["collective", "model1", "--n", "16", "--rho", "0.05", "--t", "0.1"]
 USER = "a user's file\n"
@@ -164,7 +164,7 @@ JSON_RUNS = {
     "lyapunov": ["lyapunov", "henon_map", "--T", "5", "--transient", "0"],
     "follow": [*FOLLOW, "--out", "{tmp}/f.json"],
     "orbit-diagram": [*ORBIT, "--out", "{tmp}/o.nc"],
-    "orbit-diagram-overflow": ["orbit-diagram", "{tmp}/overflow.toml", "--param", "a=1:2:3",
+    "orbit-diagram-overflow": ["orbit-diagram", "{tmp}/overflow.toml", "--sweep", "a=1:2:3",
                                "--transient", "5", "--keep", "5", "--out", "{tmp}/o.json"],
     "continue": CONTINUE,
     "phase-diagram": [*PHASE, "--out", "{tmp}/p.nc"],

@@ -1,24 +1,37 @@
 """Periodic windows are named by their own period; a period doubling needs its flip parent.
 
 The spinning particle (γ = 1) has a periodic window inside the chaos of its cascade: at
-b₃ = 0.856 a stable cycle of period 14.0454 (three maxima of v per period), which coexists
-with unstable cycles that have flipped long before (the one of period 10.03 has a multiplier
-−3.89).  Such a cycle is no parent: its period is not half the window's.  Inside the window
-the cycle doubles (k = 2 → 4 section points at b₃ = 0.86), and that orbit is
-``period_doubled``.  Map divergence messages name the iteration of the first bad iterate.
+b₃ = 0.856 a stable cycle of period 14.0454 (three maxima of every coordinate per period), which
+coexists with unstable cycles that have flipped long before (the one of period 10.03 has a
+multiplier −3.89).  Such a cycle is no parent: its period is not half the window's.  The
+cycle's small middle loop does not reach the principal section (2 section points), and the
+cycle is named by its loops: ``periodic_3``.  Inside the window the cycle doubles (3 → 6
+loops, 2 → 4 section points at b₃ = 0.86), and that orbit is ``period_doubled``.  Map
+divergence messages name the iteration of the first bad iterate.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from dynsys.analysis.classification import Classification, classify
-from dynsys.analysis.detection import detect, flip_parent, least_period
+from dynsys.analysis.detection import (
+    LOOP_PROMINENCE,
+    detect,
+    flip_parent,
+    least_period,
+    loop_count,
+    period_label,
+)
+from dynsys.analysis.orbit_diagram import orbit_diagram
 from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
-from dynsys.analysis.poincare import principal_section
-from dynsys.integration.drivers import iterate
-from dynsys.models.classic import henon_map, logistic_map
+from dynsys.analysis.poincare import PoincareMap, principal_section
+from dynsys.core.model import ODE, Model
+from dynsys.integration.drivers import integrate, iterate
+from dynsys.integration.events import Hyperplane
+from dynsys.models.classic import henon_map, logistic_map, rossler, van_der_pol
 from dynsys.models.particle.naming import IC_BOX, particle_state
 from dynsys.models.particle.reduced import reduced_particle
 
@@ -73,25 +86,28 @@ def test_least_period() -> None:
     assert least_period(np.array([[1.0], [2.0]]), 4) == 4
 
 
-def test_particle_window_is_periodic_not_period_doubled() -> None:
+def test_particle_window_is_periodic_3_not_period_doubled() -> None:
     """b₃ = 0.856: every IC that leaves revolution II reaches the window's cycle (both mirror
     copies).  Each copy is the same cycle: period 14.0454 (shooting to 1e-7, the copies agree
-    to 1e-8; the quoted value is rounded to 5e-5), one multiplier -0.1688."""
+    to 1e-8; the quoted value is rounded to 5e-5), one multiplier -0.1688, three loops of which
+    the principal section cuts two."""
     c = _particle(0.856)
     cycles = [a for a in c.attractors if a.kind == "periodic"]
-    assert cycles and set(c.states) == {"revolution_II", "periodic_2"}
+    assert cycles and set(c.states) == {"revolution_II", "periodic_3"}
     m = reduced_particle()
     iv = m.state_names.index("v")
     for rep in cycles:
         a = rep.attractor
-        assert rep.state == "periodic_2" and a.period_k == 2
+        assert rep.state == "periodic_3" and a.period_k == 3 and a.n_returns == 2
+        assert "3 loops" in a.message
         assert not a.period_doubled and a.parent is None
         assert a.orbit.stability == "stable"
         assert a.orbit.period == pytest.approx(14.0454, abs=5e-5)
         assert a.orbit.period == pytest.approx(cycles[0].attractor.orbit.period, abs=1e-8)
         mu = np.delete(a.orbit.multipliers, a.orbit.trivial).real
         assert mu.min() == pytest.approx(-0.1688, abs=1e-4)
-        # three loops per period (three maxima of v), of which the section catches two
+        # three loops per period (three maxima of v, counted on the detection's own samples),
+        # of which the section catches two
         n = int(np.ceil(a.orbit.period / a.sample_dt))
         v = np.append(a.samples[:n, iv], a.samples[:2, iv])
         assert int(np.sum((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:]))) == 3
@@ -112,15 +128,109 @@ def test_particle_window_is_periodic_not_period_doubled() -> None:
 
 
 def test_particle_doubling_inside_the_window_stays_period_doubled() -> None:
-    """b₃ = 0.86, past the window cycle's flip: 4 section points, the parent is the window's
-    cycle (2 section points, period 13.86, multiplier -1.16) with half the period to 1 %."""
+    """b₃ = 0.86, past the window cycle's flip: 6 loops and 4 section points; the parent is the
+    window's cycle (3 loops, 2 section points, period 13.86, multiplier -1.16) with half the
+    period to 1 %."""
     c = _particle(0.86)
     doubled = [r.attractor for r in c.attractors if r.state == "period_doubled"]
     assert doubled and c.state == "period_doubled"
+    m = reduced_particle()
+    p = m.param_vector({"gamma": 1.0, "b3": 0.86})
     for a in doubled:
-        assert a.period_k == 4 and a.parent is not None and a.parent.flip
+        assert (a.period_k, a.n_returns) == (6, 4)
+        assert a.parent is not None and a.parent.flip
         assert a.parent.period == pytest.approx(a.orbit.period / 2, rel=1e-2)
         assert a.parent.period == pytest.approx(13.8617, abs=1e-3)
+        assert period_label(m, a.parent.point, a.parent.period, p, 2) == 3
+
+
+def _three_loops() -> Model:
+    r"""A flow with a stable cycle known in closed form: the Hopf circle :math:`(P, Q) =
+    (\cos t, \sin t)` (:math:`\dot r = r(1 - r^2)`, :math:`\dot\theta = 1`) drives
+    :math:`z`, which relaxes onto :math:`g(P, Q) = P^2 - Q^2 + \tfrac{13}{20} Q (3 - 4Q^2)`, so
+    that :math:`z = \cos 2t + 0.65 \sin 3t` on the cycle; the states are
+    :math:`(z + P/10, z + Q/10, z - P/10)`."""
+    e, c = sp.Rational(1, 10), sp.Rational(13, 20)
+    x1, x2, x3 = sp.symbols("x1 x2 x3", real=True)
+    P, Q = sp.symbols("P Q", real=True)
+    z = (x1 + x3) / 2
+    chart = {P: (x1 - x3) / (2 * e), Q: (x2 - z) / e}
+    r2 = P**2 + Q**2
+    dp, dq = P - Q - P * r2, P + Q - Q * r2
+    g = P**2 - Q**2 + c * Q * (3 - 4 * Q**2)
+    dz = sp.diff(g, P) * dp + sp.diff(g, Q) * dq - (z - g)
+    rhs = [e * dp + dz, e * dq + dz, -e * dp + dz]
+    return ODE("three loops", [x1, x2, x3], [sp.expand(f.subs(chart)) for f in rhs])
+
+
+def test_a_loop_that_misses_the_mean_plane_is_counted() -> None:
+    """The closed-form cycle of :func:`_three_loops`: every coordinate has three maxima per
+    period 2π; two loops cross the plane through the mean normal to the principal axis, the
+    third turns back below it (its maximum of the normal coordinate is negative).  The
+    section gives 2 points, the label is 3."""
+    t = np.arange(4096) * (2 * np.pi / 4096)
+    z = np.cos(2 * t) + 0.65 * np.sin(3 * t)
+    curve = np.column_stack([z + np.cos(t) / 10, z + np.sin(t) / 10, z - np.cos(t) / 10])
+    sec = principal_section(curve)
+    h = curve @ np.array(sec.normal) - sec.offset
+    assert int(np.count_nonzero((h < 0) & (np.roll(h, -1) >= 0))) == 2  # upward crossings
+    tops = np.sort(h[(h > np.roll(h, 1)) & (h >= np.roll(h, -1))])
+    assert tops.size == 3 and tops[0] < 0 < tops[1]
+    assert loop_count(curve) == 3
+    # the small loop's maxima have prominences 0.035 (x1, x3) and 0.049 (x2) of the ranges
+    assert loop_count(curve, prominence=0.03) == 3 and loop_count(curve, prominence=0.1) == 2
+    # the fewest over the coordinates: the driving circle itself turns once per period
+    assert loop_count(np.column_stack([np.cos(t), np.sin(t), z])) == 1
+    assert loop_count(np.column_stack([z, np.zeros_like(z)])) == 3  # a constant has no vote
+    m = _three_loops()
+    a = detect(m, [[0.5, 0.3, 0.2]], m.param_vector(), transient=100.0)[0]
+    assert (a.kind, a.period_k, a.n_returns, a.period_doubled) == ("periodic", 3, 2, False)
+    assert a.orbit.period == pytest.approx(2 * np.pi, abs=1e-6)
+    assert a.orbit.stability == "stable"
+    c = classify(m, ics=np.array([[0.5, 0.3, 0.2], [-0.4, 0.1, 0.6]]), transient=100.0)
+    assert c.states == ("periodic_3",)
+    assert period_label(m, a.orbit.point, a.orbit.period, m.param_vector(), 2) == 3
+    assert period_label(m, a.orbit.point, a.orbit.period, m.param_vector(), 4) == 4  # >= k
+    assert LOOP_PROMINENCE < 0.035
+
+
+def test_rossler_and_van_der_pol_keep_their_labels() -> None:
+    """On detect's principal section Rössler (a = b = 0.2) has 1 loop at c = 2.5, its doubled
+    cycle 2 at c = 3.5 (still ``period_doubled``), 3 at c = 5.3: as many as returns.  The Van
+    der Pol cycle at μ = 5 has one loop, although along its principal axis the relaxation cycle
+    has three maxima (two of prominence 0.005 of the range): the label is the fewest maxima of
+    any coordinate, not a count along one direction."""
+    r = rossler()
+    for cc, k, doubled in ((2.5, 1, False), (3.5, 2, True), (5.3, 3, False)):
+        a = detect(r, [[1.0, 1.0, 0.0]], r.param_vector({"c": cc}), transient=500.0)[0]
+        assert (a.kind, a.period_k, a.n_returns, a.period_doubled) == ("periodic", k, k, doubled)
+    v = van_der_pol()
+    p = v.param_vector({"mu": 5.0})
+    a = detect(v, [[2.0, 0.0]], p, transient=200.0)[0]
+    assert (a.kind, a.period_k, a.n_returns) == ("periodic", 1, 1)
+    T = a.orbit.period
+    y = integrate(v, a.orbit.point, (0.0, T), p, t_eval=np.arange(4096) * (T / 4096),
+                  rtol=1e-10, atol=1e-12).y[0]
+    h = (y - y.mean(axis=0)) @ np.array(principal_section(y).normal)
+    assert int(np.sum((h > np.roll(h, 1)) & (h >= np.roll(h, -1)))) == 3
+    assert loop_count(y) == 1
+
+
+def test_orbit_diagram_names_the_window_by_its_loops() -> None:
+    """The particle's Poincaré map on Y = 0.5 (upward): the window's cycle returns twice, its
+    doubling four times (the scan's periods); the orbit diagram opens the window at the fold
+    of cycles b₃ = 0.85326 with period 3 and doubles it 3 → 6 at the flip b₃ = 0.85940, the
+    labels detect gives those cycles."""
+    pmap = PoincareMap(reduced_particle(), Hyperplane("Y", 0.5, direction=1), {"gamma": 1.0})
+    od = orbit_diagram(pmap, "b3", np.linspace(0.85, 0.862, 7), [0.2, 0.5, 1.05, -1.1],
+                       n_transient=200, n_keep=80)
+    assert od.period.tolist() == [0, 0, 2, 2, 2, 4, 0]
+    (w,) = od.windows()
+    assert (w.period_before, w.period_after, w.method) == (0, 3, "multiplier")
+    assert w.value == pytest.approx(0.85326, abs=1e-5)
+    (pd,) = od.period_doublings()
+    assert (pd.period_before, pd.period_after, pd.method) == (3, 6, "multiplier")
+    assert pd.value == pytest.approx(0.85940, abs=1e-5)
 
 
 def test_logistic_six_window_has_no_fixed_point_parent() -> None:

@@ -16,7 +16,10 @@ Neimark–Sacker (both on map curves).
 :meth:`Branch.save`/:meth:`Branch.load` write and read JSON (atomically, through
 :func:`dynsys.core.outputs.write_atomic`); floats are written with ``repr`` precision so
 the round trip is exact.  :func:`overlay` draws branches on an existing phase diagram
-(two parameters) or orbit/bifurcation diagram (parameter and state).
+(two parameters) or orbit/bifurcation diagram (parameter and state).  :func:`mirror_signs`
+tells whether one branch is the mirror image of another under a symmetry of the model (the
+two branches of a pitchfork, Lorenz's :math:`C_\pm` under :math:`(x, y, z) \to (-x, -y,
+z)`).
 
 References
 ----------
@@ -40,7 +43,7 @@ import numpy as np
 from dynsys.core.outputs import write_atomic
 from dynsys.core.results import Result, flat_attrs, jsonable, new_axis
 
-__all__ = ["AUTO_LABELS", "SPECIAL_TYPES", "Branch", "SpecialPoint", "overlay"]
+__all__ = ["AUTO_LABELS", "SPECIAL_TYPES", "Branch", "SpecialPoint", "mirror_signs", "overlay"]
 
 #: AUTO/BifurcationKit labels of the special-point types (``None``: not drawn).
 AUTO_LABELS: dict[str, str | None] = {
@@ -487,3 +490,117 @@ def overlay(branches: Branch | Iterable[Branch], ax: Any, *, x: str,
             _draw(b, ax, np.asarray(b.param_values, dtype=float), yv, lambda sp: sp.param,
                   spy, **kwargs)
     return ax
+
+
+def _sign_pattern(pairs: list[tuple[np.ndarray, np.ndarray]], rtol: float) -> np.ndarray | None:
+    """The signs ``s`` (``+1``/``-1`` per component) with ``s * a = b`` for every pair, or
+    ``None``; a component that is zero in every pair keeps ``+1``."""
+    signs = np.zeros(pairs[0][0].size)
+    for a, b in pairs:
+        if a.shape != b.shape or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+            return None
+        tol = rtol * max(1.0, float(np.max(np.abs(a))), float(np.max(np.abs(b))))
+        same, flipped = np.abs(b - a) <= tol, np.abs(b + a) <= tol
+        if not np.all(same | flipped):
+            return None
+        decided = same ^ flipped  # both: the component is zero, either sign fits
+        new = np.where(same, 1.0, -1.0)
+        if np.any(decided & (signs != 0) & (signs != new)):
+            return None
+        signs = np.where(decided & (signs == 0), new, signs)
+    return np.where(signs == 0, 1.0, signs)
+
+
+def _is_symmetry(model: Any, signs: np.ndarray, params: np.ndarray, scale: float,
+                 n_test: int = 8) -> bool:
+    r""":math:`f(Sx) = S f(x)` (:math:`S = \mathrm{diag}(\text{signs})`) at ``n_test`` seeded
+    points of :math:`[-\text{scale}, \text{scale}]^n`, to rounding: ``S`` is a symmetry of
+    the flow or map ``model`` at ``params``."""
+    f = model.numpy_rhs(params)
+    rng = np.random.default_rng(0)
+    with np.errstate(all="ignore"):
+        for x in rng.uniform(-scale, scale, size=(n_test, signs.size)):
+            fx, fsx = np.asarray(f(0.0, x), dtype=float), np.asarray(f(0.0, signs * x),
+                                                                     dtype=float)
+            if not (np.all(np.isfinite(fx)) and np.all(np.isfinite(fsx))):
+                return False
+            if not np.allclose(fsx, signs * fx, rtol=1e-9,
+                               atol=1e-12 * max(1.0, float(np.max(np.abs(fx))))):
+                return False
+    return True
+
+
+def mirror_signs(a: Branch, b: Branch, model: Any, *, rtol: float = 1e-6) -> np.ndarray | None:
+    r"""The sign flip under which branch ``b`` is the mirror image of branch ``a``, if any.
+
+    ``b`` is the mirror image of ``a`` under :math:`S = \mathrm{diag}(s)`, :math:`s_i = \pm 1`
+    not all :math:`+1`, when all of this is checked (nothing is assumed of the model):
+
+    * the branches are of the same kind (not cycles, whose recorded state is one point of
+      the orbit, which :math:`S` maps to another), in the same parameters, with the same
+      ends in the parameters, special points of the same types at the same parameter values
+      (within ``rtol``) and the same eigenvalues (multipliers) at their ends;
+    * :math:`S x_a = x_b` at both ends and at every special point (within ``rtol`` times the
+      size of the states), which fixes :math:`s` (a component that is zero there keeps
+      :math:`+1`);
+    * :math:`S` is a symmetry of the model: :math:`f(Sx; p) = S f(x; p)` at seeded test
+      points, for the parameters at both ends of ``a`` — so the image of ``a`` is a branch
+      of the model, and ``b`` is that branch.
+
+    Parameters
+    ----------
+    a, b
+        Two branches of ``model``.
+    model
+        The :class:`~dynsys.core.model.Model` they were continued on.
+    rtol
+        Relative tolerance of the comparisons.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        ``s`` (``(dim,)`` of ``+1.0``/``-1.0``), or ``None`` if ``b`` is not a mirror image
+        of ``a`` (also when it is ``a`` itself: :math:`S = I`).
+    """
+    if (a.kind != b.kind or a.kind == "periodic" or a.parameter != b.parameter
+            or a.parameter2 != b.parameter2 or len(a) == 0 or len(b) == 0
+            or len(a.special_points) != len(b.special_points)):
+        return None
+
+    def close(x: Any, y: Any) -> bool:
+        x, y = np.asarray(x, dtype=complex), np.asarray(y, dtype=complex)
+        return x.shape == y.shape and bool(np.allclose(x, y, rtol=rtol, atol=rtol))
+
+    def ends(br: Branch, i: int) -> list[float]:
+        out = [float(br.param_values[i])]
+        if br.param2_values is not None:
+            out.append(float(br.param2_values[i]))
+        return out
+
+    if not (close(ends(a, 0), ends(b, 0)) and close(ends(a, -1), ends(b, -1))):
+        return None
+    for i in (0, -1):
+        ea, eb = (np.sort_complex(np.asarray(br.eigenvalues[i], dtype=complex))
+                  for br in (a, b))
+        if np.all(np.isfinite(ea)) and not close(ea, eb):
+            return None
+    pairs = [(np.asarray(a.states[i], dtype=float), np.asarray(b.states[i], dtype=float))
+             for i in (0, -1)]
+    for pa, pb in zip(a.special_points, b.special_points):
+        if pa.type != pb.type or not close(pa.param, pb.param):
+            return None
+        if a.parameter2 is not None and not close(pa.params.get(a.parameter2, np.nan),
+                                                  pb.params.get(a.parameter2, np.nan)):
+            return None
+        pairs.append((np.asarray(pa.state, dtype=float), np.asarray(pb.state, dtype=float)))
+    signs = _sign_pattern(pairs, rtol)
+    if signs is None or np.all(signs > 0):
+        return None
+    scale = max(1.0, float(np.max(np.abs(a.states))))
+    for i in (0, -1):
+        values = {**dict(a.fixed), a.parameter: float(a.param_values[i])}
+        if a.parameter2 is not None and a.param2_values is not None:
+            values[a.parameter2] = float(a.param2_values[i])
+        if not _is_symmetry(model, signs, model.param_vector(values), scale):
+            return None
+    return signs

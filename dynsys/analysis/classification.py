@@ -41,6 +41,7 @@ from dynsys.analysis.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
+from dynsys.core.system import exponent_unit
 from dynsys.integration.inputs import (
     check_backend,
     check_box,
@@ -115,6 +116,10 @@ class Classification(Result):
     status, message
         Per initial condition ``(n_ics,)``: the :attr:`Attractor.status` and message of the
         attractor it reached (negative for divergent and unresolved trajectories).
+    meta
+        As in :class:`~dynsys.core.results.Result`; ``meta["lyapunov_unit"]`` is the unit of
+        the exponents (``"per unit time"``, ``"per iterate"``:
+        :func:`~dynsys.core.system.exponent_unit`).
     """
 
     params: Mapping[str, float] = field(default_factory=dict)
@@ -187,8 +192,9 @@ class Classification(Result):
             err = float(np.sqrt(basin * (1 - basin) / max(len(self.initial_conditions), 1)))
             copies = f" ({len(group)} symmetric copies)" if len(group) > 1 else ""
             lam = ", ".join(f"{v:+.4f}" for v in a.attractor.lyapunov)
+            unit = self.meta.get("lyapunov_unit")
             line = (f"  {a.state:<20s} basin {basin:5.1%} ± {err:4.1%}"
-                    f"  [{a.kind}]  lyapunov ({lam}){copies}")
+                    f"  [{a.kind}]  lyapunov{f' {unit}' if unit else ''} ({lam}){copies}")
             orb = a.attractor.orbit
             if orb is not None and a.kind == "periodic":
                 mu = ", ".join(f"{m:.4g}" for m in orb.multipliers)
@@ -365,7 +371,8 @@ def classify(
         meta=make_meta("seeded initial conditions, transient, detection", model.param_dict(p),
                        model=model.name, n_ics=n, seed=seed, transient=transient,
                        same_tol=same_tol, options=jsonable(opts),
-                       state_names=list(model.state_names), backend=backend),
+                       state_names=list(model.state_names), backend=backend,
+                       lyapunov_unit=exponent_unit(model)),
         params=model.param_dict(p), attractors=tuple(reports), state=state,
         initial_conditions=ics, status=np.array([a.status for a in reached], dtype=np.int64),
         message=tuple(a.message for a in reached),

@@ -16,14 +16,18 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
     the points on a Poincaré section repeat with period :math:`k` (``k``
     distinct points; for maps the iterates themselves); the orbit is refined by
     shooting (:func:`dynsys.analysis.periodic.find_periodic_orbit`), which gives the
-    period and the Floquet multipliers.  Every orbit is named by its least period
-    (:func:`least_period`).  A period-doubled orbit is a :math:`k = 2m` orbit with a flip
-    parent (:func:`flip_parent`: a period-:math:`m` orbit with a multiplier below :math:`-1`,
-    half the period, lying between the points it split into; recorded as ``parent``,
-    :attr:`Attractor.period_doubled`).  Any other period-:math:`k` orbit — e.g. the orbit of a
-    periodic window inside chaos, born in a saddle-node, which coexists with unstable flipped
-    cycles of other periods — is named by its period alone: ``periodic`` with ``period_k == k``,
-    never a period doubling;
+    period and the Floquet multipliers.  Every orbit is named by its period label
+    ``period_k``: for maps its least period (:func:`least_period`); for flows the number of
+    loops of the cycle (:func:`period_label`: the least period :math:`k` in returns, or more
+    when every coordinate turns more often per period than the section is cut — a loop that
+    stays on one side of the section).  A period-doubled orbit is an orbit of label
+    :math:`2l` and :math:`k = 2m` section points with a flip parent (:func:`flip_parent`: an
+    orbit of :math:`m` returns and label :math:`l` with a multiplier below :math:`-1`, half
+    the period, lying between the points it split into; recorded as ``parent``,
+    :attr:`Attractor.period_doubled`).  Any other orbit — e.g. the orbit of a periodic window
+    inside chaos, born in a saddle-node, which coexists with unstable flipped cycles of other
+    periods — is named by its label alone: ``periodic`` with ``period_k``, never a period
+    doubling;
 ``chaotic``
     no repetition, and the largest Lyapunov exponent is positive beyond its
     error bar, :math:`\lambda_1 > z\,\sigma_{\lambda_1}` and
@@ -74,8 +78,9 @@ if TYPE_CHECKING:
     import xarray
 
 __all__ = [
-    "ATTRACTOR_KINDS", "PARENT_PERIOD_RTOL", "Attractor", "DetectOptions", "detect",
-    "failed_trajectory", "flip_parent", "least_period", "repetition_period", "torus_analysis",
+    "ATTRACTOR_KINDS", "LOOP_PROMINENCE", "LOOP_SAMPLES", "PARENT_PERIOD_RTOL", "Attractor",
+    "DetectOptions", "detect", "failed_trajectory", "flip_parent", "least_period", "loop_count",
+    "period_label", "repetition_period", "torus_analysis",
 ]
 
 ATTRACTOR_KINDS = ("equilibrium", "periodic", "quasi_periodic", "chaotic", "divergent",
@@ -84,6 +89,13 @@ ATTRACTOR_KINDS = ("equilibrium", "periodic", "quasi_periodic", "chaotic", "dive
 #: Largest relative difference between a flip parent's period and half the period of the
 #: doubled orbit (:func:`flip_parent`).
 PARENT_PERIOD_RTOL = 0.05
+
+#: A local maximum of a coordinate over one period of a cycle is a turn when its prominence is
+#: at least this fraction of the coordinate's range (:func:`loop_count`).
+LOOP_PROMINENCE = 1e-3
+
+#: Samples per period of the cycle whose loops :func:`period_label` counts.
+LOOP_SAMPLES = 4096
 
 
 @dataclass(frozen=True)
@@ -177,7 +189,12 @@ class Attractor(Result):
         Crossings of the section ``(q, dim)`` and their times (flows), or the
         iterates (maps; times ``None``).
     period_k
-        Number of distinct section points of a periodic orbit, else ``None``.
+        The period label of a periodic orbit (its name ``periodic_k``), else ``None``: for maps
+        the least period; for flows the loops of the cycle (:func:`period_label`, at least
+        ``n_returns``).
+    n_returns
+        Number of distinct section points of a periodic orbit (maps: its period), the returns
+        the orbit was shot with, else ``None``.
     equilibrium, orbit, parent
         The refined equilibrium, periodic orbit, and for a period-doubled
         orbit the unstable period-:math:`k/2` parent orbit (if located;
@@ -203,6 +220,7 @@ class Attractor(Result):
     section_points: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
     section_times: np.ndarray | None = None
     period_k: int | None = None
+    n_returns: int | None = None
     equilibrium: Equilibrium | None = None
     orbit: PeriodicOrbit | None = None
     parent: PeriodicOrbit | None = None
@@ -212,9 +230,10 @@ class Attractor(Result):
 
     @property
     def period_doubled(self) -> bool:
-        """A periodic orbit born by period doubling: ``k = 2m`` with a flip parent of period
-        ``m`` located (:func:`flip_parent`).  ``False`` for a window's own orbit (e.g. period 3
-        inside chaos), whatever unstable cycles coexist with it."""
+        """A periodic orbit born by period doubling: label ``2l`` (``k = 2m`` section points)
+        with a flip parent of label ``l`` (``m`` returns) located (:func:`flip_parent`).
+        ``False`` for a window's own orbit (e.g. period 3 inside chaos), whatever unstable
+        cycles coexist with it."""
         return self.kind == "periodic" and self.parent is not None
 
     def to_dict(self) -> dict[str, Any]:
@@ -242,6 +261,7 @@ class Attractor(Result):
             data["section_time"] = ("crossing", np.asarray(self.section_times))
         attrs = flat_attrs(self.meta)
         attrs.update(kind=self.kind, period_k=int(self.period_k or 0),
+                     n_returns=int(self.n_returns or 0),
                      period_doubled=int(self.period_doubled), message=str(self.message))
         if self.orbit is not None:
             attrs["period"] = float(self.orbit.period)
@@ -266,7 +286,8 @@ def repetition_period(points: np.ndarray, tol: float, max_period: int) -> int | 
 
 
 def least_period(orbit: np.ndarray, k: int, rtol: float = 1e-6) -> int:
-    r"""The least period of a period-:math:`k` point: the name of its orbit.
+    r"""The least period of a period-:math:`k` point: the name of its orbit (maps; for a flow's
+    cycle the least number of returns, which :func:`period_label` turns into its label).
 
     Parameters
     ----------
@@ -293,6 +314,131 @@ def least_period(orbit: np.ndarray, k: int, rtol: float = 1e-6) -> int:
         if k % m == 0 and m < x.shape[0] and np.max(np.abs(x[m] - x[0])) <= tol:
             return m
     return k
+
+
+def _turns(h: np.ndarray, prominence: float) -> int:
+    """Local maxima of the periodic sequence ``h`` (one period) whose prominence is at least
+    ``prominence * ptp(h)``; the sequence is repeated on both sides, so that a peak's bases are
+    sought around the whole cycle."""
+    from scipy.signal import find_peaks
+
+    m = h.size
+    peaks, _ = find_peaks(np.concatenate([h, h, h]), prominence=prominence * float(np.ptp(h)))
+    return int(np.count_nonzero((peaks >= m) & (peaks < 2 * m)))
+
+
+def loop_count(samples: np.ndarray, prominence: float = LOOP_PROMINENCE) -> int:
+    r"""The loops of a closed curve: the fewest turns that any of its coordinates makes.
+
+    Parameters
+    ----------
+    samples
+        ``(m, dim)``: one period of a cycle, :math:`y(t_j)` at :math:`t_j = jT/m`,
+        :math:`j = 0, \dots, m - 1` (the end point :math:`y(T) = y(0)` left out), ``m >= 3``.
+    prominence
+        A maximum counts when its prominence is at least this fraction of the coordinate's
+        range (:data:`LOOP_PROMINENCE`).
+
+    Returns
+    -------
+    int
+        :math:`L = \min_i M_i` over the coordinates that vary (range above ``1e-6`` of the
+        largest: a coordinate constant on an invariant subspace has no vote), where :math:`M_i`
+        is the number of local maxima :math:`t_*` of :math:`y_i` per period, taken cyclically,
+        with prominence
+
+        .. math:: p(t_*) = y_i(t_*) - \max\bigl(\min_{[t_l, t_*]} y_i,\ \min_{[t_*, t_r]} y_i\bigr)
+                  \ \ge\ \texttt{prominence}\,\bigl(\max y_i - \min y_i\bigr),
+
+        :math:`t_l < t_* < t_r` the nearest times (around the cycle) where :math:`y_i` exceeds
+        :math:`y_i(t_*)` (the global maximum has :math:`p` = the range).  Each :math:`M_i`
+        counts the returns to the maxima section :math:`\dot y_i = 0,\ \ddot y_i < 0`.
+        0 when no coordinate varies.
+
+    Notes
+    -----
+    A maximum of a coordinate is a turn of the cycle; a turn that every coordinate makes is a
+    loop.  The fewest over the coordinates, not the maxima of one projection: a coordinate can
+    turn twice in a loop, and an oblique projection of a cycle with sharp corners has maxima of
+    its own.  Measured on one period of 4096 samples of refined cycles: the spinning particle's
+    quasi-periodic II cycle (:math:`\gamma = 1`, :math:`b_3 = 0.9`) has 2 maxima of
+    :math:`X, Y, \omega` (its :math:`(X, Y)` loop winds around :math:`s = 0`) and 1 of
+    :math:`v`; the Van der Pol cycle at :math:`\mu = 5` has 1 maximum of each coordinate but 3
+    along its principal axis (two of prominence 0.005 of the range), while the particle's
+    window cycle (:math:`b_3 = 0.856`) has its small loop at 0.019 of the range along its
+    principal axis and 0.011 at :math:`b_3 = 0.86`: no tolerance on a principal-axis count
+    separates the two.
+
+    The tolerance: a spurious maximum raises :math:`L` only if every coordinate has one, a real
+    maximum below the tolerance lowers it.  The smallest real maximum that decides a count, of
+    the cycles below, is 0.021 of its range (:math:`Y` of the particle's 6-loop cycle at
+    :math:`b_3 = 0.86`); the samples of a refined cycle carry errors of order ``1e-9`` of the
+    range.  ``1e-3`` is 20 times below the one and far above the other.  A maximum narrower
+    than a few sample spacings can be missed (then it does not count).
+
+    :math:`L` is a property of the cycle in the model's coordinates (a linear change of
+    coordinates can mix a coordinate with few turns into ones with more).  Equal to the
+    returns to the section of :func:`detect` for the particle's quasi-periodic I and II, its
+    period-doubled cycle (:math:`b_3 = 0.82`) and the window of period 6 at
+    :math:`b_3 = 0.95`; Rössler's cycles of 1, 2, 4 and 3 returns; the Van der Pol cycle
+    (:math:`\mu = 0.1` to 10); Lorenz's cycles at :math:`\rho = 350, 160, 148.5, 100.5, 99.65`
+    (1, 3, 3, 2, 4).  More than the returns for the particle's window (3 loops, 2 returns at
+    :math:`b_3 = 0.856`) and its doubling (6 loops, 4 returns at 0.86).
+    """
+    x = np.asarray(samples, dtype=float)
+    if x.ndim != 2 or x.shape[0] < 3 or not np.all(np.isfinite(x)):
+        raise ValueError(f"samples must be a finite (m, dim) array with m >= 3, got shape "
+                         f"{x.shape}")
+    positive("prominence", prominence)
+    span = np.ptp(x, axis=0)
+    if not span.max() > 0:
+        return 0
+    return min(_turns(x[:, i], prominence) for i in np.flatnonzero(span > 1e-6 * span.max()))
+
+
+def period_label(model: Model, point: np.ndarray, period: float, params: np.ndarray,
+                 returns: int = 1, *, samples: int = LOOP_SAMPLES, rtol: float = 1e-10,
+                 atol: float = 1e-12, max_steps: int | None = None,
+                 backend: str = "numba") -> int:
+    r"""The period label :math:`k` of a periodic orbit: the ``k`` of its name ``periodic_k``.
+
+    Parameters
+    ----------
+    model
+        A flow (a map: ``returns`` is returned).
+    point, period
+        A point of the cycle and its period :math:`T` (e.g. a refined
+        :class:`~dynsys.analysis.periodic.PeriodicOrbit`).
+    params
+        Parameter vector.
+    returns
+        The least number of returns of the cycle to a section (:func:`least_period`), or for a
+        map the least period.
+    samples
+        Samples of the period for :func:`loop_count`.
+    rtol, atol, max_steps, backend
+        Of the integration of one period (:func:`~dynsys.integration.drivers.integrate`).
+
+    Returns
+    -------
+    int
+        For a flow :math:`\max(\text{returns}, L)`, :math:`L` the :func:`loop_count` of the
+        cycle integrated over :math:`[0, T)`: a hyperplane section (e.g.
+        :func:`~dynsys.analysis.poincare.principal_section`) misses a loop that stays on one
+        side of the plane, so a cycle has at least as many loops as every coordinate has
+        maxima; and never fewer than the section's returns.  ``returns`` if the integration
+        fails.  The one rule by which :func:`detect` and
+        :func:`~dynsys.analysis.orbit_diagram.orbit_diagram` label a flow's cycles.
+    """
+    if model.kind == "map":
+        return int(returns)
+    limits.check_count("samples", samples, limits.MAX_GRID_POINTS, minimum=3)
+    t = np.arange(samples) * (float(period) / samples)
+    tr = integrate(model, np.asarray(point, dtype=float), (0.0, float(period)), params,
+                   t_eval=t, rtol=rtol, atol=atol, max_steps=max_steps, backend=backend)
+    if tr.status[0] < SUCCESS or not np.all(np.isfinite(tr.y[0])):
+        return int(returns)
+    return max(int(returns), loop_count(tr.y[0]))
 
 
 def flip_parent(orbit: PeriodicOrbit, points: np.ndarray, candidate: PeriodicOrbit,
@@ -332,6 +478,9 @@ def flip_parent(orbit: PeriodicOrbit, points: np.ndarray, candidate: PeriodicOrb
            than half their distance,
            :math:`\lVert Q_i - (P_j + P_{j+m})/2\rVert_\infty \le
            \tfrac12\lVert P_j - P_{j+m}\rVert_\infty`.
+
+        :func:`detect` asks besides that the candidate's :func:`period_label` is half the
+        orbit's (for flows: its loops; maps: :math:`m` and :math:`k`).
 
     Notes
     -----
@@ -451,9 +600,10 @@ def _periodic(model: Model, pts: np.ndarray, times: np.ndarray | None, k: int, p
               backend: str) -> Attractor:
     """Shoot the period-``k`` orbit (and a flip parent) from the detection's section crossings.
 
-    The period guesses come from the crossing times (flows); the orbit is named by its
-    :func:`least_period`, and a period-``k/2`` orbit shot from the midpoint of ``pts[0]`` and
-    ``pts[k/2]`` is its parent if :func:`flip_parent` accepts it.
+    The period guesses come from the crossing times (flows); the orbit is shot with its
+    :func:`least_period` of returns and named by its :func:`period_label`, and a period-``k/2``
+    orbit shot from the midpoint of ``pts[0]`` and ``pts[k/2]`` is its parent if
+    :func:`flip_parent` accepts it and its label is half the orbit's.
     """
     def shoot(y0: np.ndarray, n: int) -> PeriodicOrbit:
         if model.kind == "map":
@@ -477,21 +627,29 @@ def _periodic(model: Model, pts: np.ndarray, times: np.ndarray | None, k: int, p
                 k, orbit = m, least
     if not orbit.success:
         return Attractor("unknown", pts[0], samples, dt, section_points=pts, section_times=times,
-                         period_k=k, orbit=orbit,
+                         period_k=k, n_returns=k, orbit=orbit,
                          message=f"period-{k} repetition, but {orbit.message}")
+
+    def label(o: PeriodicOrbit, n: int) -> int:
+        return period_label(model, o.point, o.period, p, n, rtol=min(opts.rtol, 1e-10),
+                            atol=opts.atol, max_steps=opts.max_steps, backend=backend)
+
+    name = label(orbit, k)
     parent = None
-    if k % 2 == 0:
+    if k % 2 == 0 and name % 2 == 0:
         half = shoot(0.5 * (pts[0] + pts[k // 2]), k // 2)
-        # the returns of the candidate are integrated only for a converged flipped orbit
+        # the returns (and the loops) of the candidate are integrated only for a converged
+        # flipped orbit
         if half.success and half.flip and flip_parent(
                 orbit, pts[:k], half, _returns(model, half.point, p, k // 2, section, opts,
-                                               backend)):
+                                               backend)) and 2 * label(half, k // 2) == name:
             parent = half
+    loops = f", {name} loops" if name != k else ""
     return Attractor("periodic", orbit.point, samples, dt, section_points=pts,
-                     section_times=times, period_k=k, orbit=orbit, parent=parent,
-                     lyapunov=orbit.lyapunov,
-                     message=f"{k} distinct section point(s); orbit {orbit.stability}"
-                     + (f"; parent period-{k // 2} orbit (period {parent.period:.6g}) has a "
+                     section_times=times, period_k=name, n_returns=k, orbit=orbit,
+                     parent=parent, lyapunov=orbit.lyapunov,
+                     message=f"{k} distinct section point(s){loops}; orbit {orbit.stability}"
+                     + (f"; parent period-{name // 2} orbit (period {parent.period:.6g}) has a "
                         "multiplier below -1" if parent is not None else ""))
 
 

@@ -45,6 +45,7 @@ from dynsys.analysis.classification import Namer, generic_name
 from dynsys.analysis.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
+from dynsys.core.progress import advance
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
 from dynsys.integration.inputs import (
     check_backend,
@@ -357,6 +358,7 @@ def follow(
                 history[ident].append(None)
         names.append(now)
         previous = set(now)
+        advance()  # one value done (dynsys.core.progress)
     tracked = []
     for ident in sorted(history):
         h = history[ident]

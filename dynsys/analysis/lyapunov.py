@@ -685,7 +685,9 @@ def _check_consistency(model: Model | PoincareMap, dt: float | None, t_meas: np.
     :data:`~dynsys.integration.steps.INCONSISTENT` (in place, in ``status``) the members that
     ran to the end with a result that cannot be trusted:
 
-    - exponents that are not finite (tangent vectors that overflowed within one interval);
+    - exponents that are NaN or :math:`+\infty` (tangent vectors that overflowed within one
+      interval; :math:`-\infty` is an exact answer, a direction the Jacobian annihilates, as
+      the normal direction of a Poincaré map);
     - a measurement time ``t_meas`` so short that the growth it measures,
       :math:`T(\max_i|\lambda_i| + |\langle\operatorname{tr}J\rangle|)`, is below
       :data:`_RESOLVED` (``T = 1e-300`` gave exponents of 0 and a Kaplan–Yorke dimension of 3);
@@ -701,10 +703,11 @@ angle`) by more than :data:`SUM_RULE_RTOL`.
     messages = [STATUS_MESSAGES[int(code)] for code in status]
     for i in np.flatnonzero(status == SUCCESS):
         why = None
-        if not np.isfinite(exps[i]).all():
-            why = ("exponents are not finite (the tangent vectors overflowed: use a shorter "
+        if np.isnan(exps[i]).any() or np.isposinf(exps[i]).any():
+            why = ("exponents are NaN or +inf (the tangent vectors overflowed: use a shorter "
                    "renormalisation interval)")
-        elif t_meas[i] * (np.abs(exps[i]).max() + abs(np.nan_to_num(trace[i]))) < _RESOLVED:
+        elif t_meas[i] * (np.abs(exps[i][np.isfinite(exps[i])]).max(initial=0.0)
+                          + abs(np.nan_to_num(trace[i], neginf=0.0))) < _RESOLVED:
             why = (f"T = {t_meas[i]:g} is too short to resolve the exponents (a growth factor "
                    f"is known to 1e-16, an exponent to 1e-16 / T = {1e-16 / t_meas[i]:.2g})")
         elif dt is not None:
@@ -720,7 +723,8 @@ angle`) by more than :data:`SUM_RULE_RTOL`.
         if why is None and full is not None and np.isfinite(trace[i]):
             total = float(full[i].sum())
             if abs(total - trace[i]) > SUM_RULE_RTOL * (np.abs(full[i]).sum() + abs(trace[i])):
-                why = (f"the exponents sum to {total:.6g} but <tr J> along the same "
+                rule = "<ln|det J|>" if model.kind == "map" else "<tr J>"
+                why = (f"the exponents sum to {total:.6g} but {rule} along the same "
                        f"trajectory is {trace[i]:.6g} (sum rule broken: the step is too large "
                        "for an accurate result)")
         if why is not None:

@@ -27,12 +27,17 @@ From the scan it finds the bifurcations between neighbouring values and refines 
     chaos (:math:`k = 0`, :math:`\lambda_1 > 0`) at one value, a period-:math:`k` orbit at
     the next: a periodic window opens by a saddle-node of :math:`F^k`, located from
     :math:`F^k(x) = x,\ \det(DF^k - I) = 0`.  The window is named by its own period
-    :math:`k` (:func:`~dynsys.analysis.detection.least_period` of the orbit found there, the
-    rule by which :func:`~dynsys.analysis.detection.detect` names orbits), not as a period
-    doubling.
+    :math:`k` (:func:`~dynsys.analysis.detection.least_period` of the orbit found there, for a
+    flow's cycle its :func:`~dynsys.analysis.detection.period_label`: the rule by which
+    :func:`~dynsys.analysis.detection.detect` names orbits), not as a period doubling.
 ``chaos``
     a periodic orbit at one value, chaos at the next (the end of a cascade or of a window,
     e.g. by a crisis); located by bisection on the detected period only.
+
+The periods a :class:`Bifurcation` records are the labels of the orbits either side, by the
+rule of :func:`~dynsys.analysis.detection.detect`: for a map the period; for the Poincaré map
+of a flow the :func:`~dynsys.analysis.detection.period_label` of the flow's cycle (its loops,
+never fewer than its returns to the section; the scan's ``period`` counts returns).
 
 Each :class:`Bifurcation` records the method that gave its value (``"multiplier"`` when
 Newton converged inside the bracket, else ``"bisection"``).  For the logistic map the period
@@ -57,7 +62,7 @@ import numpy as np
 from dynsys.core import limits
 from dynsys.core.model import ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
-from dynsys.core.system import System, as_map
+from dynsys.core.system import System, as_map, exponent_unit
 from dynsys.integration.inputs import check_iterations
 
 if TYPE_CHECKING:
@@ -88,7 +93,9 @@ class Bifurcation:
     bracket
         The scan's ``(before, after)`` values.
     period_before, period_after
-        Detected periods either side (0: no period, chaos); for a ``window`` ``period_after``
+        Labels of the orbits either side (0: no period, chaos): the detected periods; for a
+        flow's Poincaré map the loops of the cycles
+        (:func:`~dynsys.analysis.detection.period_label`); for a ``window`` ``period_after``
         is the window's own period.
     method
         ``"multiplier"`` (Newton on the augmented system) or ``"bisection"``.
@@ -112,6 +119,9 @@ class OrbitDiagram(Result):
     ``points[i, j]`` is kept iterate ``j`` of the recorded coordinate at ``values[i]``,
     ``orbits[i, j]`` the full state; ``lyapunov[i]`` is :math:`\\lambda_1` per iterate (NaN if
     not computed), ``period[i]`` the detected period (0: none); ``bifurcations`` as found.
+    ``lyapunov_unit`` is the unit of ``lyapunov``: ``"per iterate"`` (a map) or
+    ``"per return"`` (a Poincaré map of a flow, not per unit time;
+    :func:`~dynsys.core.system.exponent_unit`).
     """
 
     parameter: str = ""
@@ -123,6 +133,7 @@ class OrbitDiagram(Result):
     period: np.ndarray | None = None
     bifurcations: tuple[Bifurcation, ...] = ()
     state_names: tuple[str, ...] = ()
+    lyapunov_unit: str = "per iterate"
 
     def windows(self) -> list[Bifurcation]:
         """The periodic windows found (their onsets), each with its own period."""
@@ -149,7 +160,9 @@ class OrbitDiagram(Result):
         if self.orbits is not None:
             data["orbit"] = ((self.parameter, "iterate", "state"), self.orbits)
         data["lambda1"] = (self.parameter, self.lyapunov if self.lyapunov is not None
-                           else np.full(n, np.nan))
+                           else np.full(n, np.nan),
+                           {"long_name": "largest Lyapunov exponent",
+                            "units": self.lyapunov_unit})
         data["period"] = (self.parameter, self.period if self.period is not None
                           else np.zeros(n, dtype=np.int64))
         coords: dict[str, Any] = {self.parameter: self.values,
@@ -181,7 +194,7 @@ class OrbitDiagram(Result):
             assert self.lyapunov is not None
             ax2.plot(self.values, self.lyapunov, "-", lw=0.8)
             ax2.axhline(0.0, color="k", lw=0.5)
-            ax2.set_ylabel(r"$\lambda_1$")
+            ax2.set_ylabel(rf"$\lambda_1$ {self.lyapunov_unit}")
         for b in self.bifurcations:
             style = {"period_doubling": "C0", "window": "C3", "chaos": "C2"}[b.kind]
             for a in (ax, ax2):
@@ -393,6 +406,7 @@ def orbit_diagram(
         parameter=parameter, values=vals, points=orbits[:, :, jc], coordinate=names[jc],
         orbits=orbits, lyapunov=lam if lyapunov else None, period=per,
         bifurcations=tuple(found), state_names=tuple(names),
+        lyapunov_unit=exponent_unit(system),
         message=f"{len(found)} bifurcation(s) found" if find else "no bifurcation search")
 
 
@@ -456,6 +470,27 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
                     p = P[i].copy()
                     p[jp] = value
                     k = least_period(system.iterate(got[1][None, :], k, p[None, :])[0], k)
-        out.append(Bifurcation(kind, value, (a, b), pa, k if kind == "window" else pb,
-                               method, state))
+                    pb = _label(system, got[1], p, k)
+        if kind != "window" or method == "bisection":
+            pb = _label(system, orbits[i2, -1], P[i2], pb)
+        out.append(Bifurcation(kind, value, (a, b), _label(system, orbits[i, -1], P[i], pa),
+                               pb, method, state))
     return out
+
+
+def _label(system: System, x: np.ndarray, p: np.ndarray, k: int) -> int:
+    """The label of the period-``k`` orbit through ``x`` at the parameters ``p``: ``k`` for a
+    map (0: none); for the Poincaré map of a flow the
+    :func:`~dynsys.analysis.detection.period_label` of the flow's cycle of ``k`` returns."""
+    from dynsys.analysis.detection import period_label
+    from dynsys.analysis.poincare import PoincareMap
+
+    if k <= 0 or not isinstance(system, PoincareMap):
+        return k
+    ret = system.crossings(np.asarray(x, dtype=float)[None, :], k, p[None, :])
+    if int(ret.count[0]) < k:
+        return k
+    opts = system.integrator
+    return period_label(system.model, x, float(ret.t[0, k - 1]), p, k,
+                        rtol=opts.get("rtol", 1e-10), atol=opts.get("atol", 1e-12),
+                        backend=opts.get("backend", "numba"))

@@ -434,11 +434,19 @@ class PoincareMap:
 def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     r"""A hyperplane through the mean of ``samples (m, dim)``, normal to their principal axis.
 
-    The normal is the leading eigenvector of the sample covariance (PCA), with
-    the sign fixed so that its largest component is positive.  A simple closed
-    curve is cut by this hyperplane once in each direction per turn, so a
-    period-``k`` cycle gives ``k`` distinct points — the generic choice of
-    section used by :mod:`dynsys.analysis.detection` when none is given.
+    The normal :math:`n` is the leading eigenvector of the sample covariance (PCA), with
+    the sign fixed so that its largest component is positive; the plane is
+    :math:`n\cdot y = n\cdot\bar y`.  It is the generic choice of section used by
+    :mod:`dynsys.analysis.detection` when none is given.
+
+    A cycle is cut by this plane once in each direction per loop *that reaches the plane*; a
+    loop that stays on one side of it (between a minimum and a maximum of :math:`n\cdot y`
+    of the same sign relative to :math:`n\cdot\bar y`) is not cut.  So a cycle of :math:`L`
+    loops can give fewer than :math:`L` distinct points: the spinning particle's window cycle
+    at :math:`\gamma = 1`, :math:`b_3 = 0.856` has 3 maxima of every coordinate per period,
+    but its small middle loop stays between :math:`-0.092` and :math:`-0.070` along
+    :math:`n` from the plane (its mirror copy: between 0.073 and 0.094), and it gives 2
+    points.  :func:`~dynsys.analysis.detection.period_label` counts the loops.
     """
     x = np.asarray(samples, dtype=float)
     if x.ndim != 2 or x.shape[0] < 2 or not np.all(np.isfinite(x)):

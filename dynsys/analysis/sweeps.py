@@ -98,6 +98,7 @@ import xarray as xr
 
 from dynsys.core import limits
 from dynsys.core.outputs import OutputLock
+from dynsys.core.progress import bar
 from dynsys.core.results import version_attrs
 
 __all__ = ["SweepError", "function_identity", "plot_categorical", "read_header", "resumes",
@@ -447,15 +448,6 @@ def _run_pool(tasks: list[_Task], workers: int) -> Iterator[tuple[Any, Any]]:
                                  "resume") from None
 
 
-def _progress_bar(progress: bool | None, total: int, initial: int, unit: str) -> Any:
-    """A tqdm bar on stderr: ``progress`` True (always), False (never), None (on a TTY)."""
-    from tqdm import tqdm  # not tqdm.auto: its notebook bar needs ipywidgets
-
-    return tqdm(total=total, initial=initial, unit=unit, desc="sweep", file=sys.stderr,
-                disable=None if progress is None else not progress, dynamic_ncols=True,
-                smoothing=0.1)
-
-
 def _column(vals: list[Any]) -> np.ndarray:
     """One variable's values (``None`` where missing) as an array; see "Result types"."""
     present = [v for v in vals if v is not None]
@@ -651,14 +643,15 @@ def sweep(
             stack.enter_context(fh)
         todo = [(i, _call, (func, pt, fixed, _point_seed(seed, i)))
                 for i, pt in enumerate(points) if i not in results]
-        bar = stack.enter_context(_progress_bar(progress, len(points), len(results), "point"))
+        shown_bar = stack.enter_context(bar(len(points), desc="sweep", unit="point",
+                                            initial=len(results), show=progress))
         finished = stack.enter_context(contextlib.closing(_run(todo, workers, client)))
         for i, res in finished:
             if fh is not None:
                 rec = {"index": i, "point": points[i], "result": res}
                 _append(fh, _canonical({**rec, "checksum": _checksum(rec)}))
             results[i] = res
-            bar.update(1)
+            shown_bar.update(1)
     return _to_dataset(axes, results, {**_dataset_attrs(header, store),
                                        "function": function_identity(func)})
 
@@ -693,12 +686,13 @@ def _sweep_tiles(func: Callable[..., Mapping[str, Any]], axes: dict[str, np.ndar
                 tasks.append(((key, block, idx), _call_tile,
                               (func, [points[i] for i in idx], fixed,
                                [_point_seed(seed, i) for i in idx])))
-        with (_progress_bar(progress, len(blocks), len(blocks) - len(tasks), "tile") as bar,
+        with (bar(len(blocks), desc="sweep", unit="tile", initial=len(blocks) - len(tasks),
+                  show=progress) as shown_bar,
               contextlib.closing(_run(tasks, workers, client)) as finished):
             for (key, block, idx), res in finished:
                 store.write(key, block, res)
                 results.update(zip(idx, res))
-                bar.update(1)
+                shown_bar.update(1)
     return _to_dataset(axes, results, _dataset_attrs(header, path))
 
 

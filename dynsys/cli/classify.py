@@ -33,6 +33,11 @@ line, before any work starts. A trajectory that runs out of integration steps is
 ``scipy.optimize.root``; :func:`~dynsys.analysis.classification.classify` with
 ``backend="scipy"``), the independent check of the compiled engine, recorded in
 ``meta["backend"]``; a map on it exits with status 2 (SciPy has no map integrator).
+
+The exponents are per unit time for a flow and per iterate for a map (``lyapunov_unit`` in
+``meta``, and in the report).  On stderr, when it is a terminal (``--progress``/``--quiet``:
+always / never), a stage line announces the batched run, and a first run on a new machine
+says that it is compiling kernels.
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from typing import TYPE_CHECKING
 
 import click
 
-from dynsys.cli.main import SEED, Count, Number, assignments, merge_params
+from dynsys.cli.main import SEED, Count, Number, assignments, merge_params, progress_option
 from dynsys.cli.models import BACKENDS
 from dynsys.core.limits import MAX_ICS, MAX_SPAN
 from dynsys.core.outputs import dumps_json
@@ -143,6 +148,7 @@ def _namer(name: str) -> Namer | None:
               help="Engine: the compiled one, or SciPy (solve_ivp, scipy.optimize.root) as an "
                    "independent check; flows only.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@progress_option
 def classify(model: str | None, gamma: float | None, b3: float | None, extra: dict[str, float],
              n_ics: int, box: list[tuple[float, float]] | None, seed: int, transient: float,
              backend: str, as_json: bool) -> None:
@@ -153,6 +159,7 @@ def classify(model: str | None, gamma: float | None, b3: float | None, extra: di
     """
     from dynsys.analysis.classification import classify as run_classify
     from dynsys.cli.models import require_iterations, resolve_model
+    from dynsys.core.progress import stage
     from dynsys.integration.inputs import check_backend
 
     name = PARTICLE if model is None else model
@@ -171,6 +178,9 @@ def classify(model: str | None, gamma: float | None, b3: float | None, extra: di
         raise click.BadParameter(f"{len(box)} ranges for the {m.dim} states of {m.name!r} "
                                  f"({', '.join(m.state_names)}): give one per state, or one "
                                  "for all", param_hint="'--box'")
+    what = "iterations" if m.kind == "map" else "time units"
+    stage(f"classify: {n_ics} initial conditions of {m.name}, a transient of {transient:g} "
+          f"{what}, in one batch; then the attractors, their exponents and periods")
     result = run_classify(m, params, n_ics=n_ics, seed=seed, ic_box=box, transient=transient,
                           namer=_namer(name), backend=backend)
     if as_json:

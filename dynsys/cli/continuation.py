@@ -1,7 +1,11 @@
 """``dynsys continue MODEL``: branches of equilibria, cycles and bifurcation curves.
 
-``dynsys continue MODEL --param NAME=START:STOP [--fix NAME=VALUE]... [--from V1,V2,...]
+``dynsys continue MODEL --sweep NAME=START:STOP [--param NAME=VALUE]... [--from V1,V2,...]
 [--cycles] [--two-param NAME2=START:STOP] [--json] [--plot FIG.png [--force]]``
+
+(the grammar of every command, :func:`dynsys.cli.main.sweep_options`: ``--sweep`` the
+continued parameter, ``--param`` the fixed ones; the older ``--param NAME=START:STOP`` and
+``--fix NAME=VALUE`` still work, with a deprecation line on stderr).
 
 * The equilibrium branches start at ``NAME = START`` — from the equilibrium Newton's method
   reaches from ``--from`` (the one nearest it), or from every equilibrium
@@ -23,7 +27,14 @@
 * ``--json`` prints one object ``{"model", "branches": [{"kind", "parameter",
   ["parameter2",] "points", "status", "message", "last": {"param", ["param2"]},
   "special_points": [{"type", "param", ["param2",] "state", "status", ...data}]}]}``;
-  otherwise one line per branch and per special point.  ``--plot`` draws the
+  otherwise one line per branch (numbered as in ``branches``) and per special point, in
+  which a number below :data:`ZERO_TOL` times its scale (the largest component of the state;
+  the larger end of the parameter's range, at least 1) prints as 0, and a branch that is the
+  mirror image of an earlier one under a symmetry of the model (a sign flip of some
+  coordinates, :func:`~dynsys.analysis.branch.mirror_signs`) says so (``mirror image of
+  branch 2 under (x, y, z) -> (-x, -y, z)``; in the JSON ``"mirror_of"``, the index of that
+  branch in ``branches``, and ``"mirror_signs"``).  A bar of the points traced is shown on
+  stderr when it is a terminal (``--progress``/``--quiet``: always / never).  ``--plot`` draws the
   one-parameter branches (first state against ``NAME``, or the amplitude of cycles; stable
   solid, unstable dashed, AUTO labels) and the two-parameter curves in the
   ``(NAME, NAME2)`` plane; an existing figure is replaced only with ``--force``, and the
@@ -45,7 +56,15 @@ from typing import TYPE_CHECKING, Any
 import click
 import numpy as np
 
-from dynsys.cli.main import Count, Number, assignments, output_path
+from dynsys.cli.main import (
+    Count,
+    Number,
+    Sweep,
+    output_path,
+    parse_sweep,
+    progress_option,
+    sweep_options,
+)
 from dynsys.core.outputs import dumps_json, write_atomic
 
 if TYPE_CHECKING:
@@ -53,8 +72,7 @@ if TYPE_CHECKING:
     from dynsys.core.model import Model
 
 __all__ = ["MAX_CYCLE_BRANCHES", "MAX_SWITCHED_BRANCHES", "SEEDS_PER_SCALE", "SEED_SCALES",
-           "branch_summary", "continue_",
-           "parse_range", "switched_branches"]
+           "ZERO_TOL", "branch_summary", "continue_", "switched_branches"]
 
 #: At most this many cycle branches are continued by ``--cycles`` (Hopf points and period
 #: doublings together), so that a cascade cannot run away.
@@ -66,34 +84,16 @@ MAX_SWITCHED_BRANCHES = 16
 #: ``[-s, s]^dim`` for ``s`` in ``SEED_SCALES``.
 SEED_SCALES = (2.0, 20.0, 200.0)
 SEEDS_PER_SCALE = 64
-
-
-def parse_range(text: str, option: str) -> tuple[str, float, float]:
-    """``NAME=START:STOP`` as ``(name, start, stop)``; finite numbers, ``START != STOP``.
-
-    Raises
-    ------
-    click.BadParameter
-        For any other form (exit status 2).
-    """
-    name, sep, rest = text.partition("=")
-    name = name.strip()
-    lo, sep2, hi = rest.partition(":")
-    if not sep or not sep2 or not name:
-        raise click.BadParameter(f"expected NAME=START:STOP, got {text!r}", param_hint=option)
-    num = Number()
-    try:
-        start, stop = num.convert(lo.strip(), None, None), num.convert(hi.strip(), None, None)
-    except click.BadParameter as exc:
-        raise click.BadParameter(f"{text!r}: {exc.message}", param_hint=option) from None
-    if start == stop:
-        raise click.BadParameter(f"{text!r}: START and STOP must differ", param_hint=option)
-    return name, start, stop
+#: In the text output a number below ``ZERO_TOL`` times its scale prints as 0: it is far
+#: below what the continuation resolves (Newton's tolerance 1e-10 on the residual, location
+#: to 1e-11 in arclength: :class:`~dynsys.analysis.arclength.ArclengthOptions`), so its
+#: digits (``4.7e-164`` for the origin of Lorenz) are rounding noise.  The JSON keeps them.
+ZERO_TOL = 1e-12
 
 
 def _range_callback(ctx: click.Context, param: click.Parameter,
-                    value: str | None) -> tuple[str, float, float] | None:
-    return None if value is None else parse_range(value, param.opts[0])
+                    value: str | None) -> Sweep | None:
+    return None if value is None else parse_sweep(value, param.opts[0], points=False)
 
 
 def _floats(ctx: click.Context, param: click.Parameter, value: str | None) -> list[float] | None:
@@ -139,17 +139,37 @@ def branch_summary(branch: Branch) -> dict[str, Any]:
     return d
 
 
-def _text(branch: Branch) -> list[str]:
+def _num(x: float, scale: float, spec: str) -> str:
+    """``x`` formatted by ``spec``, or ``0`` when ``|x| < ZERO_TOL * max(1, |scale|)``."""
+    return "0" if abs(x) < ZERO_TOL * max(1.0, abs(scale)) else format(x, spec)
+
+
+def _signs_text(signs: np.ndarray, names: tuple[str, ...]) -> str:
+    """``(x, y, z) -> (-x, -y, z)`` for the sign flip ``signs``."""
+    image = ", ".join(f"-{n}" if s < 0 else n for n, s in zip(names, signs))
+    return f"({', '.join(names)}) -> ({image})"
+
+
+def _text(branch: Branch, number: int, mirror: tuple[int, np.ndarray] | None,
+          scales: dict[str, float], names: tuple[str, ...]) -> list[str]:
+    """The text lines of branch ``number`` (1-based): a header, then one per special point;
+    near-zero numbers print as 0 (:func:`_num`), a mirror image says of which branch."""
     from dynsys.analysis.branch import AUTO_LABELS
 
     what = (f"{branch.kind} curve in ({branch.parameter}, {branch.parameter2})"
             if branch.parameter2 else f"{branch.kind} branch in {branch.parameter}")
-    lines = [f"{what}: {len(branch)} points, {branch.message}"]
+    tag = f"branch {number}"
+    if mirror is not None:
+        tag += f", mirror image of branch {mirror[0] + 1} under {_signs_text(mirror[1], names)}"
+    lines = [f"{what} ({tag}): {len(branch)} points, {branch.message}"]
+    p1 = scales.get(branch.parameter, 1.0)
     for sp in branch.special_points:
         label = AUTO_LABELS.get(sp.type) or "--"
-        where = f"{branch.parameter} = {sp.param:.8g}"
+        where = f"{branch.parameter} = {_num(sp.param, p1, '.8g')}"
         if branch.parameter2:
-            where += f", {branch.parameter2} = {sp.params.get(branch.parameter2, math.nan):.8g}"
+            value2 = float(sp.params.get(branch.parameter2, math.nan))
+            where += (f", {branch.parameter2} = "
+                      f"{_num(value2, scales.get(branch.parameter2, 1.0), '.8g')}")
         extra = ""
         if "first_lyapunov" in sp.data and sp.data["first_lyapunov"] is not None:
             extra = f", l1 = {sp.data['first_lyapunov']:.4g}"
@@ -157,9 +177,36 @@ def _text(branch: Branch) -> list[str]:
                 extra += f" ({sp.data['criticality']})"
         if "frequency" in sp.data and sp.data["frequency"] is not None:
             extra = f", omega = {sp.data['frequency']:.6g}" + extra
-        state = ", ".join(f"{v:.6g}" for v in sp.state)
-        lines.append(f"  {label:<3} {sp.type:<16} {where}  state = ({state}){extra}")
+        state = np.asarray(sp.state, dtype=float)
+        size = float(np.max(np.abs(state), initial=0.0)) if np.all(np.isfinite(state)) else 1.0
+        text = ", ".join(_num(float(v), size, ".6g") for v in state)
+        lines.append(f"  {label:<3} {sp.type:<16} {where}  state = ({text}){extra}")
     return lines
+
+
+def _mirrors(m: Model, branches: list[Branch]) -> dict[int, tuple[int, np.ndarray]]:
+    """``{k: (j, signs)}``: branch ``k`` is the mirror image of the earlier branch ``j``
+    under the sign flip ``signs`` (:func:`~dynsys.analysis.branch.mirror_signs`)."""
+    from dynsys.analysis.branch import mirror_signs
+
+    out: dict[int, tuple[int, np.ndarray]] = {}
+    for k, b in enumerate(branches):
+        for j in range(k):
+            if j in out:
+                continue
+            signs = mirror_signs(branches[j], b, m)
+            if signs is not None:
+                out[k] = (j, signs)
+                break
+    return out
+
+
+def _mirror_dict(mirror: tuple[int, np.ndarray] | None) -> dict[str, Any]:
+    """The JSON keys of a mirror image: ``mirror_of`` (index in ``branches``) and
+    ``mirror_signs``; none for any other branch."""
+    if mirror is None:
+        return {}
+    return {"mirror_of": mirror[0], "mirror_signs": [int(s) for s in mirror[1]]}
 
 
 def _cycles(m: Model, branches: list[Branch], name: str, stop: float,
@@ -210,11 +257,7 @@ def _plot(path: Any, one: list[Branch], two: list[Branch], name: str,
 
 @click.command("continue")
 @click.argument("model")
-@click.option("--param", "param_range", required=True, callback=_range_callback,
-              metavar="NAME=START:STOP",
-              help="The continued parameter and its range (START > STOP sweeps downward).")
-@click.option("--fix", "fixed", multiple=True, callback=assignments, metavar="NAME=VALUE",
-              help="Value of another parameter; repeatable.")
+@sweep_options("continued", points=False)
 @click.option("--from", "from_", callback=_floats, default=None, metavar="V1,V2,...",
               help="Start from the equilibrium nearest this state (default: every "
                    "equilibrium found at START).")
@@ -231,9 +274,9 @@ def _plot(path: Any, one: list[Branch], two: list[Branch], name: str,
 @click.option("--plot", "plot", default=None, metavar="FIG.png",
               help="Draw the branches into this figure (.png, .pdf or .svg).")
 @click.option("--force", is_flag=True, help="Replace an existing --plot figure.")
-def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str, float],
-              from_: list[float] | None, cycles: bool,
-              two_param: tuple[str, float, float] | None, max_points: int, as_json: bool,
+@progress_option
+def continue_(model: str, sweep: Sweep, params: dict[str, float], from_: list[float] | None,
+              cycles: bool, two_param: Sweep | None, max_points: int, as_json: bool,
               plot: str | None, force: bool) -> None:
     """Continue equilibria of MODEL in a parameter and locate their bifurcations.
 
@@ -241,25 +284,27 @@ def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str
     """
     from dynsys.analysis.arclength import ArclengthOptions
     from dynsys.cli.models import resolve_model
+    from dynsys.core.progress import task
 
-    name, start, stop = param_range
+    name, start, stop = sweep.name, sweep.start, sweep.stop
     m = resolve_model(model)
-    _check_name(m, name, "--param")
+    _check_name(m, name, sweep.option)
+    fixed = params
     for key in fixed:
-        _check_name(m, key, "--fix")
+        _check_name(m, key, "--param")
         if key == name:
-            raise click.UsageError(f"{name} is the continued parameter (--param): do not "
-                                   "also --fix it")
+            raise click.UsageError(f"{name} is the continued parameter ({sweep.option}): do "
+                                   "not also fix it with --param")
     params = dict(fixed)
     name2 = None
     if two_param is not None:
-        name2, start2, stop2 = two_param
+        name2, start2, stop2 = two_param.name, two_param.start, two_param.stop
         _check_name(m, name2, "--two-param")
         if name2 == name:
             raise click.UsageError(f"--two-param {name2} is the continued parameter: give "
                                    "another one")
         if name2 in fixed:
-            raise click.UsageError(f"{name2} is given by --fix and --two-param: give one")
+            raise click.UsageError(f"{name2} is given by --param and --two-param: give one")
         params[name2] = start2
         m.param_vector({**params, name2: stop2})   # STOP2 within the parameter's bounds
     for value in (start, stop):
@@ -277,34 +322,42 @@ def continue_(model: str, param_range: tuple[str, float, float], fixed: dict[str
             raise click.UsageError("--cycles needs dynsys.analysis.cycles (periodic-orbit "
                                    "continuation), which is not available") from None
     options = ArclengthOptions(max_points=max_points)
-    branches = _equilibrium_branches(m, name, start, stop, params, from_, options)
-    cycle_branches = _cycles(m, branches, name, stop, params) if cycles else []
-    curves: list[Branch] = []
-    if two_param is not None:
-        from dynsys.analysis.codim2 import (
-            CURVE_TYPES,
-            DEFAULT_OPTIONS,
-            PD_OPTIONS,
-            continue_bifurcation,
-        )
+    with task(f"continue {name}", unit="point") as bar:
+        branches = _equilibrium_branches(m, name, start, stop, params, from_, options)
+        bar.set_postfix_str(f"{len(branches)} equilibrium branch(es)")
+        cycle_branches = _cycles(m, branches, name, stop, params) if cycles else []
+        curves: list[Branch] = []
+        if two_param is not None:
+            from dynsys.analysis.codim2 import (
+                CURVE_TYPES,
+                DEFAULT_OPTIONS,
+                PD_OPTIONS,
+                continue_bifurcation,
+            )
 
-        opt2 = ArclengthOptions(**{**DEFAULT_OPTIONS, "max_points": max_points})
-        opt_pd = ArclengthOptions(**{**PD_OPTIONS, "max_points": max_points})
-        for b in [*branches, *cycle_branches]:
-            for sp in b.special_points:
-                if sp.type in CURVE_TYPES[m.kind] and sp.status >= 0:
-                    curves.append(continue_bifurcation(
-                        m, sp, name2, two_param[2], param=name, stop=(start, stop),
-                        options=opt_pd if sp.type == "period_doubling" else opt2))
+            opt2 = ArclengthOptions(**{**DEFAULT_OPTIONS, "max_points": max_points})
+            opt_pd = ArclengthOptions(**{**PD_OPTIONS, "max_points": max_points})
+            for b in [*branches, *cycle_branches]:
+                for sp in b.special_points:
+                    if sp.type in CURVE_TYPES[m.kind] and sp.status >= 0:
+                        curves.append(continue_bifurcation(
+                            m, sp, name2, two_param.stop, param=name, stop=(start, stop),
+                            options=opt_pd if sp.type == "period_doubling" else opt2))
+                        bar.set_postfix_str(f"{len(curves)} two-parameter curve(s)")
     all_branches = [*branches, *cycle_branches, *curves]
+    mirrors = _mirrors(m, all_branches)
     if target is not None:
         _plot(target, [*branches, *cycle_branches], curves, name, name2)
     if as_json:
-        click.echo(dumps_json({"model": m.name,
-                               "branches": [branch_summary(b) for b in all_branches]}))
+        click.echo(dumps_json({"model": m.name, "branches": [
+            {**branch_summary(b), **_mirror_dict(mirrors.get(k))}
+            for k, b in enumerate(all_branches)]}))
     else:
-        for b in all_branches:
-            for line in _text(b):
+        scales = {name: max(1.0, abs(start), abs(stop))}
+        if two_param is not None:
+            scales[two_param.name] = max(1.0, abs(two_param.start), abs(two_param.stop))
+        for k, b in enumerate(all_branches):
+            for line in _text(b, k + 1, mirrors.get(k), scales, m.state_names):
                 click.echo(line)
 
 

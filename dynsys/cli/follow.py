@@ -1,9 +1,12 @@
 """``dynsys follow MODEL``: attractors and their basin fractions followed across a parameter.
 
 Runs :func:`dynsys.analysis.following.follow` on ``MODEL`` (a catalogue name, ``particle``
-included, or a model file, resolved as by ``dynsys classify``) over ``--param
-NAME=START:STOP:N`` (``N`` values, inclusive, as ``numpy.linspace``), the other parameters
-fixed by ``--fix NAME=VALUE``.  The initial conditions are drawn from the model's default box
+included, or a model file, resolved as by ``dynsys classify``) over ``--sweep
+NAME=START:STOP:N`` (``N`` values from ``START`` to ``STOP`` inclusive, as ``numpy.linspace``,
+followed in that order: ``START > STOP`` follows downward), the other parameters fixed by
+``--param NAME=VALUE`` (the grammar of every command, :func:`dynsys.cli.main.sweep_options`;
+the older ``--param NAME=START:STOP:N`` and ``--fix NAME=VALUE`` still work, with a
+deprecation line on stderr).  The initial conditions are drawn from the model's default box
 (:func:`dynsys.cli.classify.default_box`); the particle's attractors get the paper's names.
 
 ``--out`` receives the result: NetCDF (``.nc``, the Dataset of
@@ -16,8 +19,10 @@ object is printed::
     {"param": NAME, "values": [...],
      "attractors": [{"id": 1, "state": NAME, "basin_fraction": [f or null per value]}, ...]}
 
-``--plot FIG.png`` draws the basin fractions as stacked bands.  Bad input (a malformed range,
-an unknown parameter, ``N`` below 2, an existing ``--out``) exits with status 2 and one
+``--plot FIG.png`` draws the basin fractions as stacked bands (a figure given as ``--out`` is
+refused with the hint to use ``--plot``).  A bar of the values done is shown on stderr when it
+is a terminal (``--progress``/``--quiet``: always / never).  Bad input (a malformed range, an
+unknown parameter, ``N`` below 2, an existing ``--out``) exits with status 2 and one
 ``Error:`` line before any work starts.
 """
 
@@ -30,15 +35,14 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import click
 import numpy as np
 
-from dynsys.cli.main import SEED, Count, Number, assignments, output_path
-from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_SPAN
+from dynsys.cli.main import SEED, Count, Number, Sweep, output_path, progress_option, sweep_options
+from dynsys.core.limits import MAX_ICS, MAX_SPAN
 from dynsys.core.outputs import dumps_json, write_atomic
 
 if TYPE_CHECKING:
     from dynsys.core.model import Model
 
-__all__ = ["FIGURE_SUFFIXES", "OUT_SUFFIXES", "follow", "output_options", "param_range",
-           "sweep_options", "write_result"]
+__all__ = ["FIGURE_SUFFIXES", "OUT_SUFFIXES", "follow", "output_options", "write_result"]
 
 #: Accepted ``--out`` suffixes.
 OUT_SUFFIXES = (".nc", ".json")
@@ -46,27 +50,6 @@ OUT_SUFFIXES = (".nc", ".json")
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 _F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def param_range(ctx: click.Context, param: click.Parameter,
-                value: str | None) -> tuple[str, np.ndarray] | None:
-    """click callback: ``NAME=START:STOP:N`` as ``(name, numpy.linspace(START, STOP, N))``.
-
-    ``START < STOP`` finite numbers within the CLI limit, ``N`` an integer in
-    ``2..MAX_GRID_POINTS``.
-    """
-    if value is None:
-        return None
-    name, sep, spec = value.partition("=")
-    name = name.strip()
-    parts = spec.split(":")
-    if not sep or not name or len(parts) != 3:
-        raise click.BadParameter(f"expected NAME=START:STOP:N, got {value!r}", ctx, param)
-    start, stop = (Number().convert(p, param, ctx) for p in parts[:2])
-    n = Count(2, MAX_GRID_POINTS).convert(parts[2], param, ctx)
-    if not start < stop:
-        raise click.BadParameter(f"{value!r}: START must be less than STOP", ctx, param)
-    return name, np.linspace(start, stop, n)
 
 
 def write_result(path: Path, result: Any, payload: dict[str, Any]) -> None:
@@ -87,18 +70,6 @@ def save_figure(path: Path, ax: Any) -> None:
     write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight"))
 
 
-def sweep_options(role: str) -> Callable[[_F], _F]:
-    """``--param NAME=START:STOP:N`` (as ``swept``, :func:`param_range`) and ``--fix
-    NAME=VALUE`` (as ``fix``) of a command over one ``role`` ("followed", "swept") parameter."""
-    def decorate(f: _F) -> _F:
-        f = click.option("--fix", multiple=True, callback=assignments, metavar="NAME=VALUE",
-                         help="Another parameter held fixed; repeatable.")(f)
-        return click.option("--param", "swept", required=True, callback=param_range,
-                            metavar="NAME=START:STOP:N",
-                            help=f"The {role} parameter and its N values.")(f)
-    return decorate
-
-
 def output_options(plot_help: str) -> Callable[[_F], _F]:
     """``--out`` (required), ``--force``, ``--json`` (as ``as_json``) and ``--plot`` (as
     ``figure``, help ``plot_help``)."""
@@ -115,21 +86,25 @@ def output_options(plot_help: str) -> Callable[[_F], _F]:
 def output_paths(out: str, figure: str | None, force: bool) -> tuple[Path, Path | None]:
     """The checked ``--out`` and ``--plot`` paths (``None`` without ``--plot``), locked until
     the command returns (:func:`~dynsys.cli.main.output_path`)."""
+    if Path(out).suffix.lower() in FIGURE_SUFFIXES:
+        raise click.BadParameter(f"{out} is a figure, and --out writes the data (.nc or "
+                                 f".json): use --plot {out} to draw it", param_hint="--out")
     out_path = output_path(out, force=force, suffixes=OUT_SUFFIXES, lock=True)
     fig_path = None if figure is None else output_path(figure, force=force, what="--plot",
                                                        suffixes=FIGURE_SUFFIXES, lock=True)
     return out_path, fig_path
 
 
-def check_swept(m: Model, name: str, fix: dict[str, float], role: str) -> None:
-    """``--param NAME`` must be a parameter of ``m`` and not in ``--fix``; the ``--fix``
-    values are checked by ``m.param_vector`` (unknown or out of bounds) before any work."""
-    if name not in m.param_names:
-        raise click.BadParameter(f"{m.name!r} has no parameter {name!r} (parameters: "
-                                 f"{', '.join(m.param_names)})", param_hint="'--param'")
-    if name in fix:
-        raise click.BadParameter(f"{name} is the {role} parameter", param_hint="'--fix'")
-    m.param_vector(fix)
+def check_swept(m: Model, sweep: Sweep, params: dict[str, float], role: str) -> None:
+    """The swept parameter must be a parameter of ``m`` and not also fixed; the fixed values
+    are checked by ``m.param_vector`` (unknown or out of bounds) before any work."""
+    if sweep.name not in m.param_names:
+        raise click.BadParameter(f"{m.name!r} has no parameter {sweep.name!r} (parameters: "
+                                 f"{', '.join(m.param_names)})", param_hint=sweep.option)
+    if sweep.name in params:
+        raise click.BadParameter(f"{sweep.name} is the {role} parameter ({sweep.option}): do "
+                                 "not also fix it", param_hint="--param")
+    m.param_vector(params)
 
 
 def write_outputs(out_path: Path, fig_path: Path | None, result: Any, payload: dict[str, Any],
@@ -164,27 +139,30 @@ def _text_line(t: Any) -> str:
 
 @click.command("follow")
 @click.argument("model")
-@sweep_options("followed")
+@sweep_options("followed", points=True)
 @click.option("--ics", "n_ics", type=Count(1, MAX_ICS), default=50, show_default=True,
               help="Fresh seeded initial conditions per value.")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the ICs.")
 @click.option("--transient", type=Number(min=0, min_open=True, limit=MAX_SPAN), default=1000.0,
               show_default=True, help="Transient (iterations for a map).")
 @output_options("Draw the basin fractions (stacked bands) to this image.")
-def follow(model: str, swept: tuple[str, np.ndarray], fix: dict[str, float], n_ics: int,
-           seed: int, transient: float, out: str, force: bool, as_json: bool,
+@progress_option
+def follow(model: str, sweep: Sweep, params: dict[str, float], n_ics: int, seed: int,
+           transient: float, out: str, force: bool, as_json: bool,
            figure: str | None) -> None:
     """Follow the attractors of MODEL and their basin fractions across one parameter."""
     from dynsys.analysis.following import follow as run_follow
     from dynsys.cli.classify import _namer, default_box
     from dynsys.cli.models import require_iterations, resolve_model
+    from dynsys.core.progress import task
 
     out_path, fig_path = output_paths(out, figure, force)
-    name, values = swept
     m = resolve_model(model)
     require_iterations(m, "--transient", transient)
-    check_swept(m, name, fix, "followed")
-    result = run_follow(m, name, values, params=fix, ics=n_ics, seed=seed,
-                        ic_box=default_box(m), transient=transient, namer=_namer(model))
+    check_swept(m, sweep, params, "followed")
+    values = sweep.values()
+    with task(f"follow {sweep.name}", total=values.size, unit="value"):
+        result = run_follow(m, sweep.name, values, params=params, ics=n_ics, seed=seed,
+                            ic_box=default_box(m), transient=transient, namer=_namer(model))
     write_outputs(out_path, fig_path, result, json_payload(result), as_json,
                   map(_text_line, result.tracked))

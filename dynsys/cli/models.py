@@ -13,6 +13,9 @@ status 1 and one line saying which.
 ``dynsys lyapunov --backend scipy`` integrates the variational equations with SciPy's
 ``solve_ivp`` (``DOP853``; :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum` with
 ``backend="scipy"``), the independent check of the compiled engine; maps exit with status 2.
+The exponents are per unit time for a flow, per iterate for a map (``unit`` in the JSON,
+and in the text).  With ``--progress`` (default: when stderr is a terminal) a first run on a
+new machine says on stderr that it is compiling kernels.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import click
 
-from dynsys.cli.main import Number, assignments
+from dynsys.cli.main import Number, assignments, progress_option
 from dynsys.core.limits import MAX_SPAN
 from dynsys.core.outputs import dumps_json
 
@@ -145,11 +148,13 @@ def show(model: str) -> None:
               help="Engine: the compiled one, or SciPy's solve_ivp (DOP853, for --dt too) as "
                    "an independent check; flows only.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@progress_option
 def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: float,
              transient: float, dt: float | None, k: int | None, backend: str,
              as_json: bool) -> None:
     """Lyapunov spectrum of MODEL (Benettin/QR), with error bars and Kaplan-Yorke dimension."""
     from dynsys.analysis.lyapunov import lyapunov_spectrum
+    from dynsys.core.system import exponent_unit
     from dynsys.integration.inputs import check_backend
 
     m = resolve_model(model)
@@ -166,13 +171,14 @@ def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: flo
         raise click.ClickException(f"{m.name}: {res.message[0]}")
     out = {"model": m.name, "params": m.param_dict(p), "y0": y.tolist(),
            "exponents": res.exponents[0].tolist(), "error": res.error[0].tolist(),
+           "unit": exponent_unit(m),
            "kaplan_yorke": float(res.kaplan_yorke[0]),
            "trace_average": float(res.trace_average[0]), "meta": res.to_dict().get("meta", {})}
     if as_json:
         click.echo(dumps_json(out))
         return
     lam = ", ".join(f"{v:+.5f} ± {e:.1e}" for v, e in zip(out["exponents"], out["error"]))
-    click.echo(f"{m.name}: lambda = ({lam})")
+    click.echo(f"{m.name}: lambda {out['unit']} = ({lam})")
     if len(out["exponents"]) < m.dim:  # the sum rule and D_KY need the whole spectrum
         click.echo(f"the {len(out['exponents'])} largest of {m.dim} exponents: sum = "
                    f"{sum(out['exponents']):+.6f}   <tr J> = {out['trace_average']:+.6f} "

@@ -12,7 +12,8 @@ one JSON object.
 ``--scheduler ADDRESS`` runs the points on a running ``dask.distributed`` cluster (the
 ``distributed`` extra; its workers need dynsys installed); ``--workers N`` on local
 processes. A progress bar on stderr (tiles or points done, time left) is shown when
-stderr is a terminal; ``--progress`` forces it, ``--quiet`` turns it off.
+stderr is a terminal; ``--progress`` forces it, ``--quiet`` turns it off (and the notice of a
+first run that it is compiling kernels), as in every long-running command.
 
 Nothing is lost or clobbered:
 
@@ -44,7 +45,7 @@ from typing import Any
 import click
 import numpy as np
 
-from dynsys.cli.main import SEED, Count, Number, assignments, output_path
+from dynsys.cli.main import SEED, Count, Number, assignments, output_path, progress_option
 from dynsys.core.limits import MAX_GRID_POINTS, MAX_ICS, MAX_TRANSIENT, MAX_WORKERS
 from dynsys.core.outputs import dumps_json, locked, same_file, write_atomic
 
@@ -228,13 +229,13 @@ def _plot(ds: Any, figure: Path) -> None:
 @click.option("--force", is_flag=True,
               help="Replace an existing --out or --plot (not needed to resume the sweep).")
 @click.option("--json", "as_json", is_flag=True, help="Print the diagram as one JSON object.")
-@click.option("--progress/--quiet", "progress", default=None,
-              help="Progress bar on stderr: always / never (default: when a terminal).")
+@progress_option
 def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_ics: int,
                   seed: int, transient: float, workers: int, scheduler: str | None, out: str,
                   store: str | None, tile: int | None, plot: str | None, force: bool,
-                  as_json: bool, progress: bool | None) -> None:
+                  as_json: bool) -> None:
     """Dynamical phase diagram of the spinning particle (checkpointed, resumable)."""
+    from dynsys.core.progress import shown
     from dynsys.models.particle.phase_diagram import check_phase_diagram
     from dynsys.models.particle.phase_diagram import phase_diagram as particle_diagram
 
@@ -251,7 +252,7 @@ def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_
         with locked(target, figure), _client(scheduler) as client:
             ds = particle_diagram(gamma, b3, params=extra, n_ics=n_ics, seed=seed,
                                   transient=transient, store=checkpoint, workers=workers,
-                                  client=client, progress=progress, tile=tile)
+                                  client=client, progress=shown(), tile=tile)
             write_atomic(target, lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
             if figure is not None:
                 _plot(ds, figure)

@@ -65,6 +65,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from dynsys.core import limits
 from dynsys.core.model import ModelError
 from dynsys.core.outputs import pid_alive, write_atomic
+from dynsys.core.progress import compile_notice
 from dynsys.core.safe_read import read_regular_file
 from dynsys.core.tape import build_tape, check_tape
 
@@ -820,6 +821,7 @@ def load_generated_module(key: str, make_source: Callable[[], str]) -> ModuleTyp
                 "by this version of dynsys or has been modified (delete it to regenerate)"
             ) from None
     else:
+        compile_notice()  # a new model: its kernels are generated and compiled now
         source = make_source()
         verify_kernel_source(source)
         _write_module(path, source)

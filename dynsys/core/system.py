@@ -52,7 +52,7 @@ import numpy as np
 
 from dynsys.core.model import Kind, ModelError
 
-__all__ = ["Params", "System", "as_map"]
+__all__ = ["Params", "System", "as_map", "exponent_unit"]
 
 #: Parameters as the systems accept them: ``None`` (defaults), a mapping, a vector, or rows.
 Params = Mapping[str, Any] | Sequence[float] | np.ndarray | None
@@ -110,3 +110,24 @@ def as_map(system: Any) -> System:
         raise ModelError(f"{getattr(system, 'name', 'the system')!r} is a flow; wrap it in a "
                          "PoincareMap for a map")
     return system
+
+
+def exponent_unit(system: Any) -> str:
+    """The unit of a Lyapunov exponent of ``system``.
+
+    Parameters
+    ----------
+    system
+        Any :class:`System`.
+
+    Returns
+    -------
+    str
+        ``"per unit time"`` for a flow, ``"per return"`` for a Poincaré map (a map with a
+        ``section``: one iterate is one return to the section, whose time varies), else
+        ``"per iterate"``.  A flow's exponent per unit time is its Poincaré map's per return
+        divided by the mean return time.
+    """
+    if system.kind != "map":
+        return "per unit time"
+    return "per return" if hasattr(system, "section") else "per iterate"

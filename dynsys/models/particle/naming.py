@@ -25,17 +25,17 @@ name                rule (reduced regular chart; tolerances in :data:`TOL`)
 ``revolution_I``    fixed point, :math:`v, s, \omega \ne 0`, :math:`\omega Y < 0`
                     (:math:`\sin 2\psi` opposite to the spin)
 ``revolution_II``   fixed point, :math:`v, s, \omega \ne 0`, :math:`\omega Y > 0`
-``quasi_periodic_I``   period-1 cycle of the reduced system whose :math:`(X, Y)` loop does
-                    not wind around :math:`s = 0` (:math:`\psi` librates)
+``quasi_periodic_I``   period-1 cycle (one loop) of the reduced system whose :math:`(X, Y)`
+                    loop does not wind around :math:`s = 0` (:math:`\psi` librates)
 ``quasi_periodic_II``  period-1 cycle whose :math:`(X, Y)` loop winds around :math:`s = 0`
                     (:math:`\psi` advances by :math:`\pi` per cycle)
-``period_doubled``  periodic with :math:`k \ge 2` section points and a flip parent of
-                    :math:`k/2` section points and half the period, lying between the
-                    points it split into (:attr:`Attractor.period_doubled`,
+``period_doubled``  periodic with :math:`k \ge 2` loops and a flip parent of :math:`k/2`
+                    loops and half the period, lying between the points it split into
+                    (:attr:`Attractor.period_doubled`,
                     :func:`~dynsys.analysis.detection.flip_parent`; the period is
                     ``attractor.period_k`` and ``attractor.orbit.period``)
-``periodic_k``      any other cycle of :math:`k \ge 2` section points, e.g. a periodic
-                    window's own cycle: the generic name
+``periodic_k``      any other cycle of :math:`k \ge 2` loops, e.g. a periodic window's own
+                    cycle: the generic name
                     (:func:`~dynsys.analysis.classification.generic_name`)
 ``chaotic``         generic type ``chaotic``
 ``divergent``       generic type ``divergent``
@@ -46,14 +46,16 @@ frame rotates by :math:`\int_0^T\dot\phi\,dt` per period, incommensurate with
 :math:`2\pi` in general.  Anything not covered (e.g. a torus of the reduced
 system) keeps its generic type.
 
-:math:`k` counts the returns to the detection's section (through the mean of the
-attractor, normal to its principal axis), which can be fewer than the loops of the cycle:
-the stable cycle of the periodic window at :math:`\gamma = 1`, :math:`b_3 = 0.856`
-(period 14.0454, three maxima of :math:`v` per period; born in a fold of cycles at
-:math:`b_3 = 0.85326`, it flips at 0.85940, by :func:`~dynsys.analysis.cycles.continue_cycle`)
-has a small middle loop that does not reach the section, so it is ``periodic_2``.  It is not
-``period_doubled``: the flipped cycles that coexist with it (of period 10.03 at 0.856, 5.05 at
-0.854) have periods far from half its own.  Its doubling at 0.86 is ``period_doubled``.
+:math:`k` is the period label ``attractor.period_k``: the loops of the cycle
+(:func:`~dynsys.analysis.detection.period_label`, the fewest maxima per period of any
+coordinate, never fewer than the returns to the detection's section).  The stable cycle of the
+periodic window at :math:`\gamma = 1`, :math:`b_3 = 0.856` (period 14.0454, three maxima of
+:math:`X, Y, v, \omega` per period; born in a fold of cycles at :math:`b_3 = 0.85326`, it flips
+at 0.85940, by :func:`~dynsys.analysis.cycles.continue_cycle`) is ``periodic_3``, although its
+small middle loop does not reach the section (through the mean of the attractor, normal to
+its principal axis: 2 returns, ``attractor.n_returns``).  It is not ``period_doubled``: the
+flipped cycles that coexist with it (of period 10.03 at 0.856, 5.05 at 0.854) have periods far
+from half its own.  Its doubling at 0.86 (6 loops, 4 returns) is ``period_doubled``.
 
 Revolution I vs II (evidence, ``docs/analysis.md``): at :math:`\gamma = 1` there are
 two branches of fixed points with :math:`\omega \ne 0`.  The :math:`\omega Y < 0`
