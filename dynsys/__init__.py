@@ -51,8 +51,8 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["Classification", "classify", "same_attractor"],
                     "dynsys.analysis.classification"),
     **dict.fromkeys(["Attractor", "DetectOptions", "detect"], "dynsys.analysis.detection"),
-    **dict.fromkeys(["SweepError", "sweep"], "dynsys.analysis.sweeps"),
-    **dict.fromkeys(["TileStore", "read_tiles"], "dynsys.analysis.tiles"),
+    **dict.fromkeys(["SweepError", "read_tiles", "sweep"], "dynsys.analysis.sweeps"),
+    "TileStore": "dynsys.analysis.tiles",
 }
 #: subpackages available as attributes (``dynsys.models.lorenz()``)
 _SUBPACKAGES = ("analysis", "cli", "collective", "core", "integration", "models")
@@ -172,8 +172,8 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
     from dynsys.analysis.orbit_diagram import Bifurcation, OrbitDiagram, orbit_diagram
     from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
     from dynsys.analysis.poincare import PoincareMap, map_orbit
-    from dynsys.analysis.sweeps import SweepError, sweep
-    from dynsys.analysis.tiles import TileStore, read_tiles
+    from dynsys.analysis.sweeps import SweepError, read_tiles, sweep
+    from dynsys.analysis.tiles import TileStore
     from dynsys.core.compile import CompiledModel, compile_model
     from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
     from dynsys.core.modelfile import ModelFileError, load_model

@@ -318,3 +318,15 @@ def test_paths_are_checked(tmp_path):
     with pytest.raises(SweepError, match="exists and is not a folder"):
         sweep(simple, GRID, store=tmp_path / "file.zarr")
     assert Path(tmp_path / "file.zarr").read_text() == "x"
+
+
+def test_read_tiles_and_sweep_error_keep_their_old_import_paths():
+    """``read_tiles`` builds a sweep's dataset and lives in sweeps (tiles, the storage below
+    sweeps, imports nothing of them); the old path still gives the same objects."""
+    import dynsys
+    from dynsys.analysis import sweeps, tiles
+
+    assert tiles.read_tiles is sweeps.read_tiles is dynsys.read_tiles
+    assert tiles.SweepError is sweeps.SweepError is dynsys.SweepError
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = tiles.nope

@@ -58,11 +58,9 @@ if TYPE_CHECKING:
     import xarray
 
 __all__ = [
-    "OrbitDiagram",
     "PoincareMap",
     "Returns",
     "map_orbit",
-    "orbit_diagram",
     "principal_section",
 ]
 
@@ -460,5 +458,12 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     return Hyperplane(tuple(normal), float(normal @ mean), direction=direction)
 
 
-# The orbit diagram lives in its own module; re-exported here for existing imports.
-from dynsys.analysis.orbit_diagram import OrbitDiagram, orbit_diagram  # noqa: E402
+def __getattr__(name: str) -> Any:
+    """``orbit_diagram`` and ``OrbitDiagram``, which live in :mod:`dynsys.analysis.orbit_diagram`
+    (kept importable from here for existing code; loaded on first use, so that this module,
+    which the orbit diagram builds on, does not import it)."""
+    if name in ("OrbitDiagram", "orbit_diagram"):
+        from dynsys.analysis import orbit_diagram as module
+
+        return getattr(module, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

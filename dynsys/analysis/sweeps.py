@@ -96,13 +96,14 @@ from typing import IO, Any
 import numpy as np
 import xarray as xr
 
+from dynsys.analysis.tiles import SweepError, TileStore, block_indices, default_tile
 from dynsys.core import limits
 from dynsys.core.outputs import OutputLock
 from dynsys.core.progress import bar
 from dynsys.core.results import version_attrs
 
-__all__ = ["SweepError", "function_identity", "plot_categorical", "read_header", "resumes",
-           "sweep"]
+__all__ = ["SweepError", "function_identity", "plot_categorical", "read_header", "read_tiles",
+           "resumes", "sweep"]
 
 _FORMAT = "dynsys-sweep-2"
 #: Times a sweep replaces a process pool broken by a dying worker before it gives up.
@@ -112,10 +113,6 @@ _PARENT_POLL = 0.2
 _INT64 = (-(2**63), 2**63 - 1)
 #: Integers beyond this magnitude are not all exact as float64.
 _EXACT_FLOAT_INT = 2**53
-
-
-class SweepError(ValueError):
-    """Invalid sweep arguments or a store that does not match them."""
 
 
 def _canonical(obj: Any) -> str:
@@ -219,8 +216,6 @@ def read_header(path: str | os.PathLike) -> dict | None:
     """
     p = Path(path)
     if _is_tile_store(p):
-        from dynsys.analysis.tiles import TileStore
-
         return TileStore.read_header(p)
     if not p.is_file() or p.stat().st_size == 0:
         return None
@@ -505,8 +500,6 @@ def _dataset_attrs(header: Mapping[str, Any], store: str | os.PathLike | None
 
 def _check_tile(tile: Any, shape: tuple[int, ...]) -> tuple[int, ...]:
     if tile is None:
-        from dynsys.analysis.tiles import default_tile
-
         return default_tile(shape)
     sizes = [tile] * len(shape) if isinstance(tile, numbers.Integral) else list(tile)
     if (len(sizes) != len(shape) or not all(isinstance(t, numbers.Integral)
@@ -662,8 +655,6 @@ def _sweep_tiles(func: Callable[..., Mapping[str, Any]], axes: dict[str, np.ndar
                  tile: Any) -> xr.Dataset:
     """:func:`sweep` into a tile store: a task per unfinished tile, each written atomically."""
     from dynsys import __version__
-    from dynsys.analysis.tiles import TileStore, block_indices
-
     shape = tuple(a.size for a in axes.values())
     tshape = _check_tile(tile, shape)
     header = TileStore.make_header(axes, fixed, seed, function_identity(func), __version__,
@@ -726,3 +717,29 @@ def plot_categorical(ds: xr.Dataset, var: str = "state", ax: Any = None,
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.figure.tight_layout()
     return ax
+
+
+def read_tiles(path: str | os.PathLike) -> Any:
+    """The (possibly partial) result of the sweep in a tile store, as a dataset.
+
+    Works while the sweep is still running (finished tiles only) or after it was
+    killed; missing points are NaN / ``""`` with ``completed`` false.
+
+    Returns
+    -------
+    xarray.Dataset
+        As :func:`dynsys.analysis.sweeps.sweep` returns it.
+
+    Raises
+    ------
+    SweepError
+        No store at ``path``, or a damaged one.
+    """
+    header = TileStore.read_header(path)
+    if header is None:
+        raise SweepError(f"no tile store at {os.fspath(path)!r}")
+    store = TileStore(Path(path), header)
+    axes = {a: np.asarray(header["grid"][a]) for a in header["axes"]}
+    axes = {a: (v.astype(np.int64) if v.dtype.kind == "i" else v.astype(float))
+            for a, v in axes.items()}
+    return _to_dataset(axes, dict(store.results()), _dataset_attrs(header, path))

@@ -55,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FORMAT", "TileStore", "default_tile", "read_tiles", "tile_blocks"]
+__all__ = ["FORMAT", "SweepError", "TileStore", "default_tile", "tile_blocks"]
 
 #: Format tag in the header of a tile store.
 FORMAT = "dynsys-tiles-1"
@@ -65,17 +65,16 @@ _INT64 = (-(2**63), 2**63 - 1)
 _PARTIAL = ".partial-"
 
 
-def _sweep_error(message: str) -> Exception:
-    from dynsys.analysis.sweeps import SweepError
-
-    return SweepError(message)
+class SweepError(ValueError):
+    """Invalid sweep arguments or a store that does not match them (also
+    :class:`dynsys.analysis.sweeps.SweepError`)."""
 
 
 def _zarr() -> Any:
     try:
         import zarr
     except ImportError:
-        raise _sweep_error("a Zarr tile store (store='....zarr') needs the optional 'zarr' "
+        raise SweepError("a Zarr tile store (store='....zarr') needs the optional 'zarr' "
                            "package: pip install 'dynsys[io]' (or use a .jsonl store)") from None
     return zarr
 
@@ -215,19 +214,19 @@ class TileStore:
             return None
         meta = p / "zarr.json"
         if not p.is_dir() or not meta.is_file():
-            raise _sweep_error(f"{p} is not a dynsys tile store (no zarr.json)")
+            raise SweepError(f"{p} is not a dynsys tile store (no zarr.json)")
         try:
             stored = json.loads(meta.read_text()).get("attributes", {}).get("dynsys_sweep")
         except (OSError, ValueError, AttributeError):
             stored = None
         if not isinstance(stored, dict) or not isinstance(stored.get("format"), str):
-            raise _sweep_error(f"{p} is a Zarr store but not a dynsys sweep store")
+            raise SweepError(f"{p} is a Zarr store but not a dynsys sweep store")
         if stored["format"] != FORMAT:
-            raise _sweep_error(f"{p} is a sweep store of format {stored['format']!r}; this "
+            raise SweepError(f"{p} is a sweep store of format {stored['format']!r}; this "
                                f"version reads {FORMAT!r}: delete it or use another store")
         body = {k: v for k, v in stored.items() if k != "checksum"}
         if stored.get("checksum") != _checksum(body):
-            raise _sweep_error(f"{p}: the header fails its checksum (the store is damaged "
+            raise SweepError(f"{p}: the header fails its checksum (the store is damaged "
                                "or edited)")
         return stored
 
@@ -277,7 +276,7 @@ class TileStore:
             stored = header
         elif stored != header:
             diff = [k for k in header if k != "checksum" and stored.get(k) != header[k]]
-            raise _sweep_error(f"{p} holds a sweep with different {', '.join(diff)}; "
+            raise SweepError(f"{p} holds a sweep with different {', '.join(diff)}; "
                                "use another store or delete it")
         store = cls(p, stored)
         for leftover in (p / "tiles").glob(f"{_PARTIAL}*"):
@@ -359,10 +358,10 @@ class TileStore:
                     if m:
                         rec[var] = v
         except (KeyError, OSError, ValueError, TypeError) as exc:
-            raise _sweep_error(f"{where}: not a readable tile ({type(exc).__name__}: {exc}); "
+            raise SweepError(f"{where}: not a readable tile ({type(exc).__name__}: {exc}); "
                                "delete the tile folder to recompute it") from None
         if attrs.get("checksum") != _checksum({"tile": list(key), "results": results}):
-            raise _sweep_error(f"{where}: the tile fails its checksum (damaged or edited); "
+            raise SweepError(f"{where}: the tile fails its checksum (damaged or edited); "
                                "delete the tile folder to recompute it")
         return results
 
@@ -374,29 +373,12 @@ class TileStore:
                 yield from zip(block_indices(self.shape, block), self.read(key))
 
 
-def read_tiles(path: str | os.PathLike) -> Any:
-    """The (possibly partial) result of the sweep in a tile store, as a dataset.
+def __getattr__(name: str) -> Any:
+    """``read_tiles``, which builds a sweep's dataset and lives in
+    :mod:`dynsys.analysis.sweeps`; importable from here for existing code (loaded on first use,
+    so that this module, which sweeps build on, does not import them)."""
+    if name == "read_tiles":
+        from dynsys.analysis import sweeps
 
-    Works while the sweep is still running (finished tiles only) or after it was
-    killed; missing points are NaN / ``""`` with ``completed`` false.
-
-    Returns
-    -------
-    xarray.Dataset
-        As :func:`dynsys.analysis.sweeps.sweep` returns it.
-
-    Raises
-    ------
-    SweepError
-        No store at ``path``, or a damaged one.
-    """
-    from dynsys.analysis.sweeps import _dataset_attrs, _to_dataset
-
-    header = TileStore.read_header(path)
-    if header is None:
-        raise _sweep_error(f"no tile store at {os.fspath(path)!r}")
-    store = TileStore(Path(path), header)
-    axes = {a: np.asarray(header["grid"][a]) for a in header["axes"]}
-    axes = {a: (v.astype(np.int64) if v.dtype.kind == "i" else v.astype(float))
-            for a, v in axes.items()}
-    return _to_dataset(axes, dict(store.results()), _dataset_attrs(header, path))
+        return sweeps.read_tiles
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -354,7 +354,7 @@ def plot_phase_diagram(
     ds
         A dataset from :func:`phase_diagram` (dimensions ``gamma``, ``b3``; variables
         ``state`` and ``states``), complete or partial (e.g. from
-        :func:`dynsys.analysis.tiles.read_tiles` while a run goes on).
+        :func:`dynsys.analysis.sweeps.read_tiles` while a run goes on).
     ax
         Matplotlib axes (default: a new figure).
     boundaries
