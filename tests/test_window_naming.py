@@ -111,6 +111,11 @@ def test_particle_window_is_periodic_3_not_period_doubled() -> None:
         n = int(np.ceil(a.orbit.period / a.sample_dt))
         v = np.append(a.samples[:n, iv], a.samples[:2, iv])
         assert int(np.sum((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:]))) == 3
+    # the two mirror copies are reported as one line: their multipliers agree to 1e-6, though
+    # the exponent of the rounding-level multiplier (~1e-14) does not (-2.32 and -2.30)
+    assert len(cycles) == 2
+    line = next(ln for ln in c.summary().splitlines() if ln.strip().startswith("periodic_3"))
+    assert "(2 symmetric copies)" in line
     # the flipped cycle that coexists with the window, shot as detect shoots a parent (from
     # the midpoint, half the period): a multiplier below -1, but a period 0.7 times half the
     # window's, and far from between the window's section points

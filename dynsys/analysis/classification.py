@@ -157,27 +157,19 @@ class Classification(Result):
         )
 
     def _copies(self) -> list[list[AttractorReport]]:
-        """Attractors grouped into symmetric copies: same name, period and exponents (within
-        three error bars, at least 1e-3), e.g. the clockwise and counter-clockwise orbits."""
+        r"""Attractors grouped into symmetric copies, e.g. the clockwise and counter-clockwise
+        orbits: same name, and for periodic orbits the same period (to 1e-6 relative) and
+        Floquet multipliers (to :math:`10^{-6}(1 + |\mu|)`, the accuracy of shooting), else the
+        same exponents (within three error bars, at least 1e-3). Exponents of a cycle are
+        not compared: one of a multiplier at rounding level, :math:`\ln|\mu|/T` with
+        :math:`|\mu| \approx 10^{-14}`, differs between two exact copies (-2.32 and -2.30
+        for the particle's b3 = 0.856 cycles)."""
         groups: list[list[AttractorReport]] = []
         for a in self.attractors:
-            lam = np.asarray(a.attractor.lyapunov, dtype=float)
-            err = np.asarray(a.attractor.lyapunov_error if a.attractor.lyapunov_error is not None
-                             else np.zeros_like(lam), dtype=float)
             for g in groups:
-                b = g[0]
-                if b.state != a.state or b.kind != a.kind:
-                    continue
-                lb = np.asarray(b.attractor.lyapunov, dtype=float)
-                if lb.shape != lam.shape or not np.all(np.abs(lb - lam) <= np.maximum(3 * err,
-                                                                                      1e-3)):
-                    continue
-                pa, pb = a.attractor.orbit, b.attractor.orbit
-                if (pa is None) != (pb is None) or (
-                        pa is not None and abs(pa.period - pb.period) > 1e-6 * pb.period):
-                    continue
-                g.append(a)
-                break
+                if _same_copy(a, g[0]):
+                    g.append(a)
+                    break
             else:
                 groups.append([a])
         return groups
@@ -219,6 +211,26 @@ class Classification(Result):
             ax.set_ylabel(names[j])
         ax.legend(fontsize="small")
         return ax
+
+
+def _same_copy(a: AttractorReport, b: AttractorReport) -> bool:
+    """Whether two reports are symmetric copies of one attractor (see
+    :meth:`Classification._copies`)."""
+    if b.state != a.state or b.kind != a.kind:
+        return False
+    pa, pb = a.attractor.orbit, b.attractor.orbit
+    if (pa is None) != (pb is None):
+        return False
+    if pa is not None:
+        ma = np.sort_complex(np.asarray(pa.multipliers, dtype=complex))
+        mb = np.sort_complex(np.asarray(pb.multipliers, dtype=complex))
+        return bool(abs(pa.period - pb.period) <= 1e-6 * pb.period and ma.shape == mb.shape
+                    and np.all(np.abs(ma - mb) <= 1e-6 * (1 + np.abs(mb))))
+    lam = np.asarray(a.attractor.lyapunov, dtype=float)
+    err = np.asarray(a.attractor.lyapunov_error if a.attractor.lyapunov_error is not None
+                     else np.zeros_like(lam), dtype=float)
+    lb = np.asarray(b.attractor.lyapunov, dtype=float)
+    return bool(lb.shape == lam.shape and np.all(np.abs(lb - lam) <= np.maximum(3 * err, 1e-3)))
 
 
 def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05) -> bool:
