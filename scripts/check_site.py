@@ -14,7 +14,12 @@ the page's scripts ran) and checked:
   (``--virtual-time-budget``, so MathJax finishes before the DOM is dumped), no TeX source
   (``\\(``, ``\\[``, ``$$``, ``\\begin{``) is left in the page's text outside code, and MathJax
   reported no error (``<mjx-merror>``). MathJax is served by the site itself
-  (``sphinx-mathjax-offline``), so this holds without network.
+  (``sphinx-mathjax-offline``), so this holds without network;
+* no markup is left in the prose (the page's text outside code, object signatures, MathJax's
+  output and math elements, read across inline elements): no ``$`` (a formula MyST did not
+  parse, e.g. ``$$`` inside a paragraph, shows as ``$`` + formula + ``$``), no backtick and no
+  role (``:func:`name```, an unbalanced inline literal), and no one-name tuple such as
+  ``errors (fractions,)`` (Sphinx's reading of an entry documenting two names at once).
 
 Usage::
 
@@ -55,8 +60,32 @@ ERROR_MARKERS = ("Traceback (most recent call last)",)
 #: TeX delimiters that MathJax replaces; in a page's text (outside code) they mean a formula
 #: shown as source
 TEX_SOURCE = re.compile(r"\\\(|\\\[|\$\$|\\begin\{")
+#: markup left in a page's prose (outside code, MathJax output and math elements): name and
+#: pattern; each is a source construct Sphinx or MyST did not turn into what it means
+PROSE_MARKUP = (
+    ("a stray '$' (unparsed math)", re.compile(r"\$")),
+    ("a Sphinx role shown as text", re.compile(r":(?:[a-z]+:)?[a-z]+:`")),
+    ("a stray backtick (unparsed literal or role)", re.compile(r"`")),
+    # a field list's entry starts a run: "name (type) – description"; a type ending in a
+    # comma is Sphinx's reading of ":ivar a, b:" as ":ivar type name:" ("b (a,)"); tuples
+    # elsewhere ("shape (n,)") are not at that place
+    ("a one-name tuple (a field naming two names read as 'type name')",
+     re.compile(r"^\S+ \([^()]*,\s*\)")),
+)
 #: elements whose text is not prose: code, scripts, the window title
 RAW_TAGS = {"script", "style", "pre", "code", "textarea", "noscript", "title", "kbd", "samp"}
+#: classes of elements that hold code, not prose: Sphinx's object signatures (an attribute's
+#: value, e.g. a dict of matplotlib labels with ``$...$``, is shown there as text)
+RAW_CLASSES = {"sig"}
+#: elements whose text is not shown in the page
+HIDDEN_TAGS = {"script", "style", "textarea", "noscript", "title"}
+#: what stands for inline code and formulas in the prose (matched by no PROSE_MARKUP pattern)
+PLACEHOLDER = "\u2026"
+#: elements that end a run of prose (their text is not read on with the next element's)
+BLOCK_TAGS = {"p", "div", "li", "dt", "dd", "td", "th", "tr", "table", "ul", "ol", "dl", "h1",
+              "h2", "h3", "h4", "h5", "h6", "pre", "blockquote", "section", "article", "main",
+              "nav", "header", "footer", "aside", "figure", "figcaption", "caption", "br", "hr",
+              "body", "details", "summary", "form", "label", "button", "option", "select"}
 #: elements without an end tag (not pushed on the parser's stack)
 VOID_TAGS = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta",
              "param", "source", "track", "wbr"}
@@ -80,6 +109,9 @@ class Page:
     math_errors: list[str] = field(default_factory=list)
     #: text snippets with TeX delimiters outside code and outside MathJax output
     tex_source: list[str] = field(default_factory=list)
+    #: the page's prose: text outside code, MathJax output and math elements, one string per
+    #: run of inline text (block elements end a run)
+    prose: list[str] = field(default_factory=list)
 
 
 class _Collector(HTMLParser):
@@ -88,29 +120,44 @@ class _Collector(HTMLParser):
         self.page = Page()
         self._main_depth = 0
         self._skip = 0
-        # open elements: (tag, index of the math element it opens or -1); an end tag closes
-        # up to its nearest open match (tolerates unclosed <p>/<li> of raw HTML)
-        self._open: list[tuple[str, int]] = []
+        # open elements: (tag, index of the math element it opens or -1, whether it holds
+        # code); an end tag closes up to its nearest open match (tolerates unclosed <p>/<li>
+        # of raw HTML)
+        self._open: list[tuple[str, int, bool]] = []
         self._rendered: list[bool] = []  # per math element: holds an <mjx-container>
+        self._run: list[str] = []  # the current run of prose
+
+    def _end_run(self) -> None:
+        text = "".join(self._run).strip()
+        if text:
+            self.page.prose.append(" ".join(text.split()))
+        self._run = []
 
     def _inside(self, tags: set[str]) -> bool:
-        return any(t in tags for t, _ in self._open)
+        return any(t in tags for t, _, _ in self._open)
+
+    def _in_code(self) -> bool:
+        """Inside code: a RAW_TAGS element, MathJax's output or an element of RAW_CLASSES."""
+        return any(t in RAW_TAGS or t == "mjx-container" or raw for t, _, raw in self._open)
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         a = {k: v or "" for k, v in attrs}
+        if tag in BLOCK_TAGS:
+            self._end_run()
         math = -1
         if "math" in a.get("class", "").split():
             math = len(self._rendered)
             self._rendered.append(False)
         if tag == "mjx-container":
             self.page.mjx_containers += 1
-            inner = next((m for _, m in reversed(self._open) if m >= 0), -1)
+            inner = next((m for _, m, _ in reversed(self._open) if m >= 0), -1)
             if inner >= 0:
                 self._rendered[inner] = True
         if tag == "mjx-merror":
             self.page.math_errors.append(a.get("data-mjx-error", "") or "(no message)")
         if tag not in VOID_TAGS:
-            self._open.append((tag, math))
+            self._open.append((tag, math, bool(RAW_CLASSES.intersection(
+                a.get("class", "").split()))))
         if "id" in a:
             self.page.ids.add(a["id"])
         if "name" in a and tag == "a":
@@ -131,6 +178,8 @@ class _Collector(HTMLParser):
             self._open.pop()  # <x/>: opened and closed at once
 
     def handle_endtag(self, tag: str) -> None:
+        if tag in BLOCK_TAGS:
+            self._end_run()
         for k in range(len(self._open) - 1, -1, -1):
             if self._open[k][0] == tag:
                 del self._open[k:]
@@ -143,13 +192,21 @@ class _Collector(HTMLParser):
     def handle_data(self, data: str) -> None:
         if self._main_depth and not self._skip:
             self.page.text_chars += len(data.strip())
-        if not self._inside(RAW_TAGS | {"mjx-container"}):
+        if not self._in_code():
             m = TEX_SOURCE.search(data)
             if m:
                 self.page.tex_source.append(data[max(0, m.start() - 20):m.start() + 40].strip())
+            if not any(k >= 0 for _, k, _ in self._open):  # outside Sphinx's math elements
+                self._run.append(data)
+                return
+        if not self._inside(HIDDEN_TAGS):
+            # inline code or a formula: not read, but it holds the place of its text, so
+            # "(measured, <code>x</code>)" is not the one-name tuple "(measured, )"
+            self._run.append(PLACEHOLDER)
 
     def close(self) -> None:
         super().close()
+        self._end_run()
         self.page.math_elements = len(self._rendered)
         self.page.math_rendered = sum(self._rendered)
 
@@ -215,6 +272,32 @@ def math_problems(name: str, page: Page) -> list[str]:
     return problems
 
 
+def prose_problems(name: str, page: Page) -> list[str]:
+    """Markup left in a page's prose (:data:`PROSE_MARKUP`): one message per kind.
+
+    Parameters
+    ----------
+    name : str
+        The page's path in the site (the messages' prefix).
+    page : Page
+        The parsed DOM.
+
+    Returns
+    -------
+    list of str
+        Empty when no run of prose holds a stray ``$``, a backtick, a role or a one-name
+        tuple; else, per kind, how many runs hold it and the first, in context.
+    """
+    problems = []
+    for what, pattern in PROSE_MARKUP:
+        hits = [(run, m) for run in page.prose if (m := pattern.search(run))]
+        if hits:
+            run, m = hits[0]
+            context = run[max(0, m.start() - 30):m.end() + 30]
+            problems.append(f"{name}: {what} in {len(hits)} place(s), first: {context!r}")
+    return problems
+
+
 def check_page(page_path: Path, dom: str, site: Path,
                ids_of: dict[Path, set[str]]) -> list[str]:
     """Problems of one rendered page (empty list: the page passes).
@@ -265,6 +348,7 @@ def check_page(page_path: Path, dom: str, site: Path,
     if name.startswith("notebooks/") and good_images == 0:
         problems.append(f"{name}: a notebook page without figures")
     problems += math_problems(name, page)
+    problems += prose_problems(name, page)
     for href in page.links:
         target = _internal_target(href)
         if target is None:

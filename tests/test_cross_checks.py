@@ -44,7 +44,7 @@ from dynsys.integration.events import Hyperplane
 from dynsys.models.particle.phase_diagram import classify_particle
 
 GAMMA = {"gamma": 1.0}
-#: Values from notes/issue-9-equilibria.md and notes/issue-9-cycles.md (helpers A1, B).
+#: Values from notes/issue-9-equilibria.md and notes/issue-9-cycles.md.
 B3_SN, B3_H, B3_PD = 0.4753120, 0.6102126, 0.803206
 #: Seeds at b3 = 0.5: revolution I (issue-3 notes) and the stable revolution II node
 #: (continuation converges there to (-1/2, -1/sqrt 2, sqrt 3/2, -1/sqrt 2)).

@@ -2,16 +2,21 @@
 
 * ``scripts/check_site.py``: a page passes only when it rendered, its images are non-empty
   files, a notebook page has figures, every internal link (and ``#anchor``) resolves, and its
-  formulas were typeset by MathJax; each kind of defect is planted in a small site (or a
-  synthetic DOM) and must be reported.
+  formulas were typeset by MathJax, and its prose holds no markup left unparsed (a stray
+  ``$``, a backtick or a role shown as text, a one-name tuple such as "errors (fractions,)");
+  each kind of defect is planted in a small site (or a synthetic DOM) and must be reported.
 * ``docs/conf.py``: the docstring work-arounds (malformed simple tables shown verbatim,
-  footnotes as plain text) and the toctree globs dropped while a page does not exist yet.
-* The API reference lists every public name of ``dynsys``.
+  footnotes as plain text, one field per name of an "a, b" attribute entry, checked on a
+  real Sphinx build of a tiny module), the toctree globs dropped while a page does not exist
+  yet, and the site without the repository's design records (``notes/``).
+* The API reference lists every public name of ``dynsys``; display math in the sources stands
+  in blocks of its own.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -272,3 +277,220 @@ def test_getting_started_gives_the_commands():
     text = (ROOT / "docs" / "getting-started.md").read_text()
     assert 'pip install -e ".[dev]" && dynsys classify --gamma 1 --b3 0.844\npytest\n' in text
     assert "python -m sphinx -W -b html docs docs/_build/html" in text
+
+
+# ------------------------------------------------------------- markup left in the prose
+
+
+def test_a_stray_dollar_fails_the_site_check(site):
+    """What theory.md showed: ``$$...$$`` inside a list item's paragraph, which MyST parses as
+    ``$`` + an inline formula + ``$`` (the formula renders; the dollars stay as text)."""
+    (site / "guide.html").write_text(_page(
+        '<h2 id="usage">Usage</h2><ul><li><p>The straight state loses stability at $'
+        + INLINE.format(MJX) + "$ at the paper&#x27;s parameters.</p></li></ul>"))
+    assert _problems(site) == [
+        "guide.html: a stray '$' (unparsed math) in 1 place(s), first: "
+        "\"ight state loses stability at $\u2026$ at the paper's parameters.\""]
+
+
+def test_dollars_in_code_and_formulas_are_not_prose(site):
+    """``$`` belongs to code blocks, inline code, formulas (typeset or not: an unrendered one
+    is the math check's finding, reported once) and MathJax's own output."""
+    mjx_dollar = MJX.replace("<mi>x</mi>", "<mi>$</mi>")
+    (site / "guide.html").write_text(_page(
+        '<h2 id="usage">Usage</h2><pre>$ dynsys classify --json</pre>'
+        "<p>set <code>$DYNSYS_CACHE_DIR</code>, <kbd>$</kbd>, " + INLINE.format(mjx_dollar)
+        + "</p><script>var a = '$';</script>"))
+    assert _problems(site) == []
+    # an object's signature is code: a module constant's value with matplotlib labels
+    (site / "guide.html").write_text(_page(
+        '<h2 id="usage">Usage</h2><dl class="py data"><dt class="sig sig-object py" id="S">'
+        '<span class="sig-name descname">STYLE</span><em class="property"> = {&#x27;label&#x27;:'
+        " &#x27;$b_3$&#x27;}</em></dt><dd><p>Line styles.</p></dd></dl>"))
+    assert _problems(site) == []
+    (site / "guide.html").write_text(_page(
+        '<h2 id="usage">Usage</h2><p>' + INLINE.format(r"\(\$5\)") + "</p>"))
+    problems = _problems(site)
+    assert len(problems) == 2 and "formula(s) not rendered" in problems[0]
+    assert problems[1].startswith("guide.html: TeX source shown as text")
+
+
+def test_a_role_or_an_unbalanced_literal_shown_as_text_fails(site):
+    """An unbalanced inline literal in a docstring (``:math:`u_c = ` bound``) leaves the role
+    and its backticks in the page; a role MyST or docutils did not know, the same."""
+    (site / "guide.html").write_text(_page(
+        '<h2 id="usage">Usage</h2><dl class="field-list"><dd><p>Bounds: :math:`u_c = ` bound'
+        "</p></dd></dl><p>see :py:func:`integrate`</p>"))
+    assert _problems(site) == [
+        "guide.html: a Sphinx role shown as text in 2 place(s), first: "
+        "'Bounds: :math:`u_c = ` bound'",
+        "guide.html: a stray backtick (unparsed literal or role) in 2 place(s), first: "
+        "'Bounds: :math:`u_c = ` bound'"]
+
+
+def test_a_one_name_tuple_fails_and_real_tuples_pass(site):
+    """Sphinx's rendering of ``:ivar fractions, errors:`` (the attribute ``errors`` of type
+    ``fractions,``), read across the elements it is made of; a tuple in code, a pair in
+    parentheses and a parenthesis closed after inline code are not it."""
+    glitch = ('<dl class="field-list simple"><dt class="field-odd">Variables<span '
+              'class="colon">:</span></dt><dd class="field-odd"><ul class="simple"><li><p>'
+              "<strong>labels</strong> – Label of each initial condition.</p></li><li><p>"
+              "<strong>errors</strong> (<em>fractions,</em>) – Basin fraction of each "
+              "attractor and its binomial standard error.</p></li></ul></dd></dl>")
+    (site / "guide.html").write_text(_page('<h2 id="usage">Usage</h2>' + glitch))
+    assert _problems(site) == [
+        "guide.html: a one-name tuple (a field naming two names read as 'type name') in "
+        "1 place(s), first: 'errors (fractions,) – Basin fraction of each attr'"]
+    (site / "guide.html").write_text(_page(
+        '<h2 id="usage">Usage</h2><p>shape <code>(n,)</code>, the pair (a, b), '
+        "(measured, <code>benchmarks/bench_cycles.py</code>).</p><ul><li><p><strong>x, "
+        "density</strong> (<em>ndarray, shape (bins,)</em>) – bin centres</p></li></ul>"
+        "<dl><dd><p>(m,) int64, observable index or -1</p></dd></dl>"))
+    assert _problems(site) == []
+
+
+def _napoleon(doc: str) -> list[str]:
+    from sphinx.ext.napoleon import Config
+    from sphinx.ext.napoleon.docstring import NumpyDocstring
+
+    config = Config(napoleon_use_ivar=conf.napoleon_use_ivar,
+                    napoleon_use_rtype=conf.napoleon_use_rtype,
+                    napoleon_preprocess_types=conf.napoleon_preprocess_types)
+    return str(NumpyDocstring(doc, config, what="class")).splitlines()
+
+
+PAIRED = """Result of a count.
+
+Attributes
+----------
+labels
+    Label of each initial condition.
+fractions, errors : ndarray
+    Basin fraction of each attractor and its binomial standard error;
+    one per attractor.
+status, message
+    Those of the attractor reached.
+"""
+
+
+def test_attribute_entries_naming_two_names_get_one_field_each():
+    lines = _napoleon(PAIRED)
+    # what Sphinx reads as the attribute "errors" of type "fractions,"
+    assert (":ivar fractions, errors: Basin fraction of each attractor and its binomial "
+            "standard error;") in lines
+    conf.split_paired_fields(None, "class", "m.C", None, {}, lines)
+    fields = [ln for ln in lines if ln.startswith(":")]
+    assert [f.split(":")[1] for f in fields] == ["ivar labels", "ivar fractions", "ivar errors",
+                                                 "vartype fractions", "vartype errors",
+                                                 "ivar status", "ivar message"]
+    k = lines.index(":ivar errors: Basin fraction of each attractor and its binomial "
+                    "standard error;")
+    assert lines[k + 1].strip() == "one per attractor."  # the description, continued
+    assert ":vartype errors: ndarray" in lines
+    kept = _napoleon(PAIRED.replace("fractions, errors", "fractions").replace(
+        "status, message", "status"))
+    before = list(kept)
+    conf.split_paired_fields(None, "class", "m.C", None, {}, kept)
+    assert kept == before
+
+
+def test_the_paired_field_hook_runs_after_napoleon():
+    calls = []
+
+    class App:
+        def connect(self, event, handler, priority=500):
+            calls.append((event, handler, priority))
+
+    conf.setup(App())
+    (priority,) = [p for e, h, p in calls if h is conf.split_paired_fields]
+    assert priority > 500  # napoleon's autodoc-process-docstring handler has the default 500
+
+
+MODULE = '''"""A tiny module."""
+
+
+class BasinCount:
+    """{doc}"""
+'''
+
+
+# Sphinx 9's napoleon reads autodoc's options through a deprecated mapping interface
+@pytest.mark.filterwarnings("ignore:The mapping interface for autodoc options")
+def test_a_sphinx_build_of_a_paired_attribute_renders_both_names(tmp_path):
+    """The real path: autodoc + napoleon + Sphinx's field lists, then the site check's
+    reading of the prose; without the hook the page shows "errors (fractions,)"."""
+    from sphinx.application import Sphinx
+
+    (tmp_path / "paired_mod.py").write_text(MODULE.format(doc=PAIRED.replace("\n", "\n    ")))
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "index.rst").write_text("Title\n=====\n\n.. autoclass:: paired_mod.BasinCount\n")
+    (src / "conf.py").write_text("extensions = ['sphinx.ext.autodoc', 'sphinx.ext.napoleon']\n"
+                                 "napoleon_use_ivar = True\nnapoleon_use_rtype = False\n")
+
+    def build(hook: bool) -> list[str]:
+        out = tmp_path / f"html-{hook}"
+        app = Sphinx(str(src), str(src), str(out), str(out / ".doctrees"), "html",
+                     status=None, warning=None, freshenv=True)
+        if hook:
+            app.connect("autodoc-process-docstring", conf.split_paired_fields, priority=600)
+        app.build()
+        return check_site.parse((out / "index.html").read_text()).prose
+
+    sys.path.insert(0, str(tmp_path))
+    try:
+        without, with_hook = build(False), build(True)
+    finally:
+        sys.path.remove(str(tmp_path))
+        sys.modules.pop("paired_mod", None)
+    assert any("errors (fractions,)" in run for run in without)
+    assert check_site.prose_problems("index.html", check_site.parse(
+        (tmp_path / "html-False" / "index.html").read_text()))
+    assert not any("(fractions,)" in run for run in with_hook)
+    assert any(run.startswith("fractions (ndarray)") for run in with_hook), with_hook
+    assert any(run.startswith("errors (ndarray)") for run in with_hook)
+    assert check_site.prose_problems("index.html", check_site.parse(
+        (tmp_path / "html-True" / "index.html").read_text())) == []
+
+
+# ------------------------------------------------------------------- sources of the site
+
+
+def test_display_math_stands_in_blocks_of_its_own():
+    """``$$`` inside a paragraph (after text on the line before, no blank line) is shown by
+    MyST as ``$`` + formula + ``$``; a block must open after a blank line."""
+    bad = []
+    sources = [*sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "docs").glob("*/*.md")),
+               *sorted((ROOT / "notebooks").glob("*.md"))]
+    for path in sources:
+        if path.parent.name in ("notebooks", "api", "notes") and path.parent.parent.name == "docs":
+            continue  # generated copies
+        lines = path.read_text().splitlines()
+        in_block = False
+        for k, line in enumerate(lines):
+            text = line.strip()
+            if in_block:
+                in_block = not text.endswith("$$")
+                continue
+            if not text.startswith("$$"):
+                if "$$" in text:
+                    bad.append(f"{path.relative_to(ROOT)}:{k + 1}: $$ inside a line")
+                continue
+            if k and lines[k - 1].strip():
+                bad.append(f"{path.relative_to(ROOT)}:{k + 1}: $$ after text, no blank line")
+            in_block = not (len(text) > 2 and text.endswith("$$"))
+    assert bad == []
+
+
+def test_the_site_is_about_dynsys_not_about_how_it_was_made():
+    """The repository's design records (``notes/``) are not copied into the site; the pages
+    link the validation pages instead, and no page speaks of sessions or helpers."""
+    assert "notes" in conf.exclude_patterns
+    index = (ROOT / "docs" / "index.md").read_text()
+    assert "notes/*" not in index and "validation/index" in index
+    pages = [*sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "docs" / "validation").glob(
+        "*.md")), *sorted((ROOT / "notebooks").glob("*.md"))]
+    for path in pages:
+        text = path.read_text()
+        assert "notes/" not in text, path
+        assert not re.search(r"\bsessions?\b|\bhelpers?\b", text, re.I), path

@@ -5,7 +5,7 @@ Density ramp
 The paper changes the density "by changing the system size" in steps of
 :math:`\Delta\rho = 1/1024`, relaxing for a time :math:`T = 4096` after each
 step and reporting the mean and standard deviation of :math:`\Phi` over that
-interval (fig. "hysteresis").  :func:`density_ramp` does this for any list of
+interval (the paper's Fig. 9).  :func:`density_ramp` does this for any list of
 densities; :func:`ramp` builds the up-then-down list.  Each change rescales the
 box and all positions affinely, :math:`\mathbf r \to f\mathbf r` with
 :math:`f = (\rho_{\rm old}/\rho_{\rm new})^{1/2}`; velocities and deformations are kept.
@@ -15,7 +15,7 @@ Band collision
 For the Vicsek model, :func:`find_bands` locates high-density bands in the
 density profile along the long box axis, :func:`reverse_band` reverses the
 headings of all particles of one band, and :func:`band_collision` runs the
-experiment of the paper's fig. "collision" and records a density kymograph.
+experiment of the paper's Fig. 2 and records a density kymograph.
 """
 
 from __future__ import annotations
@@ -203,7 +203,7 @@ def reverse_band(state: VicsekState, band: tuple[float, float], axis: int = 0) -
 def band_collision(model: Vicsek, state: VicsekState, t_form: float, t_after: float,
                    seed: int = 0, axis: int = 0, every: float = 10.0, bins: int = 128,
                    threshold: float = 1.5, band_bins: int = 64) -> CollectiveResult:
-    r"""The band-collision experiment of the paper's fig. "collision".
+    r"""The band-collision experiment of the paper's Fig. 2.
 
     Run for ``t_form`` (bands form from disorder), reverse the headings of the
     particles of the band found first by :func:`find_bands` (if at least two bands

@@ -77,7 +77,7 @@ GAMMA, KAPPA, A1, A2, B1, B2, B3, ZETA, C2 = sp.symbols(
     "gamma kappa a1 a2 b1 b2 b3 zeta c2", **_R
 )
 
-#: Parameters of the paper's phase diagram (Fig. "diagram"); ``gamma`` and ``b3`` are
+#: Parameters of the paper's phase diagram (Fig. 3); ``gamma`` and ``b3`` are
 #: varied there, the defaults below are the revolution I point (γ = 1, b₃ = 0.5).
 PAPER_PARAMS: dict[str, float] = {
     "gamma": 1.0,

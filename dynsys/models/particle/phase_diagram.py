@@ -1,6 +1,6 @@
 r"""The particle's dynamical phase diagram: classification over a (γ, b₃) grid.
 
-The paper's Fig. "diagram" marks, on a grid of :math:`(\gamma, b_3)` at
+The paper's Fig. 3 marks, on a grid of :math:`(\gamma, b_3)` at
 :math:`\kappa=0.5, a_1=-1, a_2=0.75, b_1=-0.5, b_2=1, \zeta=2, c_2=2`, which state a
 particle reaches. Here each grid point is classified by
 :func:`classify_particle` and the grid is run by the generic

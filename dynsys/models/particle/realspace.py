@@ -6,7 +6,7 @@ centre of mass :math:`\mathbf r(t)`, the direction of motion :math:`\phi(t)`, th
 orientation of the long axis :math:`\theta(t)` (continuous, defined modulo
 :math:`\pi`), the deformation :math:`s(t)` and the speed :math:`v(t)`.
 :func:`plot_trajectory` draws it with the particle as an ellipse at a few instants,
-as in the paper's Figs. "rotating" and "qp1"/"qp2" (matplotlib is imported lazily).
+as in the paper's Figs. 4, 5 and 6 (matplotlib is imported lazily).
 """
 
 from __future__ import annotations
