@@ -403,19 +403,26 @@ def test_max_period_stops_the_lorenz_branch():
 
 
 def test_single_shooting_fails_cleanly_near_the_lorenz_homoclinic_orbit_multiple_does_not():
-    """Near rho = 13.95 the Lorenz cycle has a multiplier ~3e3 over a period ~3: single
-    shooting's Newton stops converging (status NEWTON_FAILED, with the last point in the
-    message, every point before it a converged cycle), 4 segments reach the bound (measured
-    for the choice of the default, notes/issue-9-cycles.md)."""
+    """Near rho = 13.95 the Lorenz cycle has a multiplier ~3e3 over a period ~3: 4 segments
+    reach the bound (measured for the choice of the default, notes/issue-9-cycles.md).
+    Whether single shooting's Newton still converges there depends on rounding (with SciPy
+    1.17 / NumPy 2.4 it does, before it did not): either it stops cleanly (status
+    NEWTON_FAILED, the last point in the message, every point before it a converged cycle),
+    or it reaches the bound on the same cycle as multiple shooting (period to 1e-6)."""
     m = lorenz()
     eq = continue_equilibrium(m, "rho", 30.0, params={"rho": 20.0}, x0=[7.0, 7.0, 19.0])
     hp = eq.points_of("hopf")[0]
-    b1 = continue_cycle(m, hp, "rho", 13.95, segments=1, max_period=20.0)
-    assert b1.status == NEWTON_FAILED and "did not converge" in b1.message
-    assert b1.param_values[-1] > 13.95
     b4 = continue_cycle(m, hp, "rho", 13.95, segments=4, max_period=20.0)
     assert b4.success and b4.param_values[-1] == pytest.approx(13.95, abs=1e-9)
     assert np.max(np.abs(b4.eigenvalues[-1])) > 1e3
+    b1 = continue_cycle(m, hp, "rho", 13.95, segments=1, max_period=20.0)
+    if b1.success:
+        assert b1.param_values[-1] == pytest.approx(13.95, abs=1e-9)
+        assert b1.period[-1] == pytest.approx(b4.period[-1], rel=1e-6)
+        assert np.max(np.abs(b1.eigenvalues[-1])) > 1e3
+    else:
+        assert b1.status == NEWTON_FAILED and "did not converge" in b1.message
+        assert b1.param_values[-1] > 13.95
 
 
 def test_bad_input(hopf_nf, nf_branch):

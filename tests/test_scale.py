@@ -22,7 +22,7 @@ from dynsys.core import limits
 from dynsys.core.compile import _eval_vec
 from dynsys.core.modelfile import load_model
 from dynsys.core.tape import build_tape, check_tape, run_tape
-from dynsys.models.classic import van_der_pol
+from dynsys.models.classic import henon_map, van_der_pol
 from dynsys.models.lattice import (
     brusselator_1d,
     brusselator_turing_threshold,
@@ -328,3 +328,291 @@ def test_runtime_tangent_kernel_applies_the_sparse_jacobian():
         np.testing.assert_allclose(out[:9], c.eval_rhs(0.0, y, p), rtol=1e-14)
         np.testing.assert_allclose(out[9:-1].reshape(9, k), j @ q, rtol=1e-12, atol=1e-12)
         assert out[-1] == pytest.approx(np.trace(j), rel=1e-14)
+
+
+# ------------------------------------------------------------- sparse Newton and continuation
+def _turing_thresholds(n: int, L: float, A: float = 2.0, Du: float = 1.0,
+                       Dv: float = 8.0) -> list[float]:
+    r"""Every discrete Turing threshold :math:`B_m = (1 + D_u\mu_m)(A^2 + D_v\mu_m)/(D_v\mu_m)`,
+    :math:`\mu_m = (4/h^2)\sin^2(m\pi/2n)`, :math:`m = 1 \dots n-1`, sorted."""
+    h = L / n
+    mus = [4 / h**2 * math.sin(k * math.pi / (2 * n)) ** 2 for k in range(1, n)]
+    return sorted((1 + Du * mu) * (A**2 + Dv * mu) / (Dv * mu) for mu in mus)
+
+
+def _brusselator_branch(n: int, L: float, stop: float, **kw):
+    m = brusselator_1d(n=n, L=L, B=2.0)
+    x0 = np.concatenate([np.full(n, 2.0), np.full(n, 1.0)])
+    return dynsys.continue_equilibrium(m, "B", stop, x0=x0, params={"B": 2.0}, **kw)
+
+
+def test_lu_determinant_sign_equals_slogdet_on_random_sparse_matrices():
+    """The sign and log-modulus of det A from SuperLU's factors (permutation parities times the
+    signs of diag U) equal NumPy's dense ``slogdet`` (LAPACK getrf: independent code) on random
+    sparse matrices of either sign, with and without a structurally awkward pattern; the
+    permutation parity equals the sign of the permutation matrix's dense determinant."""
+    from scipy import sparse
+
+    from dynsys.analysis import sparse_linear as sl
+
+    rng = np.random.default_rng(3)
+    signs = set()
+    for n in (1, 2, 7, 40, 300):
+        for _ in range(4):
+            a = sparse.random(n, n, density=min(1.0, 4.0 / n), random_state=rng, format="csc")
+            a = a + sparse.diags(rng.standard_normal(n))
+            a = a[rng.permutation(n)]  # rows shuffled: pivoting needed
+            sign, logdet = sl.lu_sign_logdet(sl.lu(a))
+            ref = np.linalg.slogdet(a.toarray())
+            assert sign == ref.sign
+            assert logdet == pytest.approx(ref.logabsdet, rel=1e-12, abs=1e-10)
+            signs.add(sign)
+    assert signs == {1.0, -1.0}
+    for _ in range(20):
+        perm = rng.permutation(9)
+        assert sl.permutation_parity(perm) == round(np.linalg.det(np.eye(9)[perm]))
+    singular = sparse.csc_matrix(np.array([[1.0, 2.0], [2.0, 4.0]]))
+    assert sl.lu(singular) is None
+    with pytest.raises(ValueError, match="permutation"):
+        sl.permutation_parity(np.array([0, 0, 1]))
+    with pytest.raises(TypeError, match="SuperLU"):
+        sl.lu_sign_logdet(np.eye(2))
+    with pytest.raises(TypeError, match="scipy.sparse"):
+        sl.lu(np.eye(3))
+    with pytest.raises(ValueError, match="linear_algebra"):
+        sl.choose_sparse(10, 10, "fast")
+
+
+def test_rightmost_eigenvalues_are_the_closed_form_brusselator_spectrum():
+    r"""On the 1D Brusselator's homogeneous state every eigenvalue is one of the 2 × 2 mode
+    matrices :math:`\begin{pmatrix} B - 1 - D_u\mu_m & A^2 \\ -B & -A^2 - D_v\mu_m\end{pmatrix}`
+    (closed form); ARPACK's shift-invert set is their rightmost ones, to 1e-10, and contains at
+    least the Bendixson radius (so the count of unstable ones is complete)."""
+    from dynsys.analysis import sparse_linear as sl
+
+    n, L, A, B = 128, 64.0, 2.0, 3.1
+    m = brusselator_1d(n=n, L=L, B=B)
+    x = np.concatenate([np.full(n, A), np.full(n, B / A)])
+    ev = sl.rightmost_eigenvalues(m.compiled.eval_jac_sparse(0.0, x, m.param_vector()))
+    h = L / n
+    exact = []
+    for k in range(n):
+        mu = 4 / h**2 * math.sin(k * math.pi / (2 * n)) ** 2
+        exact += list(np.linalg.eigvals([[B - 1 - mu, A**2], [-B, -A**2 - 8 * mu]]))
+    exact = np.array(exact, dtype=complex)
+    exact = exact[np.lexsort((-exact.imag, -exact.real))]
+    assert np.max(np.abs(ev)) >= sl.bendixson_radius(
+        m.compiled.eval_jac_sparse(0.0, x, m.param_vector()))[1] and ev.size >= sl.K_MIN
+    np.testing.assert_allclose(ev, exact[:ev.size], atol=1e-10)
+    assert np.count_nonzero(ev.real > 0) == np.count_nonzero(exact.real > 0) > 0
+
+
+def test_brusselator_256_states_sparse_continuation_finds_every_turing_threshold():
+    r"""The 1D Brusselator with 128 cells (256 states, L = 64; above the crossover: the sparse
+    path is chosen) continued in B from 2 to 3.5: all 16 branch points equal the exact discrete
+    Turing thresholds to 1e-8.  The tolerance: each is located to ``locate_tol = 1e-11`` in
+    arclength by the secant on the LU determinant (the parameter moves by at most that), and the
+    homogeneous branch is exact (u = A, v = B/A), so only rounding in the corrected point adds
+    to it; measured errors are about 1e-12."""
+    br = _brusselator_branch(128, 64.0, 3.5)
+    assert br.meta["method"].endswith("sparse LU")
+    bps = sorted(s.param for s in br.special_points if s.type == "branch_point")
+    inside = [b for b in _turing_thresholds(128, 64.0) if b < 3.5]
+    assert len(inside) == 16 and len(bps) == 16
+    np.testing.assert_allclose(bps, inside, atol=1e-8)
+    assert bps[0] == pytest.approx(brusselator_turing_threshold(n=128, L=64.0)[0], abs=1e-8)
+    # stability from the rightmost eigenvalues: stable below the first threshold only
+    below = br.param_values < inside[0] - 1e-9
+    assert np.all(br.stable[below]) and not np.any(br.stable[br.param_values > inside[0] + 1e-9])
+    assert br.eigenvalues.shape[1] < 256  # the rightmost ones, not the spectrum
+
+
+def test_brusselator_512_states_sparse_continuation_finds_every_turing_threshold():
+    """256 cells (512 states, h = 0.5, L = 128), B from 2 to 3.2: 22 thresholds, the closest
+    two 1.3e-4 apart, each located to 1e-8 (tolerance as for 256 states)."""
+    br = _brusselator_branch(256, 128.0, 3.2)
+    bps = sorted(s.param for s in br.special_points if s.type == "branch_point")
+    inside = [b for b in _turing_thresholds(256, 128.0) if b < 3.2]
+    assert len(inside) == 22 and len(bps) == 22
+    np.testing.assert_allclose(bps, inside, atol=1e-8)
+
+
+@pytest.mark.slow
+def test_brusselator_2048_states_sparse_continuation_finds_every_turing_threshold():
+    """1024 cells of the same line (L = 64, h = 1/16: the PDE refined, 2048 states), B from 2
+    to 3.5: its 15 thresholds to 1e-8 (compiling the model takes about half a minute)."""
+    br = _brusselator_branch(1024, 64.0, 3.5)
+    bps = sorted(s.param for s in br.special_points if s.type == "branch_point")
+    inside = [b for b in _turing_thresholds(1024, 64.0) if b < 3.5]
+    assert len(bps) == len(inside) == 15
+    np.testing.assert_allclose(bps, inside, atol=1e-8)
+
+
+def test_sparse_path_equals_dense_path_on_a_64_state_brusselator():
+    """32 cells (64 states), forced onto each path: the same points (the same corrector
+    iteration; only the LU's rounding differs) to 1e-9, the same stability, the same branch
+    points to 1e-9, and the rightmost eigenvalues stored by the sparse path equal the leading
+    ones of the dense spectrum.  (The dense path also reports neutral saddles, which the
+    sparse tests do not look for.)"""
+    dense = _brusselator_branch(32, 16.0, 3.2, linear_algebra="dense")
+    sparse_ = _brusselator_branch(32, 16.0, 3.2, linear_algebra="sparse")
+    assert len(dense) == len(sparse_)
+    np.testing.assert_allclose(sparse_.states, dense.states, atol=1e-9)
+    np.testing.assert_allclose(sparse_.param_values, dense.param_values, atol=1e-9)
+    np.testing.assert_array_equal(sparse_.stable, dense.stable)
+
+    def points(br):
+        return [(s.type, s.param) for s in br.special_points if s.type != "neutral_saddle"]
+
+    assert [t for t, _ in points(sparse_)] == [t for t, _ in points(dense)] == \
+        ["branch_point", "branch_point"]
+    np.testing.assert_allclose([p for _, p in points(sparse_)], [p for _, p in points(dense)],
+                               atol=1e-9)
+    k = sparse_.eigenvalues.shape[1]
+    np.testing.assert_allclose(sparse_.eigenvalues[:, :8], dense.eigenvalues[:, :8], atol=1e-9)
+    assert k < 64
+
+
+def _bratu(n: int) -> dynsys.Model:
+    r"""Bratu's problem :math:`u'' + \lambda e^u = 0` on (0, 1), u(0) = u(1) = 0, as the flow
+    :math:`\dot u_i = (u_{i-1} - 2u_i + u_{i+1})/h^2 + \lambda e^{u_i}` of its ``n`` interior
+    grid values, :math:`h = 1/(n + 1)`."""
+    u = sp.symbols(f"u0:{n}", real=True)
+    lam = sp.Symbol("lam", real=True)
+    pad = [sp.Integer(0), *u, sp.Integer(0)]
+    h2 = sp.Integer(n + 1) ** 2
+    eqs = [(pad[i] - 2 * pad[i + 1] + pad[i + 2]) * h2 + lam * sp.exp(pad[i + 1])
+           for i in range(n)]
+    return dynsys.ODE(f"Bratu {n}", list(u), eqs, {"lam": 0.0})
+
+
+def test_bratu_fold_on_the_sparse_path_is_the_continuum_fold_by_richardson():
+    r"""The Bratu lattice with 127 (sparse path by default) and 63 interior points, continued in
+    λ from u = 0: one fold each.  The discrete folds converge as :math:`h^2` (the centred
+    Laplacian), and Richardson's extrapolation :math:`(4\lambda_h - \lambda_{2h})/3` equals the
+    continuum fold :math:`\lambda^* = 8z^2/\cosh^2 z` with :math:`z = \coth z`, the maximum
+    of :math:`\lambda = \theta^2/(2\cosh^2(\theta/4))`, :math:`z = \theta/4` (Bratu's
+    closed-form solution :math:`u = -2\ln[\cosh((x - 1/2)\theta/2)/\cosh(\theta/4)]`;
+    :math:`z` from a SciPy root here) to 1e-7 (the O(h⁴) remainder).  The fold is where the
+    sign of det H_x from the LU factors changes: it differs at the two computed points around
+    it, and the fold's eigenvector is a null vector of H_x there."""
+    from scipy.optimize import brentq
+
+    from dynsys.analysis import sparse_linear as sl
+    from dynsys.analysis.arclength import ArclengthOptions
+
+    q = brentq(lambda z: z - 1.0 / math.tanh(z), 0.5, 3.0)
+    lam_star = 8.0 * q**2 / math.cosh(q) ** 2
+    assert lam_star == pytest.approx(3.513830719, abs=1e-9)
+    opts = ArclengthOptions(ds=0.05, ds_max=0.5, max_points=40)
+    folds = {}
+    for n in (63, 127):
+        m = _bratu(n)
+        br = dynsys.continue_equilibrium(m, "lam", 4.0, x0=np.zeros(n), params={"lam": 0.0},
+                                         options=opts, linear_algebra="auto" if n > 96
+                                         else "sparse")
+        (fold,) = br.special_points
+        assert fold.type == "fold" and br.meta["method"].endswith("sparse LU")
+        folds[n] = fold.param
+        i = fold.index
+        signs = [sl.lu_sign_logdet(sl.lu(m.compiled.eval_jac_sparse(
+            0.0, br.states[j], m.param_vector({"lam": br.param_values[j]}))))[0]
+            for j in (i, i + 1)]
+        assert signs[0] == -signs[1]
+        q_vec = np.asarray(fold.data["eigenvector"])
+        jf = m.compiled.eval_jac_sparse(0.0, fold.state, m.param_vector({"lam": fold.param}))
+        assert np.linalg.norm(jf @ q_vec) < 1e-6 * abs(jf).max()  # the null vector
+    assert folds[63] < folds[127] < lam_star
+    assert (4 * folds[127] - folds[63]) / 3 == pytest.approx(lam_star, abs=1e-7)
+
+
+def test_bratu_fold_sparse_equals_dense():
+    """31 interior points, both paths forced: the same fold to 1e-9."""
+    from dynsys.analysis.arclength import ArclengthOptions
+
+    m = _bratu(31)
+    opts = ArclengthOptions(ds=0.05, ds_max=0.5, max_points=40)
+    folds = [dynsys.continue_equilibrium(m, "lam", 4.0, x0=np.zeros(31), params={"lam": 0.0},
+                                         options=opts, linear_algebra=la).points_of("fold")
+             for la in ("dense", "sparse")]
+    assert len(folds[0]) == len(folds[1]) == 1
+    assert folds[1][0].param == pytest.approx(folds[0][0].param, abs=1e-9)
+
+
+def test_homogeneous_hopf_of_the_diffusive_brusselator_on_the_sparse_path():
+    r"""The Brusselator with :math:`D_u = D_v = 1` (no Turing instability) on 64 cells (128
+    states, sparse path): mode :math:`m` of the Laplacian has the Jacobian
+    :math:`\begin{pmatrix} B - 1 - \mu_m & A^2 \\ -B & -A^2 - \mu_m\end{pmatrix}`, whose trace
+    vanishes with a positive determinant at :math:`B = 1 + A^2 + 2\mu_m`: the homogeneous
+    Hopf :math:`B = 1 + A^2 = 5` (:math:`\mu_0 = 0`, as without diffusion, frequency
+    :math:`A = 2`) and three more below 5.2, each located to 1e-8 (measured about 1e-14: the
+    secant on the real part of the crossing pair, which is linear in B).  The first Lyapunov
+    coefficient of the homogeneous Hopf (sparse eigenvectors, central differences of the
+    sparse Jacobian) is that of the 2-state Brusselator divided by the number of cells: on the
+    invariant homogeneous subspace the normalised :math:`q, p` are the 2-state ones over
+    :math:`\sqrt n`, and the cubic form of the invariant formula scales as :math:`1/n`; the
+    2-state value comes from SymPy's exact derivatives (-1/6 at A = 2), to 1e-5 (finite
+    differences of step 1e-4)."""
+    n, L = 64, 32.0
+    m = brusselator_1d(n=n, L=L, A=2.0, B=4.5, Du=1.0, Dv=1.0)
+    x0 = np.concatenate([np.full(n, 2.0), np.full(n, 2.25)])
+    br = dynsys.continue_equilibrium(m, "B", 5.2, x0=x0, params={"B": 4.5})
+    assert br.meta["method"].endswith("sparse LU")
+    h = L / n
+    exact = sorted(5.0 + 2 * 4 / h**2 * math.sin(k * math.pi / (2 * n)) ** 2 for k in range(n))
+    exact = [b for b in exact if b < 5.2]
+    hopfs = br.points_of("hopf")
+    assert [s.type for s in br.special_points] == ["hopf"] * len(exact) == ["hopf"] * 4
+    np.testing.assert_allclose([s.param for s in hopfs], exact, atol=1e-8)
+    assert hopfs[0].data["frequency"] == pytest.approx(2.0, abs=1e-8)
+    u, v = sp.symbols("u v", real=True)
+    a_, b_ = sp.symbols("A B", real=True)
+    two = dynsys.ODE("Brusselator", [u, v], [a_ - (b_ + 1) * u + u**2 * v, b_ * u - u**2 * v],
+                     {"A": 2.0, "B": 5.0})
+    _, l1_two = dynsys.analysis.continuation.first_lyapunov_coefficient(
+        two, [2.0, 2.5], method="symbolic")
+    assert l1_two == pytest.approx(-1 / 6, rel=1e-12)
+    assert hopfs[0].data["criticality"] == "supercritical"
+    assert n * hopfs[0].data["first_lyapunov"] == pytest.approx(l1_two, rel=1e-5)
+    assert np.all(br.stable[br.param_values < 5.0 - 1e-9])
+    assert not np.any(br.stable[br.param_values > 5.0 + 1e-9])
+
+
+def test_newton_and_find_equilibria_on_a_sparse_brusselator():
+    """384 states (Newton's sparse path by default): every seed near the homogeneous state
+    converges to (A, B/A) (closed form) to 1e-12, as with the compiled dense Newton (the same
+    iteration, to one step where rounding meets the tolerance); find_equilibria returns it,
+    with its rightmost eigenvalues and eigenvectors and its type (a saddle above the Turing
+    threshold: the closed-form count of unstable modes)."""
+    from dynsys.analysis import sparse_linear as sl
+    from dynsys.analysis.equilibria import newton_batch
+
+    n, B = 192, 3.0
+    m = brusselator_1d(n=n, L=96.0, B=B)
+    p = m.param_vector()
+    assert sl.choose_sparse(2 * n, m.compiled.nnz, min_dim=sl.NEWTON_SPARSE_MIN_DIM)
+    exact = np.concatenate([np.full(n, 2.0), np.full(n, B / 2.0)])
+    seeds = exact + 0.01 * np.random.default_rng(1).standard_normal((6, 2 * n))
+    x, status, its, resid = newton_batch(m, seeds, p)
+    xd, status_d, its_d, _ = newton_batch(m, seeds, p, linear_algebra="dense")
+    assert np.all(status == 0) and np.all(status_d == 0)
+    np.testing.assert_allclose(x, np.broadcast_to(exact, x.shape), atol=1e-12)
+    np.testing.assert_allclose(x, xd, atol=1e-12)
+    assert np.all(np.abs(its - its_d) <= 1)  # the last step may meet the tolerance or not
+    res = dynsys.find_equilibria(m, seeds=seeds)
+    (eq,) = res.equilibria
+    np.testing.assert_allclose(eq.point, exact, atol=1e-12)
+    unstable = sum(b < B for b in _turing_thresholds(n, 96.0))
+    assert eq.type == "saddle" and np.count_nonzero(eq.eigenvalues.real > 0) == unstable
+    assert eq.eigenvectors.shape == (2 * n, eq.eigenvalues.size)
+    jac = m.compiled.eval_jac_sparse(0.0, eq.point, p)
+    np.testing.assert_allclose(jac @ eq.eigenvectors, eq.eigenvectors * eq.eigenvalues,
+                               atol=1e-9)
+    ds = res.to_xarray()
+    assert ds["eigenvalues"].shape == (1, eq.eigenvalues.size)
+    with pytest.raises(ValueError, match="linear_algebra"):
+        newton_batch(m, seeds, p, linear_algebra="banded")
+    with pytest.raises(ValueError, match="linear_algebra"):
+        dynsys.continue_equilibrium(m, "B", 3.1, x0=exact, linear_algebra=None)
+    with pytest.raises(ValueError, match="for flows"):
+        dynsys.continue_equilibrium(henon_map(), "a", 1.0, linear_algebra="sparse")

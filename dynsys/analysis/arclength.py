@@ -75,6 +75,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from dynsys.core.limits import check_count
+from dynsys.core.progress import advance
 
 __all__ = [
     "CLOSED_LOOP",
@@ -225,7 +226,15 @@ class Curve:
 
 
 def null_vector(jac: np.ndarray) -> np.ndarray:
-    """Unit null vector of an ``(m, m+1)`` matrix of rank ``m`` (last right singular vector)."""
+    """Unit null vector of an ``(m, m+1)`` matrix of rank ``m`` (last right singular vector;
+    for a :mod:`scipy.sparse` matrix :func:`dynsys.analysis.sparse_linear.null_vector`)."""
+    if _is_sparse(jac):
+        from dynsys.analysis import sparse_linear
+
+        t = sparse_linear.null_vector(jac)
+        if t is None:
+            raise ValueError("the Jacobian at the start has no one-dimensional null space")
+        return t
     _, _, vt = np.linalg.svd(jac)
     return vt[-1].copy()
 
@@ -236,6 +245,25 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     except np.linalg.LinAlgError:
         return None
     return x if np.all(np.isfinite(x)) else None
+
+
+def _takes_which(fn: Callable[..., object]) -> bool:
+    """Whether ``fn`` takes the keyword argument ``which``."""
+    import inspect
+
+    try:
+        return "which" in inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
+        return False
+
+
+def _is_sparse(j: object) -> bool:
+    """A :mod:`scipy.sparse` Jacobian (told without importing SciPy)."""
+    return not isinstance(j, np.ndarray) and hasattr(j, "tocsc")
+
+
+def _finite(j: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(j.data if _is_sparse(j) else j)))
 
 
 class _Problem:
@@ -250,7 +278,26 @@ class _Problem:
         self._res = residual
         self._jac = jacobian
         self._tests = tests
+        self._partial = tests is not None and _takes_which(tests)
         self.nevals = 0
+        self._work: np.ndarray | None = None
+
+    def solve_bordered(self, j: np.ndarray, row: np.ndarray, b: np.ndarray
+                       ) -> np.ndarray | None:
+        r""":math:`\begin{pmatrix} H_u \\ r^{\mathsf T}\end{pmatrix}^{-1} b`: dense (one
+        work array of size :math:`(m+1)^2`, made on first use), or by a sparse LU
+        (:func:`dynsys.analysis.sparse_linear.solve_bordered`) when ``j`` is sparse."""
+        if _is_sparse(j):
+            from dynsys.analysis import sparse_linear
+
+            return sparse_linear.solve_bordered(j, row, b)
+        m = self.m
+        if self._work is None:
+            self._work = np.empty((m + 1, m + 1))
+        a = self._work
+        a[:m] = j
+        a[m] = row
+        return _solve(a, b)
 
     # coordinates: v = D u with D = diag(1, ..., 1, theta)
     def to_u(self, v: np.ndarray) -> np.ndarray:
@@ -278,29 +325,50 @@ class _Problem:
         return np.asarray(self._res(self.to_u(v)), dtype=float)
 
     def jacobian(self, v: np.ndarray) -> np.ndarray:
-        j = np.asarray(self._jac(self.to_u(v)), dtype=float)
+        j = self._jac(self.to_u(v))
+        if _is_sparse(j):
+            return j if self.theta == 1.0 else j @ self._column_scale(1.0 / self.theta)
+        j = np.asarray(j, dtype=float)
         if self.theta != 1.0:
             j = j.copy()
             j[:, -1] /= self.theta
         return j
 
-    def tests(self, v: np.ndarray, jv: np.ndarray, tv: np.ndarray) -> np.ndarray:
+    def _column_scale(self, c: float) -> object:
+        """The sparse diagonal matrix scaling the last (parameter) column by ``c``."""
+        from scipy import sparse
+
+        d = np.ones(self.m + 1)
+        d[-1] = c
+        return sparse.diags(d, format="csc")
+
+    def tests(self, v: np.ndarray, jv: np.ndarray, tv: np.ndarray, which: int | None = None
+              ) -> np.ndarray:
+        """The test functions at ``v``; ``which``: only that component is needed (passed on
+        to a ``tests`` that takes the keyword, :func:`trace`)."""
         if self._tests is None:
             return np.empty(0)
+        if which is not None and self._partial:
+            return np.asarray(self._tests(self.to_u(v), self._unscaled(jv), self.tangent_u(tv),
+                                          which=which), dtype=float).reshape(-1)
+        return np.asarray(self._tests(self.to_u(v), self._unscaled(jv), self.tangent_u(tv)),
+                          dtype=float).reshape(-1)
+
+    def _unscaled(self, jv: np.ndarray) -> np.ndarray:
+        """:math:`H_u` in the original coordinates from the scaled one."""
         if self.theta == 1.0:
             ju = jv
+        elif _is_sparse(jv):
+            ju = jv @ self._column_scale(self.theta)
         else:
             ju = jv.copy()
             ju[:, -1] *= self.theta
-        return np.asarray(self._tests(self.to_u(v), ju, self.tangent_u(tv)),
-                          dtype=float).reshape(-1)
+        return ju
 
     def correct(self, v: np.ndarray, row: np.ndarray, target: float
                 ) -> tuple[np.ndarray | None, int]:
         """Newton on ``H(v) = 0, row . v = target``; returns (point or None, iterations)."""
         m = self.m
-        a = np.empty((m + 1, m + 1))
-        a[m] = row
         rhs = np.empty(m + 1)
         v = v.copy()
         for it in range(1, self.max_iter + 1):
@@ -311,8 +379,7 @@ class _Problem:
             rhs[m] = row @ v - target
             if np.max(np.abs(h)) <= self.tol and abs(rhs[m]) <= self.tol:
                 return v, it - 1
-            a[:m] = self.jacobian(v)
-            dv = _solve(a, rhs)
+            dv = self.solve_bordered(self.jacobian(v), row, rhs)
             if dv is None:
                 return None, it
             v -= dv
@@ -328,16 +395,15 @@ class _Problem:
 
     def tangent(self, jv: np.ndarray, t_prev: np.ndarray) -> np.ndarray | None:
         m = self.m
-        a = np.empty((m + 1, m + 1))
-        a[:m] = jv
-        a[m] = t_prev
         b = np.zeros(m + 1)
         b[m] = 1.0
-        t = _solve(a, b)
+        t = self.solve_bordered(jv, t_prev, b)
+        if t is None and _is_sparse(jv):
+            return None  # exactly singular: the step is retried shorter
         if t is None:
             # singular bordered matrix (exactly at a branch point): project the previous
             # tangent onto the null space of H_u
-            if not np.all(np.isfinite(jv)):
+            if not _finite(jv):
                 return None
             _, sv, vt = np.linalg.svd(jv)
             small = np.concatenate([sv <= 1e-12 * max(sv[0], 1e-300),
@@ -359,7 +425,14 @@ def _correct_start(prob: _Problem, u0: np.ndarray) -> np.ndarray:
         if np.max(np.abs(h)) <= prob.tol:
             return v
         jx = prob.jacobian(v)[:, :m]
-        dx = _solve(jx, h)
+        if _is_sparse(jx):
+            from dynsys.analysis import sparse_linear
+
+            dx = sparse_linear.solve(jx, h)
+            if dx is None:
+                break
+        else:
+            dx = _solve(jx, h)
         if dx is None:
             dx = np.linalg.lstsq(jx, h, rcond=None)[0]
         if not np.all(np.isfinite(dx)):
@@ -396,7 +469,7 @@ def _locate(prob: _Problem, k: int, vk: np.ndarray, tk: np.ndarray, sigma1: floa
         t = prob.tangent(jv, tk)
         if t is None:
             break
-        g = prob.tests(v, jv, t)[which]
+        g = prob.tests(v, jv, t, which)[which]
         best = (v, t)
         if not math.isfinite(g):
             break
@@ -669,7 +742,7 @@ def _past_branch_point(prob: _Problem, vb: np.ndarray, tb: np.ndarray, s: float
         v, _ = prob.correct(vb + s * tb, tb, float(tb @ vb) + s)
         if v is not None:
             jn = prob.jacobian(v)
-            t = prob.tangent(jn, tb) if np.all(np.isfinite(jn)) else None
+            t = prob.tangent(jn, tb) if _finite(jn) else None
             if t is not None and t @ tb >= _COS_MAX_TURN:
                 return v, t, jn
         s *= 0.25
@@ -725,7 +798,11 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         ``[lo, hi]``, with the last point placed on the bound.
     tests
         ``tests(u, H_u, t) -> (n_tests,)``: test functions evaluated at every point;
-        their sign changes are events.
+        their sign changes are events.  If it takes a keyword ``which``, the iterations that
+        locate a zero of component ``which`` call it with ``which=`` (the other components
+        may then be left NaN: an expensive test, such as eigenvalues, need not be computed).
+        ``H_u`` is a NumPy array, or a :mod:`scipy.sparse` matrix when ``jacobian`` returns
+        one: every solve is then a sparse LU (:mod:`dynsys.analysis.sparse_linear`).
     locate
         Locate the zeros of the tests accurately (otherwise an event is the point
         ``index + 1``, flagged ``converged=False``).
@@ -815,7 +892,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         t2 = prob.tangent(jv, t)
         t = t if t2 is None else t2
     else:
-        if not np.all(np.isfinite(jv)):
+        if not _finite(jv):
             raise ValueError("the Jacobian at the start is not finite")
         t = null_vector(jv)
         ref = t[-1] if abs(t[-1]) > 1e-12 else t[int(np.argmax(np.abs(t)))]
@@ -850,14 +927,14 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
             if ok:
                 jn = jn_fast
                 if t_new is None:
-                    t_new = prob.tangent(jn, tk) if np.all(np.isfinite(jn)) else None
+                    t_new = prob.tangent(jn, tk) if _finite(jn) else None
         else:
             v_new, its = prob.correct(vk + ds * tk, tk, base + ds)
             t_new = None
             ok = v_new is not None
             if ok:
                 jn = prob.jacobian(v_new)
-                t_new = prob.tangent(jn, tk) if np.all(np.isfinite(jn)) else None
+                t_new = prob.tangent(jn, tk) if _finite(jn) else None
         cos_turn = 1.0
         if ok:
             if t_new is None:
@@ -974,6 +1051,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         ts.append(t_new)
         gs.append(g_new)
         c_last = c_new
+        advance()  # one point more (dynsys.core.progress)
         if hit is not None:
             status = REACHED_BOUND
             names = "parameter" if hit[1] == m else f"component {hit[1]}"

@@ -74,6 +74,7 @@ import numba
 import numpy as np
 from numba import types
 
+from dynsys.analysis import sparse_linear
 from dynsys.analysis.arclength import ArclengthOptions, Curve, trace
 from dynsys.analysis.branch import Branch, SpecialPoint
 from dynsys.analysis.linear_solve import _solve_inplace
@@ -248,14 +249,35 @@ def _fast_entry(dispatcher: Any) -> Any:
 
 # ---------------------------------------------------------------------------- problem
 class EquilibriumProblem:
-    """``H(u)`` and ``H_u(u)`` of the equilibria of ``model`` in parameter ``param``.
+    r"""``H(u)`` and ``H_u(u)`` of the equilibria of ``model`` in parameter ``param``.
 
     ``u = (x, p)``; ``H = f(x; p)`` for flows, ``f(x; p) - x`` for maps, with the other
     parameters at ``pvec``.  ``residual``, ``jacobian`` and ``tests`` are the callables
     :func:`~dynsys.analysis.arclength.trace` takes.
+
+    ``linear_algebra`` (``"auto"``, ``"dense"``, ``"sparse"``;
+    :func:`dynsys.analysis.sparse_linear.choose_sparse`): on the *sparse path* (flows only)
+    ``jacobian`` returns :math:`H_u` as a :class:`scipy.sparse.csc_matrix` assembled from the
+    ``jsp`` kernel's non-zeros and :math:`f_p`, and every solve is a sparse LU
+    (:mod:`dynsys.analysis.sparse_linear`); no :math:`n \times n` array is formed.  Its test
+    functions (:meth:`tests`):
+
+    * fold: :math:`\dot p` as on the dense path; by Cramer's rule
+      :math:`\dot p = \det H_x / \det\begin{pmatrix}H_u\\ t_{k-1}^{\mathsf T}\end{pmatrix}`
+      (Govaerts 2000, sec. 4.4), so its sign is the product of the two LU determinant signs;
+    * Hopf: :math:`(-1)^{c}\min_j |\Re\lambda_j|/(1 + |\lambda_j|)` over the complex pairs
+      among the rightmost eigenvalues
+      (:func:`~dynsys.analysis.sparse_linear.rightmost_eigenvalues`),
+      :math:`c` the number of unstable pairs: continuous, and zero exactly when a pair
+      crosses the imaginary axis, where :math:`c` changes by one; its zero is located by the
+      secant/bisection iteration on the real part of that pair;
+    * branch point: the sign of :math:`\det\begin{pmatrix}H_u\\ t^{\mathsf T}\end{pmatrix}`
+      from its LU factors (:func:`~dynsys.analysis.sparse_linear.lu_sign_logdet`) times
+      :math:`|\det|^{1/(n+1)}`.
     """
 
-    def __init__(self, model: Model, param: str, pvec: np.ndarray) -> None:
+    def __init__(self, model: Model, param: str, pvec: np.ndarray,
+                 linear_algebra: str = "auto") -> None:
         self.model = model
         self.is_map = model.kind == "map"
         self.ip = model.param_names.index(param)
@@ -263,6 +285,17 @@ class EquilibriumProblem:
         self.pvec = np.array(pvec, dtype=float)
         c = model.compiled
         self._compiled = c
+        self.sparse = sparse_linear.choose_sparse(self.n, c.nnz, linear_algebra)
+        if self.sparse and self.is_map:
+            if linear_algebra == "sparse":
+                raise ValueError("the sparse linear algebra is for flows; continue the fixed "
+                                 "points of a map with linear_algebra='dense' or 'auto'")
+            self.sparse = False
+        self._at: np.ndarray | None = None
+        self._counts = (0,)
+        if self.sparse:
+            self._sparse_setup()
+            return
         self._kernel = _fast_entry(_eval_h_hu)
         self._step = _fast_entry(_arclength_step)
         try:
@@ -276,8 +309,56 @@ class EquilibriumProblem:
         self._hu = np.empty((self.n, self.n + 1))
         self._jb = np.empty((self.n, self.n))
         self._db = np.empty((self.n, self.pvec.size))
-        self._at: np.ndarray | None = None
-        self._counts = (0,)
+
+    def _sparse_setup(self) -> None:
+        r"""The CSC layout of :math:`H_u = [f_x \mid f_p]`: ``jsp``'s non-zeros, then the
+        parameter column (all ``n`` rows), permuted once into column order."""
+        from scipy import sparse
+
+        c, n = self._compiled, self.n
+        rows = np.concatenate([c.jac_rows, np.arange(n)])
+        cols = np.concatenate([c.jac_cols, np.full(n, n)])
+        order = sparse.csc_matrix((np.arange(rows.size, dtype=float) + 1.0, (rows, cols)),
+                                  shape=(n, n + 1))
+        self._csc_perm = order.data.astype(np.int64) - 1
+        self._csc_indices, self._csc_indptr = order.indices.copy(), order.indptr.copy()
+        self._spectra: dict[bytes, np.ndarray] = {}
+        self._k = sparse_linear.K_MIN
+
+    def _sparse_evaluate(self, u: np.ndarray) -> None:
+        from scipy import sparse
+
+        c, n = self._compiled, self.n
+        pv = self.params_at(float(u[n]))
+        x = u[:n]
+        h = c.eval_rhs(0.0, x, pv)
+        data = np.concatenate([c.eval_jsp(0.0, x, pv), c.eval_dfdp(0.0, x, pv)[:, self.ip]])
+        hu = sparse.csc_matrix((data[self._csc_perm], self._csc_indices, self._csc_indptr),
+                               shape=(n, n + 1))
+        self._h, self._hu, self._at = h, hu, u.copy()
+
+    def spectrum(self, u: np.ndarray, hu: Any = None) -> np.ndarray:
+        """Eigenvalues of :math:`f_x` at ``u``: all of them (dense path), or the rightmost ones
+        (sparse path, :func:`~dynsys.analysis.sparse_linear.rightmost_eigenvalues`; cached per
+        point, so that a branch stores the spectra its tests computed)."""
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        hu = self.jacobian(u) if hu is None else hu
+        if not self.sparse:
+            return self.eigenvalues_of(hu)
+        key = u.tobytes()
+        if key not in self._spectra:
+            jx = hu[:, :self.n].tocsc()
+            factors = sparse_linear.lu(jx)
+            if factors is None:  # exactly singular: shift off the zero eigenvalue
+                from scipy import sparse
+
+                jx = jx - 1e-12 * (1.0 + abs(jx).max()) * sparse.identity(self.n, format="csc")
+                factors = sparse_linear.lu(jx)
+            ev = sparse_linear.rightmost_eigenvalues(jx, factors, self._k)
+            # the next point starts from the number that sufficed here
+            self._k = max(sparse_linear.K_MIN, min(ev.size, self.n - 2))
+            self._spectra[key] = ev
+        return self._spectra[key]
 
     def params_at(self, p: float) -> np.ndarray:
         pv = self.pvec.copy()
@@ -287,6 +368,9 @@ class EquilibriumProblem:
     def _evaluate(self, u: np.ndarray) -> None:
         u = np.ascontiguousarray(u, dtype=np.float64)
         if self._at is not None and np.array_equal(u, self._at):
+            return
+        if self.sparse:
+            self._sparse_evaluate(u)
             return
         h, hu = np.empty(self.n), np.empty((self.n, self.n + 1))
         f = self._funcs
@@ -325,7 +409,9 @@ class EquilibriumProblem:
         return self._hu
 
     def state_jacobian(self, u: np.ndarray) -> np.ndarray:
-        """:math:`f_x` (not shifted by the identity for maps)."""
+        """:math:`f_x` (not shifted by the identity for maps; sparse on the sparse path)."""
+        if self.sparse:
+            return self.jacobian(u)[:, :self.n].tocsc()
         j = self.jacobian(u)[:, :self.n].copy()
         return j + self._eye if self.is_map else j
 
@@ -356,8 +442,14 @@ class EquilibriumProblem:
         change it by two."""
         return self._counts
 
-    def tests(self, u: np.ndarray, hu: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Test functions at ``u``: fold, Hopf (maps: Neimark–Sacker), branch point, (flip)."""
+    def tests(self, u: np.ndarray, hu: np.ndarray, t: np.ndarray, which: int | None = None
+              ) -> np.ndarray:
+        """Test functions at ``u``: fold, Hopf (maps: Neimark–Sacker), branch point, (flip).
+
+        ``which``: only that test is wanted (while its zero is located); the sparse path then
+        leaves the others NaN and skips the eigenvalues unless the Hopf test is wanted."""
+        if self.sparse:
+            return self._sparse_tests(u, hu, t, which)
         ev = self.eigenvalues_of(hu)
         out = (np.abs(ev) > 1.0) if self.is_map else (ev.real > 0.0)
         real = np.abs(ev.imag) <= _REAL_PAIR_TOL * (1.0 + np.abs(ev))
@@ -378,6 +470,28 @@ class EquilibriumProblem:
             flip = _product((1.0 + ev) / (1.0 + np.abs(ev)))
             return np.array([t[-1], ns, bp, flip])
         hopf = _product((ev[i] + ev[j]) / (1.0 + np.abs(ev[i]) + np.abs(ev[j])))
+        return np.array([t[-1], hopf, bp])
+
+
+    def _sparse_tests(self, u: np.ndarray, hu: Any, t: np.ndarray, which: int | None
+                      ) -> np.ndarray:
+        """The sparse path's fold, Hopf and branch-point tests (see the class docstring)."""
+        hopf = bp = math.nan
+        if which is None or which == 1:
+            ev = self.spectrum(u, hu)
+            out = ev.real > 0.0
+            real = np.abs(ev.imag) <= _REAL_PAIR_TOL * (1.0 + np.abs(ev))
+            pairs = ~real & (ev.imag > 0)
+            unstable = int(np.count_nonzero(out & pairs))
+            if which is None:
+                self._counts = (int(np.count_nonzero(out & real)) + unstable,)
+            dist = np.abs(ev.real[pairs]) / (1.0 + np.abs(ev[pairs]))
+            hopf = (-1.0) ** unstable * (float(np.min(dist)) if dist.size else 1.0)
+        if which is None or which == _BP_TEST:
+            factors = sparse_linear.lu(sparse_linear.bordered(hu, t))
+            sign, logdet = ((0.0, -math.inf) if factors is None
+                            else sparse_linear.lu_sign_logdet(factors))
+            bp = sign * math.exp(logdet / (self.n + 1))
         return np.array([t[-1], hopf, bp])
 
 
@@ -452,8 +566,10 @@ def _derivative_tensors(model: Model) -> tuple[Callable[..., Any], Callable[...,
 _SYMBOLIC_MAX_DIM = 10
 
 
-def _fd_forms(model: Model, x: np.ndarray, pv: np.ndarray) -> tuple[Any, Any]:
-    """B(u, v) and C(u, v, w) by central differences of the compiled Jacobian.
+def _fd_forms(model: Model, x: np.ndarray, pv: np.ndarray, sparse: bool = False
+              ) -> tuple[Any, Any]:
+    """B(u, v) and C(u, v, w) by central differences of the compiled Jacobian (dense, or its
+    sparse non-zeros when ``sparse``).
 
     :math:`B(u,v) = [J(x+hv) - J(x-hv)]u/(2h)`, :math:`C(u,v,w) = [J(x+h(v+w)) -
     J(x+h(v-w)) - J(x-h(v-w)) + J(x-h(v+w))]u/(4h^2)`, complex arguments by
@@ -461,7 +577,7 @@ def _fd_forms(model: Model, x: np.ndarray, pv: np.ndarray) -> tuple[Any, Any]:
     :math:`h = 10^{-4}(1 + \\lVert x\\rVert_\\infty)` (about eps^(1/4)) both are near 1e-8
     relative for O(1) derivatives.
     """
-    jac = model.compiled.eval_jac
+    jac = model.compiled.eval_jac_sparse if sparse else model.compiled.eval_jac
     h = 1e-4 * (1.0 + float(np.max(np.abs(x))))
 
     def b_real(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -567,13 +683,54 @@ def first_lyapunov_coefficient(model: Model, x: np.ndarray,
     bform, cform = _forms(model, x, pv, method == "symbolic" or (
         method == "auto" and x.size <= _SYMBOLIC_MAX_DIM))
 
-    qb = np.conj(q)
     n = x.size
-    h11 = np.linalg.solve(a, bform(q, qb))
-    h20 = np.linalg.solve(2j * omega * np.eye(n) - a, bform(q, q))
+    return omega, _l1(p, q, omega, bform, cform, lambda b: np.linalg.solve(a, b),
+                      lambda b: np.linalg.solve(2j * omega * np.eye(n) - a, b))
+
+
+def _l1(p: np.ndarray, q: np.ndarray, omega: float, bform: Any, cform: Any,
+        solve_a: Callable[[np.ndarray], np.ndarray],
+        solve_2iw: Callable[[np.ndarray], np.ndarray]) -> float:
+    r"""Kuznetsov's invariant :math:`\ell_1` (module docstring) from the eigenvectors, the
+    multilinear forms and the solvers of :math:`A` and :math:`2i\omega I - A`."""
+    qb = np.conj(q)
+    h11 = solve_a(bform(q, qb))
+    h20 = solve_2iw(bform(q, q))
     val = (np.vdot(p, cform(q, q, qb)) - 2.0 * np.vdot(p, bform(q, h11))
            + np.vdot(p, bform(qb, h20)))
-    return omega, float(val.real / (2.0 * omega))
+    return float(val.real / (2.0 * omega))
+
+
+def _sparse_first_lyapunov(model: Model, x: np.ndarray, pv: np.ndarray, ev: np.ndarray
+                           ) -> tuple[float, float]:
+    r""":math:`(\omega, \ell_1)` at a Hopf point of a large sparse model: the formula of
+    :func:`first_lyapunov_coefficient` with the sparse Jacobian :math:`A`, its eigenvectors
+    :math:`q` (:math:`(A - i\omega I)q = 0`) and :math:`p` (:math:`(A^{\mathsf T} +
+    i\omega I)p = 0`) by inverse iteration with complex sparse LU factors
+    (:func:`~dynsys.analysis.sparse_linear.near_null_vector`), the forms by central
+    differences of the sparse Jacobian (:func:`_fd_forms`) and the two solves by sparse LU.
+    ``ev``: the rightmost eigenvalues at ``x``; the pair nearest the axis is used."""
+    from scipy import sparse
+
+    k = _complex_pair(ev, lambda k: abs(ev[k].real) / (1.0 + abs(ev[k])),
+                      "the Jacobian has no complex eigenvalue pair: not a Hopf point")
+    omega = float(ev[k].imag)
+    a = sparse.csc_matrix(model.compiled.eval_jac_sparse(0.0, x, pv))
+    eye = sparse.identity(x.size, format="csc")
+    q = sparse_linear.near_null_vector(a - 1j * omega * eye)
+    p = sparse_linear.near_null_vector(sparse.csc_matrix(a.T) + 1j * omega * eye)
+    p = p / np.conj(np.vdot(p, q))
+    bform, cform = _fd_forms(model, x, pv, sparse=True)
+
+    def solver(m: Any) -> Callable[[np.ndarray], np.ndarray]:
+        def solve(b: np.ndarray) -> np.ndarray:
+            out = sparse_linear.solve(m, b)
+            if out is None:
+                raise ValueError("singular matrix in the Lyapunov coefficient")
+            return out
+        return solve
+
+    return omega, _l1(p, q, omega, bform, cform, solver(a), solver(2j * omega * eye - a))
 
 
 def flip_coefficient(model: Model, x: np.ndarray,
@@ -733,22 +890,32 @@ def _classify_pair(ev: np.ndarray, is_map: bool) -> tuple[str, dict[str, Any]]:
     return "neutral_saddle", {"eigenvalues": [float(a.real), float(b.real)]}
 
 
+#: On the sparse path a zero of the Hopf test is a Hopf point only if the pair found there has
+#: :math:`|\Re\lambda| \le` this times :math:`1 + \omega` (else the test jumped sign where a
+#: complex pair split into two real eigenvalues in the right half plane).
+_SPARSE_HOPF_TOL = 1e-6
+
+
 def _special_point(prob: EquilibriumProblem, name: str, ev_u: np.ndarray,
                    tangent: np.ndarray, index: int, converged: bool,
-                   meta: Mapping[str, Any]) -> SpecialPoint:
+                   meta: Mapping[str, Any]) -> SpecialPoint | None:
     model = prob.model
     x, p = ev_u[:-1].copy(), float(ev_u[-1])
     pv = prob.params_at(p)
     hu = prob.jacobian(ev_u)
-    ev = prob.eigenvalues_of(hu)
+    ev = prob.spectrum(ev_u, hu)
     data: dict[str, Any] = {}
     typ = name
     status, message = 0, f"{name} located"
     if name in ("hopf", "neimark_sacker"):
         typ, data = _classify_pair(ev, prob.is_map)
+        if prob.sparse and (typ != "hopf" or abs(data["eigenvalue"][0]) > _SPARSE_HOPF_TOL * (
+                1.0 + abs(data["frequency"]))):
+            return None  # the pair test jumped (a pair split on the real axis): no crossing
         if typ == "hopf":
             try:
-                omega, l1 = first_lyapunov_coefficient(model, x, pv)
+                omega, l1 = (_sparse_first_lyapunov(model, x, pv, ev) if prob.sparse
+                             else first_lyapunov_coefficient(model, x, pv))
                 data["first_lyapunov"] = l1
                 data["criticality"] = ("subcritical" if l1 > 0 else "supercritical" if l1 < 0
                                        else "degenerate")
@@ -770,6 +937,8 @@ def _special_point(prob: EquilibriumProblem, name: str, ev_u: np.ndarray,
                                                              data.get("normal_form_coefficient")
                                                              ) is not None:
             message = f"{typ} located"
+    elif name == "fold" and prob.sparse:
+        data["eigenvector"] = sparse_linear.near_null_vector(hu[:, :prob.n]).tolist()
     elif name == "fold":
         a = hu[:, :prob.n]
         _, _, vt = np.linalg.svd(a)
@@ -801,7 +970,7 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
                          params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
                          x0: Sequence[float] | np.ndarray | Mapping[str, float] | None = None,
                          options: ArclengthOptions | None = None,
-                         tests: bool = True) -> Branch:
+                         tests: bool = True, linear_algebra: str = "auto") -> Branch:
     r"""Follow a branch of equilibria (flow) or fixed points (map) from ``start`` to ``stop``.
 
     Parameters
@@ -827,6 +996,18 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
     tests
         Detect and locate special points (fold, Hopf, branch point, neutral saddle; for
         maps fold, flip, Neimark–Sacker).
+    linear_algebra
+        ``"auto"`` (default), ``"dense"`` or ``"sparse"``
+        (:func:`~dynsys.analysis.sparse_linear.choose_sparse`): ``"auto"`` takes the sparse
+        path for a flow of at least
+        :data:`~dynsys.analysis.sparse_linear.SPARSE_MIN_DIM` states whose Jacobian fills
+        at most :data:`~dynsys.analysis.sparse_linear.SPARSE_MAX_DENSITY` of the matrix:
+        sparse LU solves of the bordered corrector, stability from the rightmost
+        eigenvalues only (:class:`EquilibriumProblem`).  The branch then stores those
+        eigenvalues (NaN-padded to the widest set), not the full spectrum; branch points are
+        located by the secant on the LU determinant (not the dense minimally augmented
+        system), neutral saddles are not reported, and :math:`\ell_1` of a Hopf point uses
+        central differences of the sparse Jacobian (:func:`_sparse_first_lyapunov`).
 
     Returns
     -------
@@ -848,13 +1029,14 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
     opt = options if options is not None else ArclengthOptions()
     if not isinstance(opt, ArclengthOptions):
         raise TypeError(f"options must be ArclengthOptions, got {type(opt).__name__}")
-    prob = EquilibriumProblem(model, param, pvec)
+    prob = EquilibriumProblem(model, param, pvec, linear_algebra)
     u0 = np.append(x_start, p0)
     lo, hi = min(p0, p1), max(p0, p1)
     try:
         curve = trace(prob.residual, prob.jacobian, u0, direction=1 if p1 > p0 else -1,
                       bounds=[(model.dim, lo, hi)], tests=prob.tests if tests else None,
-                      options=opt, corrector=prob.step, branch_test=_BP_TEST,
+                      options=opt, corrector=None if prob.sparse else prob.step,
+                      branch_test=None if prob.sparse else _BP_TEST,
                       counts=prob.unstable_counts if tests else None)
     except ValueError as exc:
         if "does not converge" in str(exc):
@@ -869,21 +1051,33 @@ def _branch(prob: EquilibriumProblem, curve: Curve, param: str, pvec: np.ndarray
     model = prob.model
     n = model.dim
     u = curve.u
-    eig = np.linalg.eigvals(prob.state_jacobians(u)).astype(complex).reshape(-1, n)
-    order = np.argsort(-(np.abs(eig) if prob.is_map else eig.real), axis=1, kind="stable")
+    if prob.sparse:
+        spectra = [prob.spectrum(row) for row in u]
+        eig = np.full((len(spectra), max(s.size for s in spectra)), np.nan + 1j * np.nan)
+        for k, s in enumerate(spectra):
+            eig[k, :s.size] = s
+        prob._spectra.clear()
+    else:
+        eig = np.linalg.eigvals(prob.state_jacobians(u)).astype(complex).reshape(-1, n)
+    growth = np.abs(eig) if prob.is_map else eig.real
+    if prob.sparse:
+        growth = np.where(np.isnan(growth), -np.inf, growth)  # the padding last
+    order = np.argsort(-growth, axis=1, kind="stable")
     eig = np.take_along_axis(eig, order, axis=1)
     stable = (np.abs(eig[:, 0]) < 1.0) if prob.is_map else (eig[:, 0].real < 0.0)
     fixed = {k: v for k, v in model.param_dict(pvec).items() if k != param}
-    meta = make_meta("pseudo-arclength continuation (Keller), compiled Jacobian",
+    meta = make_meta("pseudo-arclength continuation (Keller), compiled Jacobian"
+                     + (", sparse LU" if prob.sparse else ""),
                      None, model=model.name, parameter=param, fixed=fixed,
                      options=dataclasses.asdict(opt))
     sps = []
     names = prob.test_names
     for ev in curve.events:
-        sps.append(_special_point(prob, names[ev.test], ev.u, ev.tangent, ev.index,
-                                  ev.converged, {"method": "secant/bisection on arclength",
-                                                 "test": names[ev.test], "parameter": param,
-                                                 "model": model.name}))
+        sp = _special_point(prob, names[ev.test], ev.u, ev.tangent, ev.index, ev.converged,
+                            {"method": "secant/bisection on arclength", "test": names[ev.test],
+                             "parameter": param, "model": model.name})
+        if sp is not None:
+            sps.append(sp)
     # a fold located at a branch point (a pitchfork seen along its parabola) is the branch
     # point: keep one label, as AUTO does.  A fold in the same step as a branch point is that
     # branch point too (t_p vanishes at the vertex of the parabola; the secant on t_p next to a
@@ -902,7 +1096,7 @@ def find_branches(system: Model, param: str, stop: float, *, start: float | None
                   params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
                   options: ArclengthOptions | None = None, tests: bool = True,
                   n_seeds: int = 64, box: Sequence[tuple[float, float]] | None = None,
-                  seed: int = 0) -> tuple[Branch, ...]:
+                  seed: int = 0, linear_algebra: str = "auto") -> tuple[Branch, ...]:
     """Continue every equilibrium :func:`~dynsys.analysis.equilibria.find_equilibria` finds at
     ``start`` (seeds ``n_seeds``, ``box``, ``seed``), each toward ``stop``.
 
@@ -927,7 +1121,8 @@ def find_branches(system: Model, param: str, stop: float, *, start: float | None
                 seen = True
         if not seen:
             out.append(continue_equilibrium(model, param, p1, start=p0, params=pmap, x0=x,
-                                            options=options, tests=tests))
+                                            options=options, tests=tests,
+                                            linear_algebra=linear_algebra))
     return tuple(out)
 
 
@@ -983,7 +1178,7 @@ def switch_branch(system: Model, point: SpecialPoint, stop: float, *,
     opt = options if options is not None else ArclengthOptions()
     if not isinstance(opt, ArclengthOptions):
         raise TypeError(f"options must be ArclengthOptions, got {type(opt).__name__}")
-    prob = EquilibriumProblem(model, name, pvec)
+    prob = EquilibriumProblem(model, name, pvec, "dense")  # the SVDs below are dense
     n = model.dim
     u_star = np.append(np.asarray(point.state, dtype=float), p0)
     if u_star.shape != (n + 1,) or not np.all(np.isfinite(u_star)):

@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -59,6 +59,7 @@ import numba
 import numpy as np
 from numba import types
 
+from dynsys.analysis import sparse_linear
 from dynsys.analysis.linear_solve import _solve_inplace
 from dynsys.analysis.poincare import PoincareMap
 from dynsys.core import limits
@@ -192,6 +193,7 @@ def newton_batch(
     max_iter: int = 50,
     t: float = 0.0,
     backend: str = "numba",
+    linear_algebra: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     r"""Damped Newton iterations for :math:`F(y)=0` from every seed, in parallel.
 
@@ -218,6 +220,16 @@ def newton_batch(
         ``"numba"``, or ``"scipy"``: the same checked input solved by
         :func:`scipy.optimize.root` with the symbolic Jacobian
         (:func:`dynsys.analysis.scipy_equilibria.root_batch`, same contract).
+    linear_algebra
+        ``"auto"``, ``"dense"`` or ``"sparse"``
+        (:func:`~dynsys.analysis.sparse_linear.choose_sparse`; ``backend="numba"`` only).
+        Dense: compiled Gaussian elimination on the ``jac`` kernel, all seeds in parallel.
+        Sparse (``"auto"`` from :data:`~dynsys.analysis.sparse_linear.NEWTON_SPARSE_MIN_DIM`
+        states with a Jacobian that fills at most
+        :data:`~dynsys.analysis.sparse_linear.SPARSE_MAX_DENSITY` of the matrix): the same
+        iteration with the ``jsp`` kernel's non-zeros and a sparse LU per step, no
+        :math:`n \times n` array.  A singular Jacobian is one SuperLU cannot factor (an
+        exactly zero pivot), or a step that is not finite.
 
     Returns
     -------
@@ -236,15 +248,19 @@ def newton_batch(
     tol, xtol = positive("tol", tol), positive("xtol", xtol)
     max_iter = limits.check_count("max_iter", max_iter, 10**6, minimum=1)
     t = _finite_time(t)
+    sparse_linear.check_linear_algebra(linear_algebra)
     if check_backend(backend) == "scipy":
         from dynsys.analysis.scipy_equilibria import root_batch
 
         return root_batch(model, x, params, tol=tol, xtol=xtol, max_iter=max_iter, t=t)
+    cm = model.compiled
+    if sparse_linear.choose_sparse(model.dim, cm.nnz, linear_algebra,
+                                   min_dim=sparse_linear.NEWTON_SPARSE_MIN_DIM):
+        return _newton_sparse(model, x, params, tol, xtol, max_iter, t)
     k = x.shape[0]
     status = np.zeros(k, dtype=np.int64)
     n_iter = np.zeros(k, dtype=np.int64)
     resid = np.zeros(k)
-    cm = model.compiled
     _newton_batch(cm.rhs, cm.jac, t, x, params, model.kind == "map", tol, xtol, max_iter,
                   status, n_iter, resid)
     return x, status, n_iter, resid
@@ -285,6 +301,33 @@ def _newton_return_map(pm: PoincareMap, seeds: np.ndarray, params: np.ndarray, *
         image, jac = pm.step_with_jacobian(z, params)
         return image - z, jac, np.max(np.abs(image - z), axis=1)  # NaN without a return
 
+    def solve(jacs: np.ndarray, step: np.ndarray) -> np.ndarray:
+        a = jacs - np.eye(n)
+        return np.array([_solve_inplace(a[i], step[i], _PIVOT_TOL) for i in range(len(step))],
+                        dtype=bool)
+
+    x, status, n_iter, r = _damped_newton(residual, solve, x, tol, xtol, max_iter)
+    still = np.max(np.abs(pm.model.compiled.eval_rhs(0.0, x, params)), axis=1) <= tol
+    status[(status == 0) & still] = 6
+    return x, status, n_iter, r
+
+
+def _damped_newton(residual: Callable[[np.ndarray], tuple[np.ndarray, Any, np.ndarray]],
+                   solve: Callable[[Any, np.ndarray], np.ndarray], x: np.ndarray, tol: float,
+                   xtol: float, max_iter: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""The damped Newton iteration of :func:`newton_batch`, vectorised over the seeds, in
+    Python: for the systems that have no compiled solver (a Poincaré map; a large sparse
+    model).
+
+    ``residual(z) -> (F, DF, max|F|)`` for the rows of ``z`` (``DF`` indexable by an array of
+    rows: an ``(k, n, n)`` array or an object array of sparse matrices);
+    ``solve(DF[rows], rhs) -> solved`` overwrites the rows of ``rhs`` with
+    :math:`DF^{-1}\,\mathrm{rhs}` and flags the rows that were solved (a singular
+    :math:`DF` is status 2).  The same steps, Armijo backtracking, convergence tests and
+    status codes (:data:`NEWTON_MESSAGES`) as the compiled iteration.
+    """
+    k, n = x.shape
     f, jac, r = residual(x)
     status = np.ones(k, dtype=np.int64)
     n_iter = np.full(k, max_iter, dtype=np.int64)
@@ -294,9 +337,7 @@ def _newton_return_map(pm: PoincareMap, seeds: np.ndarray, params: np.ndarray, *
         status[live[bad]], n_iter[live[bad]] = 3, it
         live = live[~bad]
         step = -f[live]
-        a = jac[live] - np.eye(n)
-        solved = np.array([_solve_inplace(a[i], step[i], _PIVOT_TOL) for i in range(live.size)],
-                          dtype=bool)
+        solved = solve(jac[live], step)
         status[live[~solved]], n_iter[live[~solved]] = 2, it
         live, step = live[solved], step[solved]
         if live.size == 0:
@@ -323,9 +364,44 @@ def _newton_return_map(pm: PoincareMap, seeds: np.ndarray, params: np.ndarray, *
         x[acc], f[acc], jac[acc], r[acc] = xt[accepted], ft[accepted], jt[accepted], rt[accepted]
         status[live[done]], n_iter[live[done]] = 0, it + 1
         live = live[accepted & ~done]
-    still = np.max(np.abs(pm.model.compiled.eval_rhs(0.0, x, params)), axis=1) <= tol
-    status[(status == 0) & still] = 6
     return x, status, n_iter, r
+
+
+def _newton_sparse(model: Model, x: np.ndarray, params: np.ndarray, tol: float, xtol: float,
+                   max_iter: int, t: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r""":func:`_damped_newton` with the Jacobian's structural non-zeros (the ``jsp`` kernel)
+    as :class:`scipy.sparse` matrices and each step a sparse LU solve
+    (:func:`dynsys.analysis.sparse_linear.solve`); :math:`DF = f_x - I` for maps."""
+    from scipy import sparse
+
+    cm, is_map = model.compiled, model.kind == "map"
+    n = model.dim
+    shape = (n, n)
+    rows, cols = cm.jac_rows, cm.jac_cols
+    eye = sparse.identity(n, format="csc")
+
+    def residual(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        f = cm.eval_rhs(t, z, params).reshape(z.shape)
+        if is_map:
+            f = f - z
+        vals = cm.eval_jsp(t, z, params).reshape(z.shape[0], -1)
+        jacs = np.empty(z.shape[0], dtype=object)
+        for i in range(z.shape[0]):
+            j = sparse.csc_matrix((vals[i], (rows, cols)), shape=shape)
+            jacs[i] = j - eye if is_map else j
+        with np.errstate(invalid="ignore"):
+            return f, jacs, np.max(np.abs(f), axis=1)
+
+    def solve(jacs: np.ndarray, step: np.ndarray) -> np.ndarray:
+        ok = np.zeros(len(step), dtype=bool)
+        for i in range(len(step)):
+            d = sparse_linear.solve(jacs[i], step[i])
+            if d is not None:
+                step[i], ok[i] = d, True
+        return ok
+
+    return _damped_newton(residual, solve, x, tol, xtol, max_iter)
 
 
 def _finite_time(t: Any) -> float:
@@ -456,14 +532,29 @@ class Equilibrium(Result):
 
 def equilibrium_at(model: Model | System, point: np.ndarray, params: np.ndarray, *,
                    residual: float | None = None, n_hits: int = 1, type_tol: float = 1e-8,
-                   t: float = 0.0) -> Equilibrium:
+                   t: float = 0.0, linear_algebra: str = "auto") -> Equilibrium:
     r"""Linearise ``model`` at ``point`` (assumed to be an equilibrium) and classify it.
 
     A model is linearised with its compiled Jacobian at time ``t``; a map system without
     kernels (a :class:`~dynsys.analysis.poincare.PoincareMap`) by its ``step_with_jacobian``.
     ``residual`` is :math:`\lVert F(y^*)\rVert_\infty`, evaluated here when ``None``.
+
+    On the sparse path (a flow; ``linear_algebra`` as for :func:`newton_batch`, ``"auto"``
+    from :data:`~dynsys.analysis.sparse_linear.SPARSE_MIN_DIM` states on) the Jacobian
+    stays sparse and only its rightmost eigenvalues and eigenvectors are computed
+    (:func:`~dynsys.analysis.sparse_linear.rightmost_eigenvalues`: at least 8, and at least
+    two stable ones); stability and the saddle/node distinction are then exact (under that
+    function's assumption), "focus" refers to the computed eigenvalues.
     """
     x = np.asarray(point, dtype=np.float64)
+    if isinstance(model, Model) and model.kind == "ode" and sparse_linear.choose_sparse(
+            model.dim, model.compiled.nnz, linear_algebra):
+        jsp = model.compiled.eval_jac_sparse(t, x, params)
+        if residual is None:
+            residual = float(np.max(np.abs(model.compiled.eval_rhs(t, x, params))))
+        ev, vec = sparse_linear.rightmost_eigenvalues(jsp, vectors=True)
+        return _equilibrium(model, point, params, ev, vec, residual, n_hits, type_tol, t)
+    sparse_linear.check_linear_algebra(linear_algebra)
     if isinstance(model, Model):
         jac = model.compiled.eval_jac(t, x, params)
         if residual is None:
@@ -477,6 +568,12 @@ def equilibrium_at(model: Model | System, point: np.ndarray, params: np.ndarray,
     growth = ev.real if model.kind == "ode" else np.abs(ev)
     order = np.lexsort((-ev.imag, -growth))
     ev, vec = ev[order], vec[:, order]
+    return _equilibrium(model, point, params, ev, vec, residual, n_hits, type_tol, t)
+
+
+def _equilibrium(model: Model | System, point: np.ndarray, params: np.ndarray, ev: np.ndarray,
+                 vec: np.ndarray, residual: float, n_hits: int, type_tol: float, t: float
+                 ) -> Equilibrium:
     return Equilibrium(
         point=np.array(point, dtype=np.float64), eigenvalues=ev, eigenvectors=vec,
         type=linear_type(ev, model.kind, type_tol), residual=float(residual),
@@ -530,13 +627,16 @@ class EquilibriaResult(Result):
 
         names = list(self.meta["state_names"])
         dim, eqs = len(names), self.equilibria
+        # the sparse path stores the rightmost eigenvalues only: pad to the widest with NaN
+        width = max([dim if not eqs else 0] + [np.size(e.eigenvalues) for e in eqs])
+        spectra = np.full((len(eqs), width), np.nan + 1j * np.nan)
+        for i, e in enumerate(eqs):
+            spectra[i, :np.size(e.eigenvalues)] = e.eigenvalues
         return xr.Dataset(
             {
                 "point": (("equilibrium", "state"),
                           np.array([e.point for e in eqs], dtype=float).reshape(-1, dim)),
-                "eigenvalues": (("equilibrium", "eigen"),
-                                np.array([e.eigenvalues for e in eqs],
-                                         dtype=complex).reshape(-1, dim)),
+                "eigenvalues": (("equilibrium", "eigen"), spectra),
                 "type": ("equilibrium", np.array([e.type for e in eqs], dtype=str)),
                 "stable": ("equilibrium", np.array([e.stable for e in eqs], dtype=bool)),
                 "residual": ("equilibrium", np.array([e.residual for e in eqs], dtype=float)),
@@ -590,6 +690,7 @@ def find_equilibria(
     type_tol: float = 1e-8,
     t: float = 0.0,
     backend: str = "numba",
+    linear_algebra: str = "auto",
 ) -> EquilibriaResult:
     r"""All equilibria (flows) or fixed points (maps) reachable from many seeds.
 
@@ -623,6 +724,10 @@ def find_equilibria(
         ``"numba"`` (compiled damped Newton) or ``"scipy"`` (:func:`scipy.optimize.root` from
         the same seeds, :mod:`dynsys.analysis.scipy_equilibria`); see :func:`newton_batch`.
         A Poincaré map has the compiled engine only.
+    linear_algebra
+        ``"auto"``, ``"dense"`` or ``"sparse"``: Newton's steps and the linearisation of a
+        large model with a sparse Jacobian by sparse LU and a few rightmost eigenvalues
+        (:func:`newton_batch`, :func:`equilibrium_at`).
 
     Returns
     -------
@@ -642,6 +747,7 @@ def find_equilibria(
     p = model.param_vector(params)
     dedup_tol = positive("dedup_tol", dedup_tol)
     type_tol = non_negative("type_tol", type_tol)
+    sparse_linear.check_linear_algebra(linear_algebra)
     seed = limits.check_count("seed", seed, 2**63 - 1)
     if seeds is None:
         n_seeds = limits.check_count("n_seeds", n_seeds, limits.MAX_ICS, minimum=1)
@@ -655,12 +761,14 @@ def find_equilibria(
                                                      tol=tol, xtol=xtol, max_iter=max_iter)
     else:
         roots, status, _, resid = newton_batch(model, seeds, p, tol=tol, xtol=xtol,
-                                               max_iter=max_iter, t=t, backend=backend)
+                                               max_iter=max_iter, t=t, backend=backend,
+                                               linear_algebra=linear_algebra)
     ok = status == 0
     failures = dict(Counter(NEWTON_MESSAGES[int(s)] for s in status[~ok]))
     eqs = []
     for point, count in _dedup(model, roots[ok], dedup_tol):
-        eqs.append(equilibrium_at(model, point, p, n_hits=count, type_tol=type_tol, t=t))
+        eqs.append(equilibrium_at(model, point, p, n_hits=count, type_tol=type_tol, t=t,
+                                  linear_algebra=linear_algebra))
     eqs.sort(key=lambda e: (not e.stable, -e.n_hits))
     n_ok = int(ok.sum())
     word = "fixed point" if model.kind == "map" else "equilibrium"
