@@ -183,3 +183,21 @@ def test_no_chenciner_on_the_area_preserving_henon_curve(henon):
                                 options=ArclengthOptions(ds=1e-3, ds_max=1e-2, max_points=400))
     assert _types(up) == ["resonance_1_2", "resonance_1_3"]
     assert _types(down) == ["resonance_1_1", "resonance_1_4"]
+
+
+def test_flip_coefficient_is_undefined_at_a_1_2_resonance_without_warnings():
+    """Hénon at (a, b) = (3, -1), fixed point x = y/b = 1/3: J = [[-2, 1], [-1, 0]], trace -2
+    and determinant 1, so -1 is a double multiplier with one eigenvector (left and right
+    eigenvectors orthogonal). The flip normal form does not apply there: NaN, and no NumPy
+    division warnings reach the user (``continue --two-param`` printed them)."""
+    import warnings
+
+    from dynsys.models.classic import henon_map
+
+    m = henon_map()
+    x = np.array([1.0 / 3.0, -1.0 / 3.0])
+    p = {"a": 3.0, "b": -1.0}
+    assert np.allclose(m.compiled.eval_rhs(0.0, x, m.param_vector(p)), x, atol=1e-15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert math.isnan(flip_coefficient(m, x, p))

@@ -171,9 +171,9 @@ def test_parameter_values_are_normalised():
 @pytest.mark.parametrize(
     ("states", "error", "message"),
     [
-        (["lambda"], ModelError, "symbol name 'lambda' is not a valid identifier"),
+        (["lambda"], ModelError, "state name 'lambda' is not a valid identifier"),
         (["x y"], ModelError, "'x y' is not a valid identifier"),
-        ([5], ModelError, "symbol name must be a string, got 5"),
+        ([5], ModelError, "state name must be a string, got 5"),
         (["x" * 65], LimitError, r"\(65\) exceeds the limit of 64 .*MAX_NAME_LENGTH"),
         ([sp.Symbol("None")], ModelError, "state name 'None' is not a valid identifier"),
     ],

@@ -760,11 +760,17 @@ def flip_coefficient(model: Model, x: np.ndarray,
     q /= np.linalg.norm(q)
     evl, vl = np.linalg.eig(a.T)
     pl = vl[:, int(np.argmin(np.abs(evl + 1.0)))].real
-    pl /= pl @ q
+    overlap = float(pl @ q)
+    if not abs(overlap) > 1e-12 * np.linalg.norm(pl):
+        # p ⟂ q: -1 is a double multiplier with one eigenvector (a 1:2 resonance), where the
+        # normal form above does not apply and c is not defined
+        return math.nan
+    pl /= overlap
     bform, cform = _forms(model, x, pv, x.size <= _SYMBOLIC_MAX_DIM)
     bqq = np.real(bform(q, q))
-    val = (pl @ np.real(cform(q, q, q))) / 6.0 - 0.5 * (
-        pl @ np.real(bform(q, np.linalg.solve(a - np.eye(x.size), bqq))))
+    with np.errstate(divide="ignore", invalid="ignore"):  # A - I singular: c is not finite
+        val = (pl @ np.real(cform(q, q, q))) / 6.0 - 0.5 * (
+            pl @ np.real(bform(q, np.linalg.solve(a - np.eye(x.size), bqq))))
     return float(val)
 
 
