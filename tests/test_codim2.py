@@ -17,11 +17,8 @@ from scipy.optimize import fsolve
 
 from dynsys.analysis.arclength import ArclengthOptions
 from dynsys.analysis.branch import Branch, SpecialPoint
-from dynsys.analysis.codim2 import (
-    continue_bifurcation,
-    first_lyapunov_coefficient,
-    multilinear_forms,
-)
+from dynsys.analysis.codim2 import _hopf_l1, continue_bifurcation
+from dynsys.analysis.continuation import first_lyapunov_coefficient
 from dynsys.core.model import ODE, Map
 
 # Newton converges to ||H|| <= 1e-10 and events are located to 1e-11 in arclength, so
@@ -92,12 +89,12 @@ def test_bautin_normal_form(bautin):
     r"""z' = (b1 + i) z + b2 z|z|^2 - z|z|^4 in z = x + iy: Hopf curve b1 = 0 with omega = 1;
     with <q, q> = 1 the coordinate is zeta = z / sqrt 2, so l1 = 2 b2 (see
     first_lyapunov_coefficient); the Bautin point is b2 = 0."""
-    forms = multilinear_forms(bautin)
     for b2 in (1.0, -0.5, 0.3):
         p = np.array([0.0, b2])
-        jac = bautin.compiled.eval_jac(0.0, np.zeros(2), p)
-        assert first_lyapunov_coefficient(forms, jac, np.zeros(2), p, 1.0) == \
-            pytest.approx(2 * b2, abs=1e-12)
+        omega, l1 = first_lyapunov_coefficient(bautin, np.zeros(2), p, omega=1.0)
+        assert omega == pytest.approx(1.0, abs=1e-12)
+        assert l1 == pytest.approx(2 * b2, abs=1e-12)
+        assert _hopf_l1(bautin, np.zeros(2), p, 1.0) == pytest.approx(2 * b2, abs=1e-12)
     start = SpecialPoint("hopf", 0, 0.0, np.zeros(2), {"b1": 0.0, "b2": 1.0})
     hb = continue_bifurcation(bautin, start, "b2", -1.0, param="b1")
     assert hb.kind == "hopf" and np.max(np.abs(hb.param_values)) < 1e-12
@@ -107,10 +104,9 @@ def test_bautin_normal_form(bautin):
     assert gh.data["frequency"] == pytest.approx(1.0)
 
 
-def test_l1_matches_continuation_module():
-    """Lorenz's Hopf point rho = 470/19: l1 > 0 (subcritical, the issue's reference), and
-    the same value as dynsys.analysis.continuation's separate implementation."""
-    from dynsys.analysis.continuation import first_lyapunov_coefficient as other
+def test_l1_of_a_hopf_curve_point_is_the_one_first_lyapunov_coefficient():
+    """Lorenz's Hopf point rho = 470/19: l1 > 0 (subcritical, the issue's reference); a
+    Hopf curve's test function is the same function with the curve's omega = sqrt(kappa)."""
     from dynsys.models.classic import CATALOGUE
 
     m = CATALOGUE["lorenz"]()
@@ -121,10 +117,10 @@ def test_l1_matches_continuation_module():
     p = m.param_vector({"rho": rho})
     jac = m.compiled.eval_jac(0.0, x, p)
     omega = float(np.max(np.linalg.eigvals(jac).imag))
-    l1 = first_lyapunov_coefficient(multilinear_forms(m), jac, x, p, omega)
-    assert l1 > 0
-    w2, l1b = other(m, x, p)
-    assert w2 == pytest.approx(omega, rel=1e-10) and l1 == pytest.approx(l1b, rel=1e-8)
+    w2, l1 = first_lyapunov_coefficient(m, x, p)
+    assert l1 > 0 and w2 == pytest.approx(omega, rel=1e-10)
+    assert _hopf_l1(m, x, p, omega**2) == pytest.approx(l1, rel=1e-12)
+    assert math.isnan(_hopf_l1(m, x, p, -1.0))
 
 
 # ---------------------------------------------------------------- extended Lorenz-84

@@ -90,7 +90,8 @@ on Hopf curves
     * zero-Hopf: :math:`\psi_{ZH} = \prod \lambda_i` over the eigenvalues other than the
       critical pair (another zero eigenvalue);
     * Bautin (generalised Hopf): :math:`\psi_{GH} = \ell_1`, the first Lyapunov coefficient
-      (:func:`first_lyapunov_coefficient`), evaluated where :math:`\kappa > 0`;
+      (:func:`~dynsys.analysis.continuation.first_lyapunov_coefficient`), evaluated where
+      :math:`\kappa > 0`;
     * double Hopf (``"hopf_hopf"``): :math:`\psi_{HH} = \prod_{i<j}(\lambda_i+\lambda_j)`
       over the eigenvalues other than the critical pair (reported only for a second pair
       :math:`\pm i\omega_2`, ``data["frequency2"]``).
@@ -215,7 +216,7 @@ if TYPE_CHECKING:
 __all__ = ["CURVE_TYPES", "DEFAULT_OPTIONS", "FOLD_TESTS", "HOPF_TESTS", "MAP_FLIP_TESTS",
            "MAP_FOLD_TESTS", "NS_TESTS", "PD_DIFFERENCE_STEP", "PD_OPTIONS", "PD_TESTS",
            "MultilinearForms",
-           "continue_bifurcation", "first_lyapunov_coefficient", "multilinear_forms"]
+           "continue_bifurcation", "multilinear_forms"]
 
 #: The test functions on a fold curve, in order (the special-point types they locate).
 FOLD_TESTS = ("bogdanov_takens", "zero_hopf", "cusp")
@@ -350,54 +351,21 @@ def multilinear_forms(model: Model) -> MultilinearForms:
     return forms
 
 
-def first_lyapunov_coefficient(forms: MultilinearForms, jac: np.ndarray, x: np.ndarray,
-                               p: np.ndarray, omega: float) -> float:
-    r"""First Lyapunov coefficient :math:`\ell_1` at a Hopf point (Kuznetsov [2]_ eq. (3.20)).
+def _hopf_l1(model: Model, x: np.ndarray, p: np.ndarray, kappa: float) -> float:
+    r""":math:`\ell_1` at a point of a Hopf curve, whose critical pair is
+    :math:`\pm i\sqrt\kappa` (:func:`dynsys.analysis.continuation.first_lyapunov_coefficient`);
+    NaN where :math:`\kappa \le 0`, :math:`J` is singular (a zero-Hopf point) or the value
+    is not finite."""
+    from dynsys.analysis.continuation import first_lyapunov_coefficient
 
-    .. math:: \ell_1 = \frac{1}{2\omega}\,\mathrm{Re}\Big[\langle p, C(q,q,\bar q)\rangle
-              - 2\langle p, B(q, J^{-1}B(q,\bar q))\rangle
-              + \langle p, B(\bar q, (2i\omega I - J)^{-1}B(q,q))\rangle\Big]
-
-    with :math:`Jq = i\omega q`, :math:`J^{\mathsf T}p = -i\omega p`,
-    :math:`\langle q, q\rangle = 1`, :math:`\langle p, q\rangle = \bar p^{\mathsf T} q = 1`.
-    :math:`\ell_1 < 0`: supercritical (a stable cycle is born), :math:`> 0`: subcritical.
-
-    Parameters
-    ----------
-    forms
-        The model's :class:`MultilinearForms`.
-    jac
-        :math:`J` at the Hopf point.
-    x, p
-        State and parameter vector.
-    omega
-        The Hopf frequency :math:`\omega > 0`.
-
-    Returns
-    -------
-    float
-        :math:`\ell_1`; NaN if :math:`J` is singular (e.g. at a zero-Hopf point) or
-        ``omega`` is not positive.
-    """
-    if not omega > 0:
+    if not kappa > 0:
         return float("nan")
-    n = jac.shape[0]
-    ev, vec = np.linalg.eig(jac)
-    q = vec[:, int(np.argmin(np.abs(ev - 1j * omega)))]
-    q = q / np.linalg.norm(q)
-    evl, vecl = np.linalg.eig(jac.T)
-    pv = vecl[:, int(np.argmin(np.abs(evl + 1j * omega)))]
-    pv = pv / np.conj(np.vdot(pv, q))
     try:
-        h11 = np.linalg.solve(jac.astype(complex), forms.B(x, p, q, q.conj()))
-        h20 = np.linalg.solve(2j * omega * np.eye(n) - jac, forms.B(x, p, q, q))
-    except np.linalg.LinAlgError:
+        with np.errstate(all="ignore"):
+            l1 = first_lyapunov_coefficient(model, x, p, omega=math.sqrt(kappa))[1]
+    except (np.linalg.LinAlgError, ValueError):
         return float("nan")
-    val = (np.vdot(pv, forms.C(x, p, q, q, q.conj()))
-           - 2.0 * np.vdot(pv, forms.B(x, p, q, h11))
-           + np.vdot(pv, forms.B(x, p, q.conj(), h20)))
-    out = float(val.real / (2.0 * omega))
-    return out if math.isfinite(out) else float("nan")
+    return l1 if math.isfinite(l1) else float("nan")
 
 
 def _orth(m: np.ndarray) -> np.ndarray:
@@ -688,8 +656,7 @@ class _Hopf(_Augmented):
                ) -> np.ndarray:
         """The test functions :attr:`names` at a point of the curve."""
         ev = np.linalg.eigvals(jac)
-        l1 = (first_lyapunov_coefficient(self.forms, jac, x, p, math.sqrt(kappa))
-              if kappa > 0 else float("nan"))
+        l1 = _hopf_l1(self.model, x, p, kappa)
         rest = np.delete(ev, self.critical(ev, kappa))
         return np.array([kappa, float(np.prod(rest).real), l1, _sum_product(rest)])
 

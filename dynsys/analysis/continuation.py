@@ -648,7 +648,8 @@ def _adjoint(a: np.ndarray, q: np.ndarray, target: complex) -> np.ndarray:
 
 def first_lyapunov_coefficient(model: Model, x: np.ndarray,
                                params: Mapping[str, float] | np.ndarray | None = None,
-                               *, method: str = "auto") -> tuple[float, float]:
+                               *, method: str = "auto", omega: float | None = None
+                               ) -> tuple[float, float]:
     r"""Frequency :math:`\omega` and first Lyapunov coefficient :math:`\ell_1` at a Hopf point.
 
     Kuznetsov's invariant formula with MatCont's normalisation
@@ -657,8 +658,10 @@ def first_lyapunov_coefficient(model: Model, x: np.ndarray,
     :data:`_SYMBOLIC_MAX_DIM` states) or from central differences of the compiled Jacobian
     (``method="finite_differences"``, the default above; :func:`_fd_forms`).  ``x`` must be
     an equilibrium whose
-    Jacobian has a pair :math:`\pm i\omega`, :math:`\omega > 0` (the pair of eigenvalues
-    closest to the imaginary axis with positive imaginary part is used).
+    Jacobian has a pair :math:`\pm i\omega`, :math:`\omega > 0`: the eigenvalue nearest
+    :math:`i\,`\ ``omega`` if ``omega`` is given (a point of a Hopf curve, whose critical pair
+    is known, e.g. near a double Hopf point), else the one closest to the imaginary axis
+    with positive imaginary part.
 
     Returns
     -------
@@ -672,8 +675,13 @@ def first_lyapunov_coefficient(model: Model, x: np.ndarray,
     if model.kind != "ode":
         raise ValueError("the first Lyapunov coefficient is defined here for flows only")
     x, pv, a, ev, vr = _linearisation(model, x, params)
-    k = _complex_pair(ev, lambda k: abs(ev[k].real) / (1.0 + abs(ev[k])),
-                      "the Jacobian has no complex eigenvalue pair: not a Hopf point")
+    if omega is None:
+        k = _complex_pair(ev, lambda k: abs(ev[k].real) / (1.0 + abs(ev[k])),
+                          "the Jacobian has no complex eigenvalue pair: not a Hopf point")
+    elif not omega > 0:
+        raise ValueError(f"omega must be > 0, got {omega!r}")
+    else:
+        k = int(np.argmin(np.abs(ev - 1j * omega)))
     omega = float(ev[k].imag)
     q = vr[:, k] / np.linalg.norm(vr[:, k])
     p = _adjoint(a, q, -1j * omega)  # A^T p = -i w p
