@@ -26,6 +26,18 @@ prints two tables.
 
 Ratios are ``dynsys warm / hand kernel`` and ``dynsys warm / jitcode warm``.  The machine and
 its load (``os.getloadavg``) are printed beside the tables.
+
+3. **Periodic orbits** (``--cycles 4,6,8,20,40,100``, ``--symbolic-max`` 40): Lorenz-96 at
+   F = 1.5, where it settles on a stable travelling wave, in a fresh process with an empty
+   kernel cache per N and tangent path (``runtime``: the run-time tangent and sensitivity
+   kernels; ``symbolic``: the generated ``n + n²`` and ``n + n² + n`` systems; the thresholds
+   :data:`dynsys.core.compile.RUNTIME_TANGENT_MIN_DIM` and
+   :data:`dynsys.analysis.shooting.SENSITIVITY_RUNTIME_MIN_DIM` are overridden for the
+   measurement).  ``orbit 1st``: the first :func:`~dynsys.find_periodic_orbit` call after the
+   model's own kernels exist and the trajectory has settled (T = 1500), i.e. what the
+   tangent path costs to build and run; ``orbit warm``: the best of 3 further calls;
+   ``cycle 1st`` / ``cycle warm``: a 50-point :func:`~dynsys.continue_cycle` in F from the
+   orbit (first, then once more).
 """
 
 from __future__ import annotations
@@ -68,6 +80,40 @@ print(json.dumps({"import": t_import - t0, "model": t_model - t_import,
                   "compile": t_compiled - t_model, "first": t_first - t_import,
                   "warm": min(warm), "nodes": nodes, "nnz": nnz,
                   "tape": hasattr(c._module, "_TAPES"), "lambda1": float(r.exponents[0, 0])}))
+'''
+
+_CYCLE_CHILD = r'''
+import json, sys, time
+import numpy as np
+import dynsys
+import dynsys.analysis.periodic as periodic
+import dynsys.analysis.shooting as shooting
+from dynsys.analysis.arclength import ArclengthOptions
+from dynsys.models.lattice import lorenz96
+n, path = int(sys.argv[1]), sys.argv[2]
+threshold = 1 if path == "runtime" else 10**9
+periodic.RUNTIME_TANGENT_MIN_DIM = shooting.SENSITIVITY_RUNTIME_MIN_DIM = threshold
+m = lorenz96(n, F=1.5)
+x0 = 1.5 + 0.01 * np.sin(6 * np.pi * np.arange(n) / n) + 1e-3 * np.arange(n) / n
+y = dynsys.integrate(m, x0, (0.0, 1500.0), t_eval=[1500.0]).y[0, -1]
+s = time.perf_counter()
+orbit = dynsys.find_periodic_orbit(m, y)
+first = time.perf_counter() - s
+warm = []
+for _ in range(3):
+    s = time.perf_counter()
+    dynsys.find_periodic_orbit(m, y)
+    warm.append(time.perf_counter() - s)
+opts = ArclengthOptions(max_points=50, ds=0.01, ds_max=0.01)
+s = time.perf_counter()
+br = dynsys.continue_cycle(m, orbit, "F", 3.0, options=opts)
+c_first = time.perf_counter() - s
+s = time.perf_counter()
+dynsys.continue_cycle(m, orbit, "F", 3.0, options=opts)
+c_warm = time.perf_counter() - s
+print(json.dumps({"first": first, "warm": min(warm), "period": orbit.period,
+                  "status": int(orbit.status), "c_first": c_first, "c_warm": c_warm,
+                  "points": int(br.param_values.size), "F_end": float(br.param_values[-1])}))
 '''
 
 _JITCODE = r'''
@@ -163,10 +209,14 @@ def _hand_kernel(n: int, k: int, T: float) -> tuple[float, float]:
     return best, float(lam[0])
 
 
-def _child(code: str, args: list[str], cache: str) -> dict | None:
+def _child(code: str, args: list[str], cache: str, timeout: float = 3600) -> dict | None:
     env = {**os.environ, "DYNSYS_CACHE_DIR": cache}
-    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                         env=env, timeout=3600)
+    try:
+        out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
+                             text=True, env=env, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        print(f"  ({' '.join(args)}: not done after {timeout:g} s)")
+        return None
     if out.returncode != 0:
         print(f"  (failed: {out.stderr.strip().splitlines()[-1] if out.stderr else '?'})")
         return None
@@ -178,7 +228,13 @@ def main() -> None:
     ap.add_argument("--sizes", default="10,20,40,100,200,1000")
     ap.add_argument("--skip-jitcode", action="store_true")
     ap.add_argument("--jitcode-max", type=int, default=200)
+    ap.add_argument("--cycles", default="", help="sizes of table 3 (e.g. 4,6,8,20,40,100)")
+    ap.add_argument("--symbolic-max", type=int, default=40)
+    ap.add_argument("--timeout", type=float, default=600.0, help="seconds per child of table 3")
     args = ap.parse_args()
+    if args.cycles:
+        _cycles([int(s) for s in args.cycles.split(",")], args.symbolic_max, args.timeout)
+        return
     sizes = [int(s) for s in args.sizes.split(",")]
     have_jitcode = not args.skip_jitcode
     if have_jitcode:
@@ -218,6 +274,26 @@ def main() -> None:
               f" {first['warm'] / hand[0]:>6.2f} {jf:>11.2f} {jw:>8.3f}"
               f" {first['warm'] / jw:>6.2f} {first['lambda1']:>8.3f}")
     print(f"\nload average after {os.getloadavg()}")
+
+
+def _cycles(sizes: list[int], symbolic_max: int, timeout: float) -> None:
+    """Table 3: periodic orbits and cycle continuation, both tangent paths."""
+    print(f"machine: {os.cpu_count()} cores, load average before {os.getloadavg()}")
+    print("\n3. Lorenz-96 at F = 1.5: find_periodic_orbit and a 50-point continue_cycle in F "
+          "(seconds)")
+    print(f"{'N':>6} {'path':>9} {'orbit 1st':>9} {'orbit warm':>10} {'cycle 1st':>9}"
+          f" {'cycle warm':>10} {'period':>9} {'load':>5}")
+    for n in sizes:
+        for path in ("symbolic", "runtime"):
+            if path == "symbolic" and n > symbolic_max:
+                continue
+            with tempfile.TemporaryDirectory() as cache:
+                r = _child(_CYCLE_CHILD, [str(n), path], cache, timeout=timeout)
+            if r is None:
+                continue
+            print(f"{n:>6} {path:>9} {r['first']:>9.2f} {r['warm']:>10.3f} {r['c_first']:>9.2f}"
+                  f" {r['c_warm']:>10.2f} {r['period']:>9.5f} {os.getloadavg()[0]:>5.2f}",
+                  flush=True)
 
 
 if __name__ == "__main__":

@@ -616,3 +616,174 @@ def test_newton_and_find_equilibria_on_a_sparse_brusselator():
         dynsys.continue_equilibrium(m, "B", 3.1, x0=exact, linear_algebra=None)
     with pytest.raises(ValueError, match="for flows"):
         dynsys.continue_equilibrium(henon_map(), "a", 1.0, linear_algebra="sparse")
+
+
+# ------------------------------------------ periodic orbits and cycles on the run-time tangent
+def _hopf_chain(n_extra: int = 6, mu: float = 0.5, omega: float = 1.3) -> dynsys.Model:
+    r"""The planar Hopf normal form :math:`\dot x = \mu x - \omega y - x r^2`,
+    :math:`\dot y = \omega x + \mu y - y r^2` with a chain of decaying states
+    :math:`\dot z_i = -c_i z_i + x z_{i-1}`, :math:`c_i = 0.3 + 0.2 i`.  The cycle
+    :math:`r = \sqrt\mu`, :math:`z = 0` has the period :math:`T = 2\pi/\omega`; the monodromy
+    is block triangular (the plane does not see :math:`z`, the :math:`z` block is lower
+    triangular), so its multipliers are :math:`1`, :math:`e^{-2\mu T}` and
+    :math:`e^{-c_i T}` exactly, while :math:`J Q` couples the states."""
+    x, y = sp.symbols("x y", real=True)
+    zs = sp.symbols(f"z0:{n_extra}", real=True)
+    mu_, om_ = sp.symbols("mu omega", real=True)
+    r2 = x**2 + y**2
+    eqs = [mu_ * x - om_ * y - x * r2, om_ * x + mu_ * y - y * r2]
+    eqs += [-(0.3 + 0.2 * i) * z + (x * zs[i - 1] if i else 0) for i, z in enumerate(zs)]
+    return dynsys.ODE(f"Hopf chain {n_extra}", [x, y, *zs], eqs, {"mu": mu, "omega": omega})
+
+
+def _hopf_chain_multipliers(n_extra: int, mu: float, T: float) -> np.ndarray:
+    rates = np.concatenate([[0.0, 2 * mu], 0.3 + 0.2 * np.arange(n_extra)])
+    return np.sort(np.exp(-rates * T))[::-1]
+
+
+def test_periodic_orbit_on_the_runtime_tangent_equals_the_generated_system(monkeypatch):
+    """Eight states: find_periodic_orbit advances Φ with the run-time kernel (J Φ from the
+    non-zeros, ``model.tangent()`` never built) and gives the period, point and multipliers of
+    the generated n + n² system to 1e-9, and the closed forms (T = 2π/ω, r = √μ, z = 0,
+    multipliers 1, e^{-2μT}, e^{-c_i T}) to 1e-8."""
+    import dynsys.analysis.periodic as periodic
+
+    m = _hopf_chain(6)
+    T = 2 * np.pi / 1.3
+    y0 = np.concatenate([[0.7, 0.0], np.full(6, 0.01)])
+
+    def no_tangent(self):
+        raise AssertionError("the symbolic tangent system was built")
+
+    with monkeypatch.context() as mp:
+        mp.setattr(dynsys.Model, "tangent", no_tangent)
+        runtime = dynsys.find_periodic_orbit(m, y0, period=1.01 * T)
+    monkeypatch.setattr(periodic, "RUNTIME_TANGENT_MIN_DIM", 10**9)
+    symbolic = dynsys.find_periodic_orbit(m, y0, period=1.01 * T)
+    assert runtime.status == symbolic.status == 0
+    assert runtime.period == pytest.approx(symbolic.period, abs=1e-9)
+    np.testing.assert_allclose(runtime.point, symbolic.point, atol=1e-9)
+    np.testing.assert_allclose(runtime.multipliers, symbolic.multipliers, atol=1e-9)
+    assert runtime.period == pytest.approx(T, abs=1e-8)
+    assert np.hypot(*runtime.point[:2]) == pytest.approx(np.sqrt(0.5), abs=1e-8)
+    np.testing.assert_allclose(runtime.point[2:], 0.0, atol=1e-8)
+    np.testing.assert_allclose(np.abs(runtime.multipliers), _hopf_chain_multipliers(6, 0.5, T),
+                               atol=1e-8)
+    assert runtime.trivial == 0 and runtime.stability == "stable"
+
+
+def test_period_two_orbit_of_a_map_on_the_runtime_tangent(monkeypatch):
+    r"""Seven states: the logistic map :math:`x \mapsto r x (1 - x)` with a lower-triangular
+    chain :math:`z_i \mapsto c_i z_i + x z_{i-1}`.  Its period-2 orbit is
+    :math:`x_\pm = (r + 1 \pm \sqrt{(r - 3)(r + 1)})/2r`, :math:`z = 0`, with the multipliers
+    :math:`4 + 2r - r^2` and :math:`c_i^2` (closed forms, to 1e-10); the run-time tangent map
+    and the generated one agree to 1e-12."""
+    import dynsys.analysis.periodic as periodic
+
+    x = sp.Symbol("x", real=True)
+    zs = sp.symbols("z0:6", real=True)
+    r_ = sp.Symbol("r", real=True)
+    c = 0.2 + 0.1 * np.arange(6)
+    eqs = [r_ * x * (1 - x)] + [c[i] * z + (x * zs[i - 1] if i else 0)
+                                for i, z in enumerate(zs)]
+    m = dynsys.Map("logistic chain", [x, *zs], eqs, {"r": 3.2})
+    r = 3.2
+    lo = (r + 1 - math.sqrt((r - 3) * (r + 1))) / (2 * r)
+    y0 = np.concatenate([[lo + 0.01], np.full(6, 0.01)])
+    runtime = dynsys.find_periodic_orbit(m, y0, period=2, tol=1e-13)
+    monkeypatch.setattr(periodic, "RUNTIME_TANGENT_MIN_DIM", 10**9)
+    symbolic = dynsys.find_periodic_orbit(m, y0, period=2, tol=1e-13)
+    assert runtime.status == symbolic.status == 0
+    assert runtime.point[0] == pytest.approx(lo, abs=1e-10)
+    np.testing.assert_allclose(runtime.point[1:], 0.0, atol=1e-10)
+    exact = np.sort(np.abs(np.concatenate([[4 + 2 * r - r * r], c**2])))[::-1]
+    np.testing.assert_allclose(np.abs(runtime.multipliers), exact, atol=1e-10)
+    np.testing.assert_allclose(runtime.point, symbolic.point, atol=1e-12)
+    np.testing.assert_allclose(runtime.multipliers, symbolic.multipliers, atol=1e-12)
+
+
+def test_lorenz96_40_travelling_wave_without_any_symbolic_tangent(monkeypatch):
+    r"""Lorenz-96 with 40 sites at F = 1.5 settles on a stable travelling wave.  Neither the
+    n + n² tangent model nor the n + n² + n sensitivity model is built (both raise): the cycle
+    is found in one call and continued over a few points in F.  Independent checks: the period
+    equals the return time of a plain trajectory to a section (no tangent), and Liouville's
+    formula :math:`\det\Phi(T) = e^{\int_0^T \operatorname{tr} J} = e^{-nT}` (divergence
+    :math:`-n`) holds for the multipliers' product to 1e-7 relative in its logarithm; along
+    the continued branch the same sum rule holds at every point."""
+    import dynsys.analysis.shooting as shooting
+    from dynsys.analysis.arclength import ArclengthOptions
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a symbolic variational system was built")
+
+    monkeypatch.setattr(dynsys.Model, "tangent", refuse)
+    monkeypatch.setattr(shooting, "sensitivity_model", refuse)
+    n, F = 40, 1.5
+    m = lorenz96(n, F=F)
+    x0 = F + 0.01 * np.sin(6 * np.pi * np.arange(n) / n) + 1e-3 * np.arange(n) / n
+    y = dynsys.integrate(m, x0, (0.0, 1500.0), t_eval=[1500.0]).y[0, -1]
+    orbit = dynsys.find_periodic_orbit(m, y)
+    assert orbit.status == 0 and orbit.stability == "stable"
+    section = dynsys.Hyperplane(tuple(np.eye(n)[0]), float(orbit.point[0]), direction=1)
+    tr = dynsys.integrate(m, orbit.point, (0.0, 5.5 * orbit.period), events=section,
+                          t_eval=[0.0])
+    crossings = tr.t_events[0, 0][np.isfinite(tr.t_events[0, 0])]
+    returns = np.diff(crossings[crossings > 1e-6])
+    assert returns.size >= 3
+    np.testing.assert_allclose(returns, orbit.period, rtol=1e-8)
+    log_det = np.sum(np.log(np.abs(orbit.multipliers)))
+    assert log_det == pytest.approx(-n * orbit.period, rel=1e-7)
+    branch = dynsys.continue_cycle(m, orbit, "F", 1.6,
+                                   options=ArclengthOptions(max_points=4, ds=0.02, ds_max=0.05))
+    assert branch.param_values.size == 4 and np.all(np.diff(branch.param_values) > 0)
+    log_dets = np.sum(np.log(np.abs(branch.eigenvalues)), axis=1)
+    np.testing.assert_allclose(log_dets, -n * branch.period, rtol=1e-6)
+
+
+def test_continue_cycle_runtime_sensitivity_equals_the_generated_system(monkeypatch):
+    """Eight states, multiple shooting in μ: the run-time sensitivity kernel ([Φ | w] with the
+    forcing f_p) and the generated n + n² + n system give the same branch (parameters,
+    periods, states, multipliers) to 1e-8, and both the closed forms r = √μ, T = 2π/ω and
+    the multipliers 1, e^{-2μT}, e^{-c_i T} to 1e-8."""
+    import dynsys.analysis.shooting as shooting
+    from dynsys.analysis.arclength import ArclengthOptions
+
+    m = _hopf_chain(6)
+    T = 2 * np.pi / 1.3
+    orbit = dynsys.find_periodic_orbit(m, np.concatenate([[0.7, 0.0], np.zeros(6)]), period=T)
+    opts = ArclengthOptions(max_points=5, ds=0.05, ds_max=0.1)
+    runtime = dynsys.continue_cycle(m, orbit, "mu", 0.8, options=opts)
+    monkeypatch.setattr(shooting, "SENSITIVITY_RUNTIME_MIN_DIM", 10**9)
+    symbolic = dynsys.continue_cycle(m, orbit, "mu", 0.8, options=opts)
+    assert runtime.param_values.size == symbolic.param_values.size == 5
+    for name in ("param_values", "period", "states", "eigenvalues"):
+        np.testing.assert_allclose(getattr(runtime, name), getattr(symbolic, name), atol=1e-8,
+                                   err_msg=name)
+    mu = runtime.param_values
+    assert np.ptp(mu) > 0.1
+    np.testing.assert_allclose(np.hypot(runtime.states[:, 0], runtime.states[:, 1]),
+                               np.sqrt(mu), atol=1e-8)
+    np.testing.assert_allclose(runtime.period, T, atol=1e-8)
+    for row, mu_i in zip(np.abs(runtime.eigenvalues), mu):
+        np.testing.assert_allclose(np.sort(row)[::-1], _hopf_chain_multipliers(6, mu_i, T),
+                                   atol=1e-8)
+
+
+def test_sensitivity_kernel_is_the_jacobian_and_the_parameter_derivative():
+    """``CompiledModel.sensitivity`` on ``[y, Q (n × k)]`` with ``p = [p, e]`` returns
+    ``[f, J Q + (f_p e) u_k^T]``, J and f_p from the dense compiled kernels (independent), on
+    straight-line and tape modules."""
+    for m in (lorenz96(9), brusselator_1d(n=60, L=30.0)):
+        c = m.compiled
+        rng = np.random.default_rng(3)
+        n = m.dim
+        y, p = 1.0 + 0.1 * rng.normal(size=n), m.param_vector()
+        e = rng.normal(size=p.size)
+        q = rng.normal(size=(n, 4))
+        Y = np.concatenate([y, q.ravel()])
+        out = np.empty_like(Y)
+        _eval_vec(c.sensitivity, 0.0, Y[None], np.concatenate([p, e]), out[None])
+        expected = c.eval_jac(0.0, y, p) @ q
+        expected[:, -1] += c.eval_dfdp(0.0, y, p) @ e
+        np.testing.assert_allclose(out[:n], c.eval_rhs(0.0, y, p), rtol=1e-14)
+        np.testing.assert_allclose(out[n:].reshape(n, 4), expected, rtol=1e-12, atol=1e-11)

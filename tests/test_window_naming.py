@@ -12,6 +12,8 @@ divergence messages name the iteration of the first bad iterate.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -279,3 +281,19 @@ def test_map_divergence_names_the_iteration() -> None:
     c = classify(hm, {"a": 5.0}, ics=x0[None, :])
     assert c.states == ("divergent",)
     assert c.attractors[0].attractor.message.endswith(f"(at iteration {at_bound})")
+
+
+def test_torus_analysis_of_a_trajectory_with_one_return_has_no_frequency_and_no_warning():
+    """At (γ, b₃) = (0, 0.2476) of the particle's 64 × 64 phase diagram a trajectory returned
+    once to its section: the mean return time of one return was NumPy's "Mean of empty
+    slice" warning, printed by every worker of bench_phase_diagram.py."""
+    import warnings
+
+    from dynsys.analysis.detection import torus_analysis
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        closed, rho, (f1, f2) = torus_analysis(np.array([[0.0, 1.0]]), np.array([3.0]))
+        assert not closed and math.isnan(rho) and math.isnan(f1) and math.isnan(f2)
+        closed, rho, (f1, f2) = torus_analysis(np.array([[0.0, 1.0]] * 2), np.array([3.0, 5.0]))
+        assert f1 == 0.5

@@ -538,10 +538,14 @@ def torus_analysis(points: np.ndarray, times: np.ndarray | None = None,
     Returns
     -------
     closed, rho, (f1, f2)
-        :math:`f_1 = 1/\bar\tau`, :math:`f_2 = \rho f_1`.
+        :math:`f_1 = 1/\bar\tau`, :math:`f_2 = \rho f_1` (NaN with fewer than two times).
     """
     x = np.asarray(points, dtype=float)
-    f1 = 1.0 if times is None else 1.0 / float(np.mean(np.diff(times)))
+    if times is None:
+        f1 = 1.0
+    else:  # a mean return time needs two returns; fewer (a trajectory that barely returned)
+        t = np.asarray(times, dtype=float)
+        f1 = 1.0 / float(np.mean(np.diff(t))) if t.size >= 2 else math.nan
     if x.ndim != 2 or x.shape[1] < 2 or x.shape[0] < 3:  # no closed curve in one dimension
         return False, math.nan, (f1, math.nan)
     centred = x - x.mean(axis=0)

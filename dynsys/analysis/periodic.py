@@ -13,18 +13,24 @@ with a phase condition,
 
 where :math:`\Phi(T) = \partial\varphi_T/\partial x` is the monodromy matrix
 obtained by integrating the variational equations :math:`\dot\Phi = J(y)\Phi`,
-:math:`\Phi(0) = I` (the model's :meth:`~dynsys.core.model.Model.tangent` system,
-compiled) together with the orbit.  The hyperplane :math:`n\cdot x = c` is the
-Poincaré section; Newton's method on :math:`G` is shooting on the section
-with the return time as an unknown [1]_ [2]_.  The Floquet multipliers are the
-eigenvalues of :math:`\Phi(T)`; one of them is the trivial multiplier 1 (the
-direction :math:`f`), the others decide stability: a multiplier leaving the
-unit circle through :math:`-1` is a period-doubling (flip) bifurcation.
+:math:`\Phi(0) = I` together with the orbit: below
+:data:`~dynsys.core.compile.RUNTIME_TANGENT_MIN_DIM` states by the model's generated
+:meth:`~dynsys.core.model.Model.tangent` system of :math:`n + n^2` equations, from there on
+by the run-time tangent kernel :attr:`~dynsys.core.compile.CompiledModel.tangent` with
+:math:`k = n` vectors (:math:`J\Phi` from the structural non-zeros of :math:`J`; nothing of
+size :math:`n^2` is derived or compiled), driven by the same compiled DOPRI5 core.  The
+hyperplane :math:`n\cdot x = c` is the Poincaré section; Newton's method on :math:`G` is
+shooting on the section with the return time as an unknown [1]_ [2]_.  The Floquet
+multipliers are the eigenvalues of :math:`\Phi(T)`; one of them is the trivial multiplier 1
+(the direction :math:`f`), the others decide stability: a multiplier leaving the unit circle
+through :math:`-1` is a period-doubling (flip) bifurcation.
 
 Maps
 ----
 A period-:math:`k` point solves :math:`f^k(x) - x = 0`; Newton uses
-:math:`D f^k = J(x_{k-1})\cdots J(x_0)` from the tangent map.  Its
+:math:`D f^k = J(x_{k-1})\cdots J(x_0)` from the tangent map :math:`(y, Q) \mapsto (f(y),
+J(y)\,Q)` (generated, or the run-time kernel from
+:data:`~dynsys.core.compile.RUNTIME_TANGENT_MIN_DIM` states on, as for flows).  Its
 multipliers are the eigenvalues of that product.
 
 References
@@ -37,6 +43,7 @@ References
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -44,10 +51,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dynsys.analysis.poincare import PoincareMap
+from dynsys.analysis.shooting import _segments
 from dynsys.core import limits
+from dynsys.core.compile import RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
-from dynsys.integration.drivers import integrate, iterate
+from dynsys.integration.drivers import _iterate_core, integrate, iterate
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import (
     check_backend,
@@ -56,7 +65,7 @@ from dynsys.integration.inputs import (
     non_negative,
     positive,
 )
-from dynsys.integration.steps import SUCCESS
+from dynsys.integration.steps import STATUS_MESSAGES, SUCCESS
 
 if TYPE_CHECKING:
     import xarray
@@ -188,21 +197,61 @@ def _sort_multipliers(mu: np.ndarray) -> np.ndarray:
     return mu[np.lexsort((-mu.imag, -np.abs(mu)))]
 
 
+def _variational_step(model: Model, Y: np.ndarray, span: float, p: np.ndarray,
+                      integ: dict) -> tuple[np.ndarray, int, str]:
+    r"""``Y = [y, Q]`` (``Q`` ``n × n`` row-major) advanced by the tangent dynamics: flows over
+    the time ``span`` (DOPRI5 at ``integ``'s tolerances), maps by ``span`` iterations.
+
+    Below :data:`~dynsys.core.compile.RUNTIME_TANGENT_MIN_DIM` states the generated system
+    :meth:`~dynsys.core.model.Model.tangent` runs through :func:`integrate` / :func:`iterate`;
+    from there on the run-time kernel :attr:`~dynsys.core.compile.CompiledModel.tangent`
+    (:math:`\dot Q = J(y)\,Q`, resp. :math:`Q \mapsto J(y)\,Q`) runs through the same
+    compiled cores (:func:`~dynsys.analysis.shooting._segments`, which calls
+    :func:`~dynsys.integration.drivers._integrate_core`, and
+    :func:`~dynsys.integration.drivers._iterate_core`), with the settings :func:`integrate`
+    and :func:`iterate` would use.
+
+    Returns
+    -------
+    Y_end, status, message
+        The final state, the integrator's status (``< 0`` failure) and its message.
+    """
+    if model.dim < RUNTIME_TANGENT_MIN_DIM:
+        tangent = model.tangent()
+        if model.kind == "map":
+            tr = iterate(tangent, Y, int(span), p)
+        else:
+            tr = integrate(tangent, Y, (0.0, span), p, t_eval=np.empty(0), **integ)
+        return tr.y_final[0], int(tr.status[0]), tr.message[0]
+    kernel = model.compiled.tangent
+    status = np.zeros(3, dtype=np.int64)  # maps: [status, evaluations, iterations]
+    if model.kind == "map":
+        y_end = np.empty(Y.size)
+        _iterate_core(kernel, int(span), 0, int(span), Y, p, math.inf, np.empty((2, Y.size)),
+                      y_end, status)
+    else:
+        if integ.get("backend", "numba") != "numba":
+            raise ValueError("the compiled variational equations run on backend='numba' only")
+        y_end = np.empty((1, Y.size))
+        _segments(kernel, float(span), integ["rtol"], integ["atol"], math.inf,
+                  limits.DEFAULT_MAX_STEPS, Y[None, :], p, np.empty(0), y_end, status)
+        y_end = y_end[0]
+    return y_end, int(status[0]), STATUS_MESSAGES.get(int(status[0]), "failure")
+
+
 def _flow_orbit(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: float,
                 p: np.ndarray, tol: float, max_iter: int, integ: dict) -> tuple:
-    tangent = model.tangent()
     n = model.dim
     eye = np.eye(n).ravel()
     res = np.inf
     phi = np.eye(n)
     t_max = 100.0 * T   # a Newton step that grows the period a hundredfold has left the orbit
     for it in range(1, max_iter + 1):
-        tr = integrate(tangent, np.concatenate([x, eye]), (0.0, T), p, t_eval=np.empty(0),
-                       **integ)
-        if tr.status[0] < 0:
-            return x, T, phi, INTEGRATION_FAILED, f"integration failed: {tr.message[0]}", it, res
-        yT = tr.y_final[0, :n]
-        phi = tr.y_final[0, n:].reshape(n, n)
+        y_end, status, message = _variational_step(model, np.concatenate([x, eye]), T, p, integ)
+        if status < 0:
+            return x, T, phi, INTEGRATION_FAILED, f"integration failed: {message}", it, res
+        yT = y_end[:n]
+        phi = y_end[n:].reshape(n, n)
         r = np.concatenate([_wrap(model, yT - x), [normal @ x - c]])
         res = float(np.max(np.abs(r)))
         if res <= tol:
@@ -223,17 +272,16 @@ def _flow_orbit(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: fl
 
 def _map_orbit(model: Model, x: np.ndarray, k: int, p: np.ndarray, tol: float,
                max_iter: int) -> tuple:
-    tangent = model.tangent()
     n = model.dim
     eye = np.eye(n).ravel()
     res = np.inf
     dfk = np.eye(n)
     for it in range(1, max_iter + 1):
-        tr = iterate(tangent, np.concatenate([x, eye]), k, p)
-        if tr.status[0] < 0:
-            return x, dfk, INTEGRATION_FAILED, f"iteration failed: {tr.message[0]}", it, res
-        yk = tr.y_final[0, :n]
-        dfk = tr.y_final[0, n:].reshape(n, n)
+        y_end, status, message = _variational_step(model, np.concatenate([x, eye]), k, p, {})
+        if status < 0:
+            return x, dfk, INTEGRATION_FAILED, f"iteration failed: {message}", it, res
+        yk = y_end[:n]
+        dfk = y_end[n:].reshape(n, n)
         r = _wrap(model, yk - x)
         res = float(np.max(np.abs(r)))
         if res <= tol:

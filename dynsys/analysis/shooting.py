@@ -26,8 +26,14 @@ period counts as periodic.  The Jacobian
     \dot y = f(y; p),\quad \dot\Phi = J(y)\,\Phi,\quad \dot w = J(y)\,w + f_p(y),
     \qquad \Phi(0) = I,\ w(0) = 0,
 
-compiled from the model's symbolic Jacobian and parameter Jacobian
-(:func:`sensitivity_model`), in one compiled loop over the segments.  The block row of
+in one compiled loop over the segments.  Below :data:`SENSITIVITY_RUNTIME_MIN_DIM` states
+the system is generated from the model's symbolic Jacobian and parameter Jacobian
+(:func:`sensitivity_model`, :math:`n + n^2 + n` equations) and compiled; from there on the
+model's run-time kernel :attr:`~dynsys.core.compile.CompiledModel.sensitivity` integrates
+:math:`[\,\Phi \mid w\,]` as one :math:`n \times (n + 1)` matrix,
+:math:`\tfrac{d}{dt}[\,\Phi \mid w\,] = J\,[\,\Phi \mid w\,] + [\,0 \mid f_p\,]`,
+with :math:`J` applied from its structural non-zeros and :math:`f_p` from the compiled
+``dfdp`` (nothing of size :math:`n^2` is derived or compiled).  The block row of
 segment :math:`i` is :math:`[\,\Phi_i \mid -I\,]` in the columns of
 :math:`(x_i, x_{i+1})`, :math:`f(\varphi_\tau(x_i))/m` in the :math:`T` column and
 :math:`w_i` in the :math:`p` column; the Floquet multipliers are the eigenvalues of
@@ -56,17 +62,22 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys.core.compile import RHS_TYPE
+from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.model import Model, State
 from dynsys.integration.drivers import _integrate_core
 from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8
 from dynsys.integration.steps import DOPRI5, STATUS_MESSAGES, SUCCESS
 
-__all__ = ["MAX_SEGMENTS", "MultipleShooting", "Evaluation", "sensitivity_model"]
+__all__ = ["MAX_SEGMENTS", "SENSITIVITY_RUNTIME_MIN_DIM", "MultipleShooting", "Evaluation",
+           "sensitivity_model"]
 
 #: Upper limit of the number of shooting segments (the bordered systems are dense:
 #: ``(n m + 2)^2`` numbers).
 MAX_SEGMENTS = 1000
+#: smallest dimension whose segments integrate the run-time kernel
+#: :attr:`~dynsys.core.compile.CompiledModel.sensitivity` instead of the generated
+#: :func:`sensitivity_model` (``notes/scale.md``, "Periodic orbits")
+SENSITIVITY_RUNTIME_MIN_DIM = RUNTIME_TANGENT_MIN_DIM
 
 
 # ----------------------------------------------------------------- compiled
@@ -176,16 +187,25 @@ class MultipleShooting:
         self.rtol = float(rtol)
         self.atol = float(atol)
         self.max_steps = int(max_steps)
-        self.sens = sensitivity_model(model, param)
-        self._f = self.sens.compiled.rhs
         self._cm = model.compiled
+        n = self.n
+        #: whether the segments run on the run-time kernel (else the generated system)
+        self.runtime = n >= SENSITIVITY_RUNTIME_MIN_DIM
+        self._y0 = np.zeros((self.m, n + n * n + n))
+        if self.runtime:
+            self.sens = None
+            self._f = self._cm.sensitivity
+            self._direction = np.zeros(self.p.size)
+            self._direction[self.j] = 1.0
+            start = np.hstack([np.eye(n), np.zeros((n, 1))]).ravel()  # [Φ | w] = [I | 0]
+        else:
+            self.sens = sensitivity_model(model, param)
+            self._f = self.sens.compiled.rhs
+            start = np.concatenate([np.eye(n).ravel(), np.zeros(n)])
+        self._y0[:, n:] = start
         self.periods = np.array([s.period or 0.0 for s in model.states])
         self._cache: OrderedDict[bytes, Evaluation] = OrderedDict()
         self.n_evaluations = 0
-        n = self.n
-        self._y0 = np.zeros((self.m, n + n * n + n))
-        for i in range(self.m):
-            self._y0[i, n:n + n * n] = np.eye(n).ravel()
 
     @property
     def size(self) -> int:
@@ -196,6 +216,19 @@ class MultipleShooting:
         p = self.p.copy()
         p[self.j] = u[-1]
         return p
+
+    def _kernel_params(self, p: np.ndarray) -> np.ndarray:
+        """The parameter argument of the segment kernel: ``p``, extended on the run-time
+        kernel by the direction :math:`e_j` of the continued parameter."""
+        return np.concatenate([p, self._direction]) if self.runtime else p
+
+    def _sensitivities(self, y_end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(Φ (n, n), w (n,))`` from the end state of a segment (either layout)."""
+        n = self.n
+        if self.runtime:
+            q = y_end[n:].reshape(n, n + 1)
+            return q[:, :n], q[:, n]
+        return y_end[n:n + n * n].reshape(n, n), y_end[n + n * n:]
 
     def split(self, u: np.ndarray) -> tuple[np.ndarray, float, float]:
         """``(x (m, n), T, p)`` from ``u``."""
@@ -239,8 +272,8 @@ class MultipleShooting:
         y0[:, :n] = x
         y_end = np.empty_like(y0)
         status = np.zeros(m, dtype=np.int64)
-        _segments(self._f, T / m, self.rtol, self.atol, math.inf, self.max_steps, y0, p,
-                  np.empty(0), y_end, status)
+        _segments(self._f, T / m, self.rtol, self.atol, math.inf, self.max_steps, y0,
+                  self._kernel_params(p), np.empty(0), y_end, status)
         worst = int(status.min())
         ends = y_end[:, :n]
         res = np.empty(size - 1)
@@ -251,14 +284,14 @@ class MultipleShooting:
         blocks = []
         fend = self._cm.eval_rhs(0.0, ends, p)
         for i in range(m):
-            phi = y_end[i, n:n + n * n].reshape(n, n)
+            phi, w = self._sensitivities(y_end[i])
             blocks.append(phi.copy())
             r = slice(i * n, (i + 1) * n)
             jac[r, i * n:(i + 1) * n] += phi
             k = (i + 1) % m
             jac[r, k * n:(k + 1) * n] -= np.eye(n)
             jac[r, -2] = fend[i] / m
-            jac[r, -1] = y_end[i, n + n * n:]
+            jac[r, -1] = w
         jac[-1, :n] = self._cm.eval_jac(0.0, x[0], p)[self.phase]
         jac[-1, -1] = self._cm.eval_dfdp(0.0, x[0], p)[self.phase, self.j]
         if worst < 0 or not (np.all(np.isfinite(res)) and np.all(np.isfinite(jac))):
@@ -305,8 +338,8 @@ class MultipleShooting:
             y0[0, n:] = 0.0
             y_end = np.empty_like(y0)
             status = np.zeros(1, dtype=np.int64)
-            _segments(self._f, T / m, self.rtol, self.atol, math.inf, self.max_steps, y0, pv,
-                      np.empty(0), y_end, status)
+            _segments(self._f, T / m, self.rtol, self.atol, math.inf, self.max_steps, y0,
+                      self._kernel_params(pv), np.empty(0), y_end, status)
             if status[0] < 0:
                 raise ValueError(f"the initial orbit could not be integrated: "
                                  f"{STATUS_MESSAGES.get(int(status[0]), 'failure')}")

@@ -89,7 +89,7 @@ __all__ = [
 ]
 
 #: Bump when the generated code changes, to invalidate disk caches.
-CODEGEN_VERSION = "6"
+CODEGEN_VERSION = "7"
 
 RHS_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
 MAT_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[:, ::1])
@@ -278,6 +278,20 @@ _COLS = np.array(_JAC_COLS, dtype=np.int64)
 _DIAG = np.flatnonzero(_ROWS == _COLS)
 
 
+@njit(error_model='numpy', nogil=True, _nrt=False)
+def _jacobian_times(vals, Y, out, n, k):
+    """out[n:n + n k] = J Q for Q = Y[n:n + n k] (n x k, row-major), J given by its structural
+    non-zeros vals (the order of _ROWS, _COLS)."""
+    for i in range(n, n + n * k):
+        out[i] = 0.0
+    for e in range(_ROWS.size):
+        v = vals[e]
+        r = n + _ROWS[e] * k
+        c = n + _COLS[e] * k
+        for j in range(k):
+            out[r + j] += v * Y[c + j]
+
+
 def tangent(t, Y, p, out):
     """The tangent dynamics with k vectors at run time, Y = [y (n), Q (n x k, row-major), s?]:
     out = [f(t, y), J(t, y) Q, tr J(t, y)], J applied from its structural non-zeros (the
@@ -290,19 +304,33 @@ def tangent(t, Y, p, out):
     rhs(t, Y, p, out)
     vals = np.empty(_ROWS.size)
     jsp(t, Y, p, vals)
-    for i in range(n, n + n * k):
-        out[i] = 0.0
-    for e in range(_ROWS.size):
-        v = vals[e]
-        r = n + _ROWS[e] * k
-        c = n + _COLS[e] * k
-        for j in range(k):
-            out[r + j] += v * Y[c + j]
+    _jacobian_times(vals, Y, out, n, k)
     if m > n * k:
         acc = 0.0
         for e in _DIAG:
             acc += vals[e]
         out[n + n * k] = acc
+
+
+def sensitivity(t, Y, p, out):
+    """The tangent dynamics with a parameter direction, Y = [y (n), Q (n x k, row-major)] and
+    p = [p (m), e (m)]: out = [f(t, y; p), J Q + (f_p e) u_k^T], i.e. every column of Q obeys
+    Q' = J Q and the last one is forced by the derivative of f along the parameter direction
+    e, w' = J w + f_p e.  Compiled on first use, in each process, like tangent."""
+    n = _DIM
+    k = (Y.size - n) // n
+    m = p.size // 2
+    rhs(t, Y, p, out)
+    vals = np.empty(_ROWS.size)
+    jsp(t, Y, p, vals)
+    _jacobian_times(vals, Y, out, n, k)
+    fp = np.empty((n, m))
+    dfdp(t, Y, p, fp)
+    for i in range(n):
+        acc = 0.0
+        for j in range(m):
+            acc += fp[i, j] * p[m + j]
+        out[n + i * k + k - 1] += acc
 '''
 
 
@@ -904,14 +932,37 @@ class CompiledModel:
         ``k`` is read from ``Y.size`` (``n k`` or ``n k + 1`` after ``y``).  It calls the
         kernels through their pointers, so numba compiles it in each process (about 0.3 s,
         whatever the model's size) and caches nothing."""
+        return self._template_kernel("tangent")
+
+    @property
+    def sensitivity(self) -> object:
+        r"""The tangent-system kernel with a parameter sensitivity (a ``cfunc`` of
+        :data:`RHS_SIG`, compiled on first use in each process, like :attr:`tangent`): for
+        ``Y = [y, Q]`` with ``Q`` an ``n × k`` matrix stored row-major and the parameter
+        vector extended by a direction, ``p = [p (n_params), e (n_params)]``,
+
+        .. math:: \dot y = f(y; p), \qquad \dot Q = J(y)\,Q + (f_p(y)\,e)\,u_k^{\mathsf T},
+
+        (:math:`u_k` the last unit vector): the first ``k - 1`` columns are tangent vectors and
+        the last one is :math:`w = \partial y/\partial p \cdot e`, which obeys
+        :math:`\dot w = J w + f_p e` from :math:`w(0) = 0` [Hairer, Nørsett & Wanner,
+        *Solving Ordinary Differential Equations I*, 2nd ed. (Springer, 1993), sec. I.14].
+        ``f_p e`` is formed from the dense ``dfdp`` kernel, :math:`O(n\,n_{params})` a
+        call.  The kernel trusts the sizes of ``Y`` and ``p``; its callers build them."""
+        return self._template_kernel("sensitivity")
+
+    def _template_kernel(self, name: str) -> object:
+        """The module's template function ``name`` compiled to a ``cfunc`` (memoised on the
+        module)."""
         mod = self._module
         if mod is None:
             raise ValueError("these kernels were built without their module")
+        attr = f"_{name}_cfunc"
         with _lock:
-            kernel = mod.__dict__.get("_tangent_cfunc")
+            kernel = mod.__dict__.get(attr)
             if kernel is None:
-                kernel = numba.cfunc(RHS_SIG, error_model="numpy")(mod.tangent)
-                mod._tangent_cfunc = kernel
+                kernel = numba.cfunc(RHS_SIG, error_model="numpy")(getattr(mod, name))
+                setattr(mod, attr, kernel)
         return kernel
 
     def eval_jsp(self, t: float, y: np.ndarray, p: np.ndarray) -> np.ndarray:
