@@ -1,6 +1,7 @@
-"""Benchmark: a 200-point cycle branch of the particle (issue 9; target <= 10 s).
+"""Benchmark: a 200-point cycle branch of the particle and the Lorenz cycle branch.
 
-Run ``python benchmarks/bench_cycles.py [--baseline-every K] [--json]``.  All rows in one run:
+Run ``python benchmarks/bench_cycles.py [--baseline-every K] [--only particle|lorenz]
+[--pydstool PYTHON] [--json]``.  All rows in one run.  The particle (target <= 10 s):
 
 * ``dynsys m=4 cold``  :func:`dynsys.analysis.cycles.continue_cycle` from the Hopf point of
   revolution I (gamma = 1, in b3), 4 shooting segments, ``ArclengthOptions(ds = ds_max = 0.004,
@@ -21,20 +22,40 @@ evaluations and, for the scipy row, failures and the largest period difference b
 scipy orbits and the dynsys branch (m = 4) at the same parameter values.  With other segment
 counts the 200 points end at slightly different parameter values (``last_param``): the
 arclength steps are the same size but the curves are parametrised differently.
+
+The Lorenz cycle branch (sigma = 10, beta = 8/3): ``continue_cycle`` from the Hopf point at
+rho = 24.7368 down to ``stop`` = 13.9266, next to the homoclinic orbit (rho = 13.92656), where
+the large multiplier reaches 2e8 and the period grows without bound (``max_period = 20``):
+
+* ``lorenz dynsys cold`` / ``warm``: default options (``ds_max = 0.2``, 4 segments), first
+  call in the process and best of 5; ``lorenz dynsys ds_max=D warm``: the same branch with
+  larger steps (fewer points, each converged to the same tolerances);
+* ``lorenz scipy natural``: as for the particle, at the dynsys branch's rho values;
+* ``lorenz pydstool LC-C``: PyDSTool's PyCont LC-C (AUTO's orthogonal collocation, NTST = 50,
+  NCOL = 4, adaptive mesh), from its own Hopf point to the first cycle with rho <= stop, best
+  of 5 (``benchmarks/pydstool_lorenz_cycles.py``, run with ``--pydstool PYTHON``, the
+  interpreter of an environment that has PyDSTool: it needs Python <= 3.9, NumPy < 1.24, SWIG
+  and a C compiler, so it is not part of the bench extra).  ``max_dperiod_vs_dynsys``: the
+  largest relative difference between its periods and dynsys's ``find_periodic_orbit`` at
+  the same rho (8 points along the branch).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import time
+from pathlib import Path
+
+import numpy as np
 
 from dynsys.analysis.arclength import ArclengthOptions
 from dynsys.analysis.continuation import continue_equilibrium
 from dynsys.analysis.cycles import continue_cycle
 from dynsys.analysis.periodic import find_periodic_orbit
 from dynsys.integration.events import Hyperplane
-from dynsys.models.classic import particle
+from dynsys.models.classic import lorenz, particle
 
 OPTIONS = ArclengthOptions(ds=0.004, ds_min=1e-8, ds_max=0.004, max_points=200,
                            newton_tol=1e-9)
@@ -52,7 +73,7 @@ def _dynsys(m, hp, segments):
     return time.perf_counter() - t, b
 
 
-def _scipy(m, branch, every):
+def _scipy(m, branch, every, param="b3"):
     """Natural-parameter stepping with SciPy shooting over the branch's parameter values."""
     fixed = dict(branch.fixed)
     x = branch.states[0]
@@ -62,7 +83,7 @@ def _scipy(m, branch, every):
     failures = 0
     t = time.perf_counter()
     for i in idx:
-        params = {**fixed, "b3": float(branch.param_values[i])}
+        params = {**fixed, param: float(branch.param_values[i])}
         f0 = m.compiled.eval_rhs(0.0, x, m.param_vector(params))
         sec = Hyperplane(tuple(f0), float(f0 @ x), direction=1)
         orb = find_periodic_orbit(m, x, params, period=T, section=sec, backend="scipy",
@@ -77,11 +98,76 @@ def _scipy(m, branch, every):
     return wall * every, len(idx), failures, dT
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--baseline-every", type=int, default=1)
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args()
+LORENZ_STOP = 13.9266
+
+
+def _lorenz_branch(m, hp, options=None):
+    t = time.perf_counter()
+    b = continue_cycle(m, hp, "rho", LORENZ_STOP, max_period=20.0, options=options)
+    return time.perf_counter() - t, b
+
+
+def _pydstool(python, m, branch):
+    """PyDSTool's LC-C run in the interpreter ``python``; its periods checked against dynsys's
+    ``find_periodic_orbit`` at the same rho (started from the nearest dynsys cycle)."""
+    script = Path(__file__).with_name("pydstool_lorenz_cycles.py")
+    run = subprocess.run([python, str(script), "--stop", str(LORENZ_STOP)],
+                         capture_output=True, text=True, timeout=900)
+    lines = [ln for ln in run.stdout.splitlines() if ln.startswith('{"cold_s"')]
+    if run.returncode != 0 or not lines:
+        tail = (run.stderr.strip().splitlines() or ["no output"])[-1]
+        return {"impl": "lorenz pydstool LC-C", "wall_s": float("nan"), "points": 0,
+                "error": tail}
+    d = json.loads(lines[-1])
+    rho, period = np.array(d["rho"]), np.array(d["period"])
+    worst = 0.0
+    for k in np.linspace(1, rho.size - 1, 8).astype(int):
+        i = int(np.argmin(np.abs(branch.param_values - rho[k])))
+        params = {**branch.fixed, "rho": float(rho[k])}
+        orb = find_periodic_orbit(m, branch.states[i], params, period=float(branch.period[i]),
+                                  rtol=1e-11, atol=1e-12, tol=1e-10)
+        if orb.success:
+            worst = max(worst, abs(orb.period - period[k]) / orb.period)
+    return {"impl": "lorenz pydstool LC-C warm", "wall_s": d["warm_s"], "points": d["points"],
+            "cold_s": d["cold_s"], "last_param": float(rho[-1]), "last_period": float(period[-1]),
+            "max_dperiod_vs_dynsys": worst}
+
+
+def _lorenz_rows(args):
+    rows = []
+    m = lorenz()
+    eq = continue_equilibrium(m, "rho", 30.0, params={"rho": 20.0}, x0=[7.0, 7.0, 19.0])
+    hp = eq.points_of("hopf")[0]
+    wall, ref = _lorenz_branch(m, hp)
+    rows.append({"impl": "lorenz dynsys cold", "wall_s": wall, "points": len(ref),
+                 "last_param": float(ref.param_values[-1]),
+                 "last_period": float(ref.period[-1]),
+                 "max_multiplier": float(np.max(np.abs(ref.eigenvalues)))})
+    for dmax in (None, 0.5, 1.0):
+        opts = None if dmax is None else ArclengthOptions(ds=1e-2, ds_max=dmax, newton_tol=1e-9,
+                                                          max_points=500)
+        best = None
+        for _ in range(5):
+            w, b = _lorenz_branch(m, hp, opts)
+            best = w if best is None else min(best, w)
+        rows.append({"impl": "lorenz dynsys warm" + ("" if dmax is None else f" ds_max={dmax}"),
+                     "wall_s": best, "points": len(b), "ms_per_point": 1e3 * best / len(b),
+                     "last_param": float(b.param_values[-1]),
+                     "last_period": float(b.period[-1])})
+    warm = rows[1]["wall_s"]
+    wall, n, fails, dT = _scipy(m, ref, args.baseline_every, "rho")
+    rows.append({"impl": "lorenz scipy natural" + (f" (every {args.baseline_every}, scaled)"
+                                                   if args.baseline_every > 1 else ""),
+                 "wall_s": wall, "points": n, "failures": fails, "max_dperiod_vs_m4": dT,
+                 "ratio_vs_dynsys_warm": wall / warm})
+    if args.pydstool:
+        row = _pydstool(args.pydstool, m, ref)
+        row["ratio_vs_dynsys_warm"] = row["wall_s"] / warm
+        rows.append(row)
+    return rows
+
+
+def _particle_rows(args):
     rows = []
     m, hp = _hopf()
     wall, b = _dynsys(m, hp, 4)
@@ -104,6 +190,22 @@ def main() -> None:
     rows.append({"impl": "scipy natural" + (f" (every {args.baseline_every}, scaled)"
                                             if args.baseline_every > 1 else ""),
                  "wall_s": wall, "points": n, "failures": fails, "max_dperiod_vs_m4": dT})
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline-every", type=int, default=1)
+    ap.add_argument("--only", choices=("particle", "lorenz"))
+    ap.add_argument("--pydstool", metavar="PYTHON",
+                    help="interpreter of an environment with PyDSTool (Lorenz row)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    rows = []
+    if args.only != "lorenz":
+        rows += _particle_rows(args)
+    if args.only != "particle":
+        rows += _lorenz_rows(args)
     if args.json:
         print(json.dumps(rows, indent=1))
         return

@@ -137,3 +137,68 @@ def test_one_by_one_and_rotation():
     c, s = np.cos(0.3), np.sin(0.3)
     mu = product_multipliers([np.array([[c, -s], [s, c]])])
     assert _match(mu, [np.exp(0.3j), np.exp(-0.3j)]) < 1e-14
+
+
+def _rotation(rng, n):
+    return np.linalg.qr(rng.normal(size=(n, n)))[0]
+
+
+def _similar_blocks(d, m, seed):
+    """Blocks Q_{i+1} D Q_i^T (Q_{m+1} = Q_1, random orthogonal Q_i): the product is
+    Q_1 D^m Q_1^T, whose eigenvalues are those of D^m (closed form), and each block is as well
+    conditioned as D."""
+    rng = np.random.default_rng(seed)
+    qs = [_rotation(rng, d.shape[0]) for _ in range(m)]
+    return [qs[(i + 1) % m] @ d @ qs[i].T for i in range(m)]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_periodic_schur_matches_closed_form_and_eig_to_1e12(seed):
+    """A normal product with a real multiplier 0.7 and a pair 1.3 e^{±0.9i} over 6 blocks: the
+    compiled periodic QR gives the closed form, and eig of the formed product (well
+    conditioned here), to 1e-12 relative; the factors are triangular."""
+    m = 6
+    a, r, th = 0.7, 1.3, 0.9
+    d = np.zeros((3, 3))
+    d[0, 0] = a ** (1 / m)
+    c, s = np.cos(th / m), np.sin(th / m)
+    d[1:, 1:] = r ** (1 / m) * np.array([[c, -s], [s, c]])
+    blocks = _similar_blocks(d, m, seed)
+    mu, factors, ok = periodic_schur(blocks)
+    assert ok
+    assert all(np.max(np.abs(np.tril(f, -1))) == 0.0 for f in factors)
+    exact = [a, r * np.exp(1j * th), r * np.exp(-1j * th)]
+    assert _match(mu, exact) < 1e-12
+    assert _match(mu, np.linalg.eigvals(_product(blocks))) < 1e-12
+
+
+def test_a_1e6_conditioned_product_keeps_every_digit_the_formed_product_does_not():
+    """Multipliers 1e3, 1 and 1e-3 (condition 1e6) over 5 blocks, 10 random bases: the periodic
+    QR gets all three to 1e-12 relative each time; eig of the formed product has an absolute
+    error ~eps * 1e3, i.e. up to ~1e-10 relative on the multiplier 1e-3 (closed form)."""
+    lam = np.array([1e3, 1.0, 1e-3])
+    d = np.diag(lam ** (1 / 5))
+    naive = 0.0
+    for seed in range(10):
+        blocks = _similar_blocks(d, 5, seed)
+        mu = product_multipliers(blocks)
+        assert np.max(np.abs(mu - lam) / lam) < 1e-12
+        ev = np.sort(np.abs(np.linalg.eigvals(_product(blocks))))[::-1]
+        naive = max(naive, float(np.max(np.abs(ev - lam) / lam)))
+    assert naive > 1e-11
+
+
+def test_state_range_is_the_integrated_orbit_range():
+    """MultipleShooting.state_range (the cycle amplitude) is max - min of the first state of
+    integrate() over 201 samples of [0, T], the same integration called directly."""
+    from dynsys.integration.drivers import integrate
+
+    model = ODE("sr_nf", ["x", "y"], ["p*x - y - x*(x**2+y**2)", "x + p*y - y*(x**2+y**2)"],
+                {"p": 0.25})
+    p = model.param_vector(None)
+    sh = MultipleShooting(model, "p", p, 2, 0, rtol=1e-10, atol=1e-12)
+    x0, T = np.array([0.3, 0.1]), 5.0
+    tr = integrate(model, x0, (0.0, T), p, t_eval=np.linspace(0.0, T, 201), rtol=1e-10,
+                   atol=1e-12)
+    y = tr.y[0, :, 0]
+    assert sh.state_range(x0, T, p) == float(y.max() - y.min())

@@ -332,13 +332,9 @@ def _pd_start(model: Model, sp: SpecialPoint, param: str, pvec: np.ndarray,
 
 
 # ---------------------------------------------------------------- post-processing
-def _amplitude(model: Model, x0: np.ndarray, T: float, p: np.ndarray, integ: dict) -> float:
-    from dynsys.integration.drivers import integrate
-
-    tr = integrate(model, x0, (0.0, T), p, t_eval=np.linspace(0.0, T, 201), rtol=integ["rtol"],
-                   atol=integ["atol"])
-    y = tr.y[0, :, 0]
-    return float(np.nanmax(y) - np.nanmin(y)) if tr.status[0] >= 0 else float("nan")
+def _amplitude(sh: MultipleShooting, u: np.ndarray) -> float:
+    """Max - min of the first state over a period (201 samples) of the cycle at ``u``."""
+    return sh.state_range(u[:sh.n], float(u[-2]), sh.params_at(u))
 
 
 def _special_point(sh: MultipleShooting, typ: str, index: int, u: np.ndarray,
@@ -598,17 +594,15 @@ def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, s
     curve = Curve(curve_w.u * scale, unit(curve_w.tangent), curve_w.tests,
                   tuple(Event(e.test, e.index, e.u * scale, unit(e.tangent), e.converged)
                         for e in curve_w.events), curve_w.status, curve_w.message)
-    return _branch(system, sh, curve, param, memo, integ, info, options, tests)
+    return _branch(system, sh, curve, param, memo, info, options, tests)
 
 
-def _truncate_at_hopf(model: Model, sh: MultipleShooting, curve: Curve, integ: dict
-                      ) -> tuple[Curve, Any]:
+def _truncate_at_hopf(sh: MultipleShooting, curve: Curve) -> tuple[Curve, Any]:
     """Cut the curve where the cycles shrink to an equilibrium (another Hopf point).
 
     There the branch passes through zero amplitude and retraces itself (phase-shifted): the
     fold test changes sign at a cycle of vanishing amplitude.  The curve is cut at that event
     (its located point becomes the last point)."""
-    n = sh.n
     amp_max = 0.0
     folds = [e for e in curve.events if e.test == 0]
     if not folds:
@@ -618,9 +612,9 @@ def _truncate_at_hopf(model: Model, sh: MultipleShooting, curve: Curve, integ: d
         upto = curve.u[: e.index + 1]
         for i, u in enumerate(upto):
             if i not in amps:
-                amps[i] = _amplitude(model, u[:n], float(u[-2]), sh.params_at(u), integ)
+                amps[i] = _amplitude(sh, u)
         amp_max = max(amps[i] for i in range(e.index + 1))
-        a = _amplitude(model, e.u[:n], float(e.u[-2]), sh.params_at(e.u), integ)
+        a = _amplitude(sh, e.u)
         if amp_max > 0 and a < 1e-3 * amp_max:
             k = e.index + 1
             u = np.vstack([curve.u[:k], e.u])
@@ -635,10 +629,10 @@ def _truncate_at_hopf(model: Model, sh: MultipleShooting, curve: Curve, integ: d
 
 
 def _branch(model: Model, sh: MultipleShooting, curve: Curve, param: str,
-            memo: dict[bytes, np.ndarray], integ: dict, info: dict,
-            options: ArclengthOptions, tests: bool) -> Branch:
+            memo: dict[bytes, np.ndarray], info: dict, options: ArclengthOptions,
+            tests: bool) -> Branch:
     n = sh.n
-    curve, hopf_end = _truncate_at_hopf(model, sh, curve, integ)
+    curve, hopf_end = _truncate_at_hopf(sh, curve)
     N = curve.u.shape[0]
     states = curve.u[:, :n].copy()
     periods = curve.u[:, -2].copy()
@@ -654,7 +648,7 @@ def _branch(model: Model, sh: MultipleShooting, curve: Curve, param: str,
         eig[i] = mu
         nt, _ = _nontrivial(mu)
         stable[i] = bool(np.all(np.abs(nt) < 1.0))
-        amp[i] = _amplitude(model, u[:n], float(u[-2]), sh.params_at(u), integ)
+        amp[i] = _amplitude(sh, u)
     sps: list[SpecialPoint] = []
     if tests:
         for e in curve.events:

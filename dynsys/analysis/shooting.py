@@ -62,10 +62,12 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
+from dynsys.analysis.continuation import _Address, _fast_entry
+from dynsys.core.compile import MAT_TYPE, RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
+from dynsys.core.limits import DEFAULT_MAX_STEPS
 from dynsys.core.model import Model, State
 from dynsys.integration.drivers import _integrate_core
-from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8
+from dynsys.integration.jit import A1, A2, A3, I1, JIT, f8, i8
 from dynsys.integration.steps import DOPRI5, STATUS_MESSAGES, SUCCESS
 
 __all__ = ["MAX_SEGMENTS", "SENSITIVITY_RUNTIME_MIN_DIM", "MultipleShooting", "Evaluation",
@@ -104,6 +106,75 @@ def _segments(f, tau, rtol, atol, hmax, max_steps, y0, p, t_dummy, y_end,
                         out_y, ev_t, ev_y, ev_cnt, yend, info_i, info_f)
         y_end[i, :] = yend
         status[i] = info_i[0]
+
+
+_SHOOT_SIG = types.boolean(RHS_TYPE, RHS_TYPE, MAT_TYPE, MAT_TYPE, A1, A1, A1, i8, i8,
+                           types.boolean, A1, f8, f8, i8, A2, A2, I1, A1, A2, A3, A1, A1, A2, A2)
+
+
+@numba.njit(_SHOOT_SIG, **JIT)
+def _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol, max_steps, y0,
+           y_end, status, res, hu, blocks, xb, fb, jb, db):  # pragma: no cover - compiled
+    r""":math:`H(u)`, :math:`H_u(u)` and the blocks :math:`\Phi_i` in one compiled call.
+
+    Sets the continued parameter ``u[-1]`` into ``p`` (the model's parameters) and ``kp`` (the
+    segment kernel's), the segment starts into ``y0[:, :n]`` (the rest of ``y0`` holds the
+    initial :math:`[\Phi \mid w] = [I \mid 0]`), integrates the segments
+    (:func:`_segments`) and assembles ``res``, ``hu`` (every entry written) and ``blocks``
+    (``runtime``: the run-time kernel's layout).  ``xb``, ``fb``, ``jb``, ``db`` are work
+    arrays of the model kernels' shapes.  Returns whether ``res`` and ``hu`` are finite; the
+    integrator's statuses are in ``status``.
+    """
+    m, n_all = y0.shape
+    n = xb.shape[0]
+    size = u.shape[0]
+    T = u[size - 2]
+    p[j] = u[size - 1]
+    kp[j] = u[size - 1]
+    for i in range(m):
+        for a in range(n):
+            y0[i, a] = u[i * n + a]
+    _segments(f, T / m, rtol, atol, math.inf, max_steps, y0, kp, np.empty(0), y_end, status)
+    hu[:, :] = 0.0
+    for i in range(m):
+        k = (i + 1) % m
+        for a in range(n):
+            d = y_end[i, a] - u[k * n + a]
+            per = periods[a]
+            if per > 0.0:
+                d = (d + per / 2) % per - per / 2
+            res[i * n + a] = d
+            xb[a] = y_end[i, a]
+        rhs(0.0, xb, p, fb)
+        for a in range(n):
+            r = i * n + a
+            for b in range(n):
+                if runtime:
+                    phi = y_end[i, n + a * (n + 1) + b]
+                else:
+                    phi = y_end[i, n + a * n + b]
+                blocks[i, a, b] = phi
+                hu[r, i * n + b] += phi
+            hu[r, k * n + a] -= 1.0
+            hu[r, size - 2] = fb[a] / m
+            hu[r, size - 1] = y_end[i, n + a * (n + 1) + n] if runtime else \
+                y_end[i, n + n * n + a]
+    for a in range(n):
+        xb[a] = u[a]
+    rhs(0.0, xb, p, fb)
+    res[size - 2] = fb[phase]
+    jac(0.0, xb, p, jb)
+    dfdp(0.0, xb, p, db)
+    for b in range(n):
+        hu[size - 2, b] = jb[phase, b]
+    hu[size - 2, size - 1] = db[phase, j]
+    for r in range(size - 1):
+        if not math.isfinite(res[r]):
+            return False
+        for c in range(size):
+            if not math.isfinite(hu[r, c]):
+                return False
+    return True
 
 
 # ------------------------------------------------------- sensitivity model
@@ -206,6 +277,23 @@ class MultipleShooting:
         self.periods = np.array([s.period or 0.0 for s in model.states])
         self._cache: OrderedDict[bytes, Evaluation] = OrderedDict()
         self.n_evaluations = 0
+        # the compiled evaluation, called by its entry point with the kernels by address (no
+        # per-call typing of the cfunc arguments), and its work arrays
+        self._shoot = _fast_entry(_shoot)
+        kernels = (self._f, self._cm.rhs, self._cm.jac, self._cm.dfdp)
+        try:
+            self._kernels = tuple(_Address(int(k.address)) for k in kernels)
+        except AttributeError:  # pragma: no cover - kernels that are not numba cfuncs
+            self._kernels = kernels
+        self._pw = self.p.copy()
+        self._kpw = self._kernel_params(self.p)
+        self._work = (np.empty(n), np.empty(n), np.empty((n, n)), np.empty((n, self.p.size)))
+        self._trajectory = _fast_entry(_integrate_core)
+        try:
+            self._orbit_kernels = (_Address(int(self._cm.rhs.address)),
+                                   _Address(int(self._cm.obs.address)))
+        except AttributeError:  # pragma: no cover - kernels that are not numba cfuncs
+            self._orbit_kernels = (self._cm.rhs, self._cm.obs)
 
     @property
     def size(self) -> int:
@@ -260,47 +348,50 @@ class MultipleShooting:
 
     def _evaluate(self, u: np.ndarray) -> Evaluation:
         n, m = self.n, self.m
-        x, T, _ = self.split(u)
-        p = self.params_at(u)
         size = self.size
-        if not (np.all(np.isfinite(u)) and T > 0):
+        if not (np.all(np.isfinite(u)) and u[-2] > 0):
             nan = np.full(size - 1, np.nan)
             return Evaluation(nan, np.full((size - 1, size), np.nan), (), np.full((m, n), np.nan),
                               -1, "non-finite unknowns or period <= 0")
         self.n_evaluations += 1
-        y0 = self._y0.copy()
-        y0[:, :n] = x
-        y_end = np.empty_like(y0)
+        y_end = np.empty_like(self._y0)
         status = np.zeros(m, dtype=np.int64)
-        _segments(self._f, T / m, self.rtol, self.atol, math.inf, self.max_steps, y0,
-                  self._kernel_params(p), np.empty(0), y_end, status)
+        res = np.empty(size - 1)
+        jac = np.empty((size - 1, size))
+        blocks = np.empty((m, n, n))
+        finite = self._shoot(*self._kernels, u, self._pw, self._kpw, self.j, self.phase,
+                             self.runtime, self.periods, self.rtol, self.atol, self.max_steps,
+                             self._y0, y_end, status, res, jac, blocks, *self._work)
         worst = int(status.min())
         ends = y_end[:, :n]
-        res = np.empty(size - 1)
-        nxt = np.roll(x, -1, axis=0)
-        res[:n * m] = self.wrap(ends - nxt).ravel()
-        res[-1] = self._cm.eval_rhs(0.0, x[0], p)[self.phase]
-        jac = np.zeros((size - 1, size))
-        blocks = []
-        fend = self._cm.eval_rhs(0.0, ends, p)
-        for i in range(m):
-            phi, w = self._sensitivities(y_end[i])
-            blocks.append(phi.copy())
-            r = slice(i * n, (i + 1) * n)
-            jac[r, i * n:(i + 1) * n] += phi
-            k = (i + 1) % m
-            jac[r, k * n:(k + 1) * n] -= np.eye(n)
-            jac[r, -2] = fend[i] / m
-            jac[r, -1] = w
-        jac[-1, :n] = self._cm.eval_jac(0.0, x[0], p)[self.phase]
-        jac[-1, -1] = self._cm.eval_dfdp(0.0, x[0], p)[self.phase, self.j]
-        if worst < 0 or not (np.all(np.isfinite(res)) and np.all(np.isfinite(jac))):
+        if worst < 0 or not finite:
             res[:] = np.nan
             msg = STATUS_MESSAGES.get(worst, "non-finite values") if worst < 0 else \
                 "non-finite values"
             return Evaluation(res, jac, tuple(blocks), ends, min(worst, -1),
                               f"segment integration failed: {msg}")
         return Evaluation(res, jac, tuple(blocks), ends, SUCCESS, "ok")
+
+    def state_range(self, x0: np.ndarray, T: float, p: np.ndarray, samples: int = 201,
+                    component: int = 0) -> float:
+        r""":math:`\max_k y_c(t_k) - \min_k y_c(t_k)` over ``samples`` equally spaced times
+        :math:`t_k \in [0, T]` of the orbit of the model from ``x0`` at parameters ``p``: the
+        same DOPRI5 integration (``rtol``, ``atol``, default step settings) as
+        :func:`dynsys.integration.drivers.integrate`, called directly; NaN if it fails."""
+        n = self.n
+        out = np.full((samples, n), np.nan)
+        info_i = np.zeros(4, dtype=np.int64)
+        empty_i = np.zeros(0, dtype=np.int64)
+        self._trajectory(*self._orbit_kernels, self._cm.n_obs, DOPRI5, 0.0, float(T),
+                         np.array(x0, dtype=float), np.ascontiguousarray(p, dtype=float),
+                         np.linspace(0.0, float(T), samples), 0.0, self.rtol, self.atol, 0.0,
+                         math.inf, DEFAULT_MAX_STEPS, math.inf, np.zeros((0, n)), empty_i,
+                         np.zeros(0), empty_i, empty_i, 4, out, np.empty((0, 1)),
+                         np.empty((0, 1, n)), empty_i, np.empty(n), info_i, np.zeros(2))
+        if info_i[0] < 0:
+            return float("nan")
+        y = out[:, component]
+        return float(np.nanmax(y) - np.nanmin(y))
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         """:math:`H(u)` (NaN when an integration failed)."""
