@@ -656,7 +656,13 @@ class Model:
         Flow: :math:`\dot y = f(y)`, :math:`\dot Q = J(y)\,Q`;
         map: :math:`y_{n+1} = f(y_n)`, :math:`Q_{n+1} = J(y_n)\,Q_n`.
         ``Q`` is stored row-major after ``y`` with states named ``d_<row>_<col>``.
+        Built once per model (SymPy work growing with :math:`n^3`) and the same object
+        returned afterwards.
         """
+        return self._tangent
+
+    @cached_property
+    def _tangent(self) -> Model:
         n = self.dim
         q = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"d_{i}_{j}", real=True))
         dq = self.jacobian * q
@@ -699,10 +705,6 @@ class Model:
         q = np.broadcast_to(np.eye(n).ravel(), (y.shape[0], n * n))
         out = self._tangent.step(np.concatenate([y, q], axis=1), params)
         return out[:, :n], out[:, n:].reshape(-1, n, n)
-
-    @cached_property
-    def _tangent(self) -> Model:
-        return self.tangent()
 
 
 _StatesArg = Iterable[str | sp.Symbol | State]
