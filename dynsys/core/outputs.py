@@ -107,10 +107,7 @@ def check_output(path: str | os.PathLike, *, force: bool = False, what: str = "o
         raise OutputError(f"{what}: {text!r} exists; pass --force (force=True) to replace it")
     # the folder is made when the output is locked or written, not here: a run refused after
     # this check leaves nothing behind; its nearest existing ancestor must be a writable folder
-    folder = p.parent.absolute()
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    missing = folder != p.parent.absolute()
+    folder, missing = _missing_folders(p)
     if not folder.is_dir():
         raise OutputError(f"{what}: cannot create folder {str(p.parent)!r}: "
                           f"{str(folder)!r} is a file")
@@ -123,13 +120,20 @@ def check_output(path: str | os.PathLike, *, force: bool = False, what: str = "o
     return p
 
 
-def _make_folder(target: Path) -> list[Path]:
-    """Make the missing folders of ``target``'s parent; return those made, deepest first."""
-    made = []
+def _missing_folders(target: Path) -> tuple[Path, list[Path]]:
+    """The nearest existing ancestor of ``target``'s folder, and the folders missing below
+    it, deepest first (none when the folder exists)."""
+    missing = []
     folder = target.parent.absolute()
     while not folder.exists() and folder != folder.parent:
-        made.append(folder)
+        missing.append(folder)
         folder = folder.parent
+    return folder, missing
+
+
+def _make_folder(target: Path) -> list[Path]:
+    """Make the missing folders of ``target``'s parent; return those made, deepest first."""
+    _, made = _missing_folders(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
