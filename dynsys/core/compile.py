@@ -43,7 +43,6 @@ modules are not checked: the directory is trusted like the code (``docs/security
 from __future__ import annotations
 
 import ast
-import contextlib
 import hashlib
 import math
 import os
@@ -64,7 +63,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from dynsys.core import limits
 from dynsys.core.model import ModelError
-from dynsys.core.outputs import pid_alive, write_atomic
+from dynsys.core.outputs import remove_dead, write_atomic
 from dynsys.core.progress import compile_notice
 from dynsys.core.safe_read import read_regular_file
 from dynsys.core.tape import build_tape, check_tape
@@ -793,11 +792,7 @@ def _write_module(path: Path, source: str) -> None:
     OSError
         If the module cannot be written (a full disk, say), naming it and the remedies.
     """
-    for name in os.listdir(path.parent):
-        match = _TEMPORARY.fullmatch(name)
-        if match and not pid_alive(int(match[1] or match[2])):
-            with contextlib.suppress(OSError):  # removed meanwhile by another process
-                os.unlink(path.parent / name)
+    remove_dead(path.parent, _TEMPORARY)  # of every key; write_atomic removes only its own
     try:
         write_atomic(path, lambda tmp: tmp.write_text(source, encoding="utf-8"))
     except OSError as exc:

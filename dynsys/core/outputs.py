@@ -37,8 +37,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["OutputError", "OutputLock", "check_output", "dumps_json", "locked", "pid_alive",
-           "remove_stale",
-           "same_file", "write_atomic"]
+           "remove_dead", "remove_stale", "same_file", "write_atomic"]
 
 #: Optional packages needed to write a suffix.
 _WRITERS = {".zarr": "zarr"}
@@ -190,17 +189,23 @@ def remove_stale(path: str | os.PathLike) -> None:
     the next :class:`OutputLock`.
     """
     target = Path(path)
-    pattern = re.compile(rf"\.{re.escape(target.name)}\.([0-9]+)\.(?:tmp{re.escape(target.suffix)}"
-                         r"|old)")
+    remove_dead(target.parent, re.compile(
+        rf"\.{re.escape(target.name)}\.([0-9]+)\.(?:tmp{re.escape(target.suffix)}|old)"))
+
+
+def remove_dead(folder: Path, pattern: re.Pattern[str]) -> None:
+    """Remove the files and folders in ``folder`` whose names match ``pattern`` in full and
+    whose first matched group, a pid, names no live process on this machine (the temporaries
+    of killed runs); the others, and a missing ``folder``, are left alone."""
     try:
-        names = os.listdir(target.parent)
+        names = os.listdir(folder)
     except OSError:  # no folder (yet): nothing left there
         return
     for name in names:
         match = pattern.fullmatch(name)
-        if match and not pid_alive(int(match[1])):
+        if match and not pid_alive(int(next(g for g in match.groups() if g))):
             with contextlib.suppress(OSError):  # removed meanwhile by another run
-                _remove(target.parent / name)
+                _remove(folder / name)
 
 
 def write_atomic(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
