@@ -60,6 +60,7 @@ def test_parse_sweep_values() -> None:
     ("r=1:2:1", True, "range"),
     ("r=1:2:2.5", True, "not an integer"),
     (f"r=1:2:{MAX_GRID_POINTS + 1}", True, "range"),
+    ("r=1:2:1e99", True, r"1e\+99 is not in the range"),  # not a 100-digit integer
 ])
 def test_parse_sweep_refuses(text: str, points: bool, message: str) -> None:
     with pytest.raises(click.BadParameter, match=message) as info:

@@ -137,7 +137,8 @@ class Count(click.ParamType):
                     self.fail(f"{value!r} is not an integer", param, ctx)
                 n = int(x)
         if not self.min <= n <= self.max:
-            self.fail(f"{n} is not in the range {self.min}..{self.max}", param, ctx)
+            shown = n if abs(n) < 10**15 else f"{float(n):.3g}"  # not 100 digits of 1e99
+            self.fail(f"{shown} is not in the range {self.min}..{self.max}", param, ctx)
         return n
 
 
