@@ -17,9 +17,9 @@ import argparse
 import os
 import time
 
-from dynsys.analysis.classification import Classification, classify
-from dynsys.models.particle.naming import IC_BOX, particle_state
+from dynsys.analysis.attractors.classification import Classification, classify
 from dynsys.models.particle.reduced import reduced_particle
+from dynsys.studies.particle.naming import IC_BOX, particle_state
 
 
 def run(gamma: float, b3: float, n_ics: int, backend: str,

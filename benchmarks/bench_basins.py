@@ -7,9 +7,10 @@ strange attractors", Int. J. Bifurcation Chaos 23, 1350093 (2013); X. Wang, G. C
 Nonlinear Sci. Numer. Simul. 17, 1264 (2012)).
 
 1000 initial conditions uniform in :math:`[-1.5, 1.5]^3` (seed 0) are mapped by
-:func:`dynsys.analysis.basins.basin_fractions` (each attractor detected once, the other ICs
+:func:`dynsys.analysis.attractors.basins.basin_fractions` (each attractor detected once, the other
+ICs
 recognised by proximity).  The brute-force reference is today's
-:func:`dynsys.analysis.classification.classify` (full detection of every IC, including a
+:func:`dynsys.analysis.attractors.classification.classify` (full detection of every IC, including a
 Lyapunov spectrum for every chaotic one) on the first ``--subset`` ICs of the same set, in the
 same run; the fast mapper's labels on that subset are compared IC by IC.  Both use the same
 transient (500).  Times are wall clock after a warm-up (compilation excluded).
@@ -26,8 +27,8 @@ import time
 import numpy as np
 import sympy as sp
 
-from dynsys.analysis.basins import basin_fractions
-from dynsys.analysis.classification import classify
+from dynsys.analysis.attractors.basins import basin_fractions
+from dynsys.analysis.attractors.classification import classify
 from dynsys.core.model import ODE
 
 BOX = ((-1.5, 1.5),) * 3

@@ -76,8 +76,8 @@ def natural_stepping(rhs: Callable, jac: Callable, params: np.ndarray, ip: int,
 
 
 def particle_equilibrium_rows(args: argparse.Namespace) -> list[Row]:
-    from dynsys.analysis.arclength import ArclengthOptions
-    from dynsys.analysis.continuation import continue_equilibrium
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
     from dynsys.models.classic import particle
 
     m = particle()

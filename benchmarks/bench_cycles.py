@@ -3,7 +3,8 @@
 Run ``python benchmarks/bench_cycles.py [--baseline-every K] [--only particle|lorenz]
 [--pydstool PYTHON] [--json]``.  All rows in one run.  The particle (target <= 10 s):
 
-* ``dynsys m=4 cold``  :func:`dynsys.analysis.cycles.continue_cycle` from the Hopf point of
+* ``dynsys m=4 cold``  :func:`dynsys.analysis.continuation.cycles.continue_cycle` from the Hopf
+point of
   revolution I (gamma = 1, in b3), 4 shooting segments, ``ArclengthOptions(ds = ds_max = 0.004,
   max_points = 200)``: exactly 200 points from b3 = 0.61 upward, with Floquet multipliers,
   stability and test functions (the first PD is located on the way).  "cold" includes building
@@ -50,10 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dynsys.analysis.arclength import ArclengthOptions
-from dynsys.analysis.continuation import continue_equilibrium
-from dynsys.analysis.cycles import continue_cycle
-from dynsys.analysis.periodic import find_periodic_orbit
+from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.cycles import continue_cycle
+from dynsys.analysis.continuation.equilibria import continue_equilibrium
+from dynsys.analysis.orbits.periodic import find_periodic_orbit
 from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import lorenz, particle
 

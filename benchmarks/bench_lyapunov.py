@@ -3,7 +3,8 @@
 Run ``python benchmarks/bench_lyapunov.py``; prints one table per machine state.
 Implementations:
 
-* ``dynsys rk4``      :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`, RK4, dt = 0.01, QR every
+* ``dynsys rk4``      :func:`dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`, RK4, dt = 0.01,
+QR every
   10 steps;
 * ``dynsys rk4 generic`` the same through the generic compiled kernel (``_lyapunov_core``,
   the model's kernels called through function pointers), i.e. with the per-model loops of the
@@ -76,12 +77,12 @@ TRACE = -(SIGMA + 1.0 + BETA)
 
 # ------------------------------------------------------------ implementations
 def run_dynsys(method: str):
-    from dynsys.analysis.lyapunov import lyapunov_spectrum
+    from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
     from dynsys.models.classic import lorenz
 
     model = lorenz()
     if method == "rk4 generic":
-        from dynsys.analysis.lyapunov import TangentSystem
+        from dynsys.analysis.lyapunov.spectrum import TangentSystem
 
         TangentSystem._fused = lambda self, *args: False
         method = "rk4"

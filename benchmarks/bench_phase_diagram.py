@@ -36,10 +36,10 @@ from pathlib import Path
 import numpy as np
 from requirements import require
 
-from dynsys.analysis.classification import classify
-from dynsys.models.particle.naming import IC_BOX, particle_state
-from dynsys.models.particle.phase_diagram import phase_diagram
+from dynsys.analysis.attractors.classification import classify
 from dynsys.models.particle.reduced import reduced_particle
+from dynsys.studies.particle.diagram import phase_diagram
+from dynsys.studies.particle.naming import IC_BOX, particle_state
 
 GAMMA = (-0.5, 3.0)
 B3 = (0.0, 1.2)
@@ -132,7 +132,7 @@ def main() -> None:
             import matplotlib
 
             matplotlib.use("Agg")
-            from dynsys.models.particle.phase_diagram import plot_phase_diagram
+            from dynsys.studies.particle.diagram import plot_phase_diagram
 
             ax = plot_phase_diagram(local)
             ax.set_title(f"{args.n}x{args.n}, {args.ics} ICs per point", fontsize="small")

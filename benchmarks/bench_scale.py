@@ -32,7 +32,7 @@ its load (``os.getloadavg``) are printed beside the tables.
    kernel cache per N and tangent path (``runtime``: the run-time tangent and sensitivity
    kernels; ``symbolic``: the generated ``n + n²`` and ``n + n² + n`` systems; the thresholds
    :data:`dynsys.core.compile.RUNTIME_TANGENT_MIN_DIM` and
-   :data:`dynsys.analysis.shooting.SENSITIVITY_RUNTIME_MIN_DIM` are overridden for the
+   :data:`dynsys.analysis.orbits.shooting.SENSITIVITY_RUNTIME_MIN_DIM` are overridden for the
    measurement).  ``orbit 1st``: the first :func:`~dynsys.find_periodic_orbit` call after the
    model's own kernels exist and the trajectory has settled (T = 1500), i.e. what the
    tangent path costs to build and run; ``orbit warm``: the best of 3 further calls;
@@ -86,9 +86,9 @@ _CYCLE_CHILD = r'''
 import json, sys, time
 import numpy as np
 import dynsys
-import dynsys.analysis.periodic as periodic
-import dynsys.analysis.shooting as shooting
-from dynsys.analysis.arclength import ArclengthOptions
+import dynsys.analysis.orbits.periodic as periodic
+import dynsys.analysis.orbits.shooting as shooting
+from dynsys.analysis.continuation.arclength import ArclengthOptions
 from dynsys.models.lattice import lorenz96
 n, path = int(sys.argv[1]), sys.argv[2]
 threshold = 1 if path == "runtime" else 10**9

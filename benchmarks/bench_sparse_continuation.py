@@ -41,7 +41,7 @@ import numpy as np
 from scipy.sparse import linalg as spla
 
 import dynsys
-from dynsys.analysis.equilibria import newton_batch
+from dynsys.analysis.orbits.equilibria import newton_batch
 from dynsys.models.lattice import brusselator_1d
 
 A, DU, DV = 2.0, 1.0, 8.0

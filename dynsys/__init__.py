@@ -14,8 +14,10 @@ numba, and a script pays only for the kernels it uses.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from dynsys import _moved
+from dynsys._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -31,31 +33,33 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["integrate", "iterate"], "dynsys.integration.drivers"),
     **dict.fromkeys(["Hyperplane", "ObservableCrossing"], "dynsys.integration.events"),
     **dict.fromkeys(["LyapunovResult", "kaplan_yorke", "largest_lyapunov_from_series",
-                     "lyapunov_spectrum", "tangent_system"], "dynsys.analysis.lyapunov"),
+                     "lyapunov_spectrum", "tangent_system"], "dynsys.analysis.lyapunov.spectrum"),
     **dict.fromkeys(["EquilibriaResult", "Equilibrium", "find_equilibria"],
-                    "dynsys.analysis.equilibria"),
-    **dict.fromkeys(["PeriodicOrbit", "find_periodic_orbit"], "dynsys.analysis.periodic"),
-    **dict.fromkeys(["PoincareMap", "map_orbit"], "dynsys.analysis.poincare"),
+                    "dynsys.analysis.orbits.equilibria"),
+    **dict.fromkeys(["PeriodicOrbit", "find_periodic_orbit"], "dynsys.analysis.orbits.periodic"),
+    **dict.fromkeys(["PoincareMap", "map_orbit"], "dynsys.analysis.orbits.poincare"),
     **dict.fromkeys(["Bifurcation", "OrbitDiagram", "orbit_diagram"],
-                    "dynsys.analysis.orbit_diagram"),
-    "ArclengthOptions": "dynsys.analysis.arclength",
-    **dict.fromkeys(["Branch", "SpecialPoint", "overlay"], "dynsys.analysis.branch"),
+                    "dynsys.analysis.attractors.orbit_diagram"),
+    "ArclengthOptions": "dynsys.analysis.continuation.arclength",
+    **dict.fromkeys(["Branch", "SpecialPoint", "overlay"], "dynsys.analysis.continuation.branch"),
     **dict.fromkeys(["continue_equilibrium", "find_branches", "first_lyapunov_coefficient",
-                     "switch_branch"], "dynsys.analysis.continuation"),
-    "continue_cycle": "dynsys.analysis.cycles",
-    "continue_bifurcation": "dynsys.analysis.codim2",
+                     "switch_branch"], "dynsys.analysis.continuation.equilibria"),
+    "continue_cycle": "dynsys.analysis.continuation.cycles",
+    "continue_bifurcation": "dynsys.analysis.continuation.codim2",
     **dict.fromkeys(["FollowResult", "Hysteresis", "follow", "hysteresis"],
-                    "dynsys.analysis.following"),
+                    "dynsys.analysis.attractors.following"),
     **dict.fromkeys(["BasinFractions", "Basins", "basin_fractions", "basins_of_attraction"],
-                    "dynsys.analysis.basins"),
+                    "dynsys.analysis.attractors.basins"),
     **dict.fromkeys(["Classification", "classify", "same_attractor"],
-                    "dynsys.analysis.classification"),
-    **dict.fromkeys(["Attractor", "DetectOptions", "detect"], "dynsys.analysis.detection"),
-    **dict.fromkeys(["SweepError", "read_tiles", "sweep"], "dynsys.analysis.sweeps"),
-    "TileStore": "dynsys.analysis.tiles",
+                    "dynsys.analysis.attractors.classification"),
+    **dict.fromkeys(["Attractor", "DetectOptions", "detect"],
+                    "dynsys.analysis.attractors.detection"),
+    **dict.fromkeys(["SweepError", "read_tiles", "sweep"], "dynsys.sweeps.parameter_sweep"),
+    "TileStore": "dynsys.sweeps.tiles",
 }
 #: subpackages available as attributes (``dynsys.models.lorenz()``)
-_SUBPACKAGES = ("analysis", "cli", "collective", "core", "integration", "models")
+_SUBPACKAGES = ("analysis", "cli", "collective", "core", "integration", "models", "studies",
+                "sweeps")
 
 __all__ = [
     "ArclengthOptions",
@@ -125,55 +129,42 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    elif name in _SUBPACKAGES:
-        value = importlib.import_module(f"dynsys.{name}")
-    else:
-        raise AttributeError(f"module 'dynsys' has no attribute {name!r}")
-    globals()[name] = value  # later accesses skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_EXPORTS, *_SUBPACKAGES})
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS, _SUBPACKAGES)
+_moved.install()
 
 
 if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
     from dynsys import collective, models
-    from dynsys.analysis.arclength import ArclengthOptions
-    from dynsys.analysis.basins import (
+    from dynsys.analysis.attractors.basins import (
         BasinFractions,
         Basins,
         basin_fractions,
         basins_of_attraction,
     )
-    from dynsys.analysis.branch import Branch, SpecialPoint, overlay
-    from dynsys.analysis.classification import Classification, classify, same_attractor
-    from dynsys.analysis.codim2 import continue_bifurcation
-    from dynsys.analysis.continuation import (
+    from dynsys.analysis.attractors.classification import Classification, classify, same_attractor
+    from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
+    from dynsys.analysis.attractors.following import FollowResult, Hysteresis, follow, hysteresis
+    from dynsys.analysis.attractors.orbit_diagram import Bifurcation, OrbitDiagram, orbit_diagram
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.branch import Branch, SpecialPoint, overlay
+    from dynsys.analysis.continuation.codim2 import continue_bifurcation
+    from dynsys.analysis.continuation.cycles import continue_cycle
+    from dynsys.analysis.continuation.equilibria import (
         continue_equilibrium,
         find_branches,
         first_lyapunov_coefficient,
         switch_branch,
     )
-    from dynsys.analysis.cycles import continue_cycle
-    from dynsys.analysis.detection import Attractor, DetectOptions, detect
-    from dynsys.analysis.equilibria import EquilibriaResult, Equilibrium, find_equilibria
-    from dynsys.analysis.following import FollowResult, Hysteresis, follow, hysteresis
-    from dynsys.analysis.lyapunov import (
+    from dynsys.analysis.lyapunov.spectrum import (
         LyapunovResult,
         kaplan_yorke,
         largest_lyapunov_from_series,
         lyapunov_spectrum,
         tangent_system,
     )
-    from dynsys.analysis.orbit_diagram import Bifurcation, OrbitDiagram, orbit_diagram
-    from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
-    from dynsys.analysis.poincare import PoincareMap, map_orbit
-    from dynsys.analysis.sweeps import SweepError, read_tiles, sweep
-    from dynsys.analysis.tiles import TileStore
+    from dynsys.analysis.orbits.equilibria import EquilibriaResult, Equilibrium, find_equilibria
+    from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
+    from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit
     from dynsys.core.compile import CompiledModel, compile_model
     from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
     from dynsys.core.modelfile import ModelFileError, load_model
@@ -182,3 +173,5 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
     from dynsys.integration.events import Hyperplane, ObservableCrossing
     from dynsys.integration.trajectory import Trajectory
     from dynsys.models.lattice import lattice_ode, lorenz96
+    from dynsys.sweeps.parameter_sweep import SweepError, read_tiles, sweep
+    from dynsys.sweeps.tiles import TileStore

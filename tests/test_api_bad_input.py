@@ -13,12 +13,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from dynsys.analysis.classification import classify
-from dynsys.analysis.detection import DetectOptions
-from dynsys.analysis.equilibria import find_equilibria, newton_batch
-from dynsys.analysis.lyapunov import gram_schmidt, lyapunov_spectrum
-from dynsys.analysis.periodic import find_periodic_orbit
-from dynsys.analysis.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
+from dynsys.analysis.attractors.classification import classify
+from dynsys.analysis.attractors.detection import DetectOptions
+from dynsys.analysis.lyapunov.spectrum import gram_schmidt, lyapunov_spectrum
+from dynsys.analysis.orbits.equilibria import find_equilibria, newton_batch
+from dynsys.analysis.orbits.periodic import find_periodic_orbit
+from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
 from dynsys.core.limits import MAX_SPAN
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane

@@ -1,4 +1,5 @@
-"""Tests of the generic pseudo-arclength tracer :func:`dynsys.analysis.arclength.trace`.
+"""Tests of the generic pseudo-arclength tracer
+:func:`dynsys.analysis.continuation.arclength.trace`.
 
 Every curve here has a closed form, so points, folds and located zeros are checked against
 exact values.
@@ -9,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.analysis.arclength import (
+from dynsys.analysis.continuation.arclength import (
     CLOSED_LOOP,
     MAX_POINTS,
     NEWTON_FAILED,

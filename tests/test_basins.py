@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.basins import basin_fractions, basins_of_attraction, set_distance
-from dynsys.analysis.classification import classify
+from dynsys.analysis.attractors.basins import basin_fractions, basins_of_attraction, set_distance
+from dynsys.analysis.attractors.classification import classify
 from dynsys.core.model import ODE, ModelError
 
 x, y, mu = sp.symbols("x y mu", real=True)

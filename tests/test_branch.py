@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import dynsys
-from dynsys.analysis.branch import AUTO_LABELS, Branch, SpecialPoint, overlay
-from dynsys.analysis.continuation import continue_equilibrium
+from dynsys.analysis.continuation.branch import AUTO_LABELS, Branch, SpecialPoint, overlay
+from dynsys.analysis.continuation.equilibria import continue_equilibrium
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -140,7 +140,7 @@ def test_special_point_fields_and_labels() -> None:
     assert AUTO_LABELS["fold"] == "LP" and AUTO_LABELS["hopf"] == "H"
     assert AUTO_LABELS["fold_of_cycles"] == "LPC" and AUTO_LABELS["bautin"] == "GH"
     # every type a curve reports has a label (MatCont's for the codimension-2 points)
-    from dynsys.analysis.codim2 import FOLD_TESTS, HOPF_TESTS, PD_TESTS
+    from dynsys.analysis.continuation.codim2 import FOLD_TESTS, HOPF_TESTS, PD_TESTS
 
     assert all(AUTO_LABELS[t] for t in (*FOLD_TESTS, *HOPF_TESTS, *PD_TESTS))
     assert [AUTO_LABELS[t] for t in PD_TESTS] == ["LPPD", "R2", "PDNS"]
@@ -150,7 +150,7 @@ def test_overlay_on_a_simulated_orbit_diagram_matches_the_stable_part() -> None:
     """Logistic map r in [2.5, 3.9]: the simulated attractor (orbit_diagram, 2000 transient
     iterates) is the stable fixed point x* = 1 - 1/r for r < 3 and leaves the (now dashed,
     unstable) branch after the flip at r = 3 (PD): simulation and continuation agree."""
-    from dynsys.analysis.orbit_diagram import orbit_diagram
+    from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
 
     m = dynsys.Map("logistic", ["x"], ["r*x*(1 - x)"], {"r": 2.5})
     values = np.linspace(2.5, 3.9, 29)

@@ -8,21 +8,21 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.classification import classify
-from dynsys.analysis.detection import (
+from dynsys.analysis.attractors.classification import classify
+from dynsys.analysis.attractors.detection import (
     Attractor,
     DetectOptions,
     detect,
     failed_trajectory,
     repetition_period,
 )
-from dynsys.analysis.equilibria import equilibrium_at
+from dynsys.analysis.orbits.equilibria import equilibrium_at
 from dynsys.core.model import ODE, Map, ModelError
 from dynsys.integration.drivers import integrate
 from dynsys.integration.steps import DIVERGED, MAX_STEPS, SUCCESS
 from dynsys.models.classic import henon_map, logistic_map, van_der_pol
-from dynsys.models.particle.naming import loop_winding, particle_state
 from dynsys.models.particle.reduced import reduced_particle
+from dynsys.studies.particle.naming import loop_winding, particle_state
 
 
 def test_van_der_pol_limit_cycle() -> None:
@@ -81,7 +81,7 @@ def test_revolution_rule_is_the_sign_of_omega_Y() -> None:
     # omega Y < 0 (|omega| ~ 1.25, s ~ 0.47), revolution II omega Y > 0 (|omega| ~ 0.71)
     m = reduced_particle()
     p = m.param_vector({"gamma": 1.0, "b3": 0.5})
-    from dynsys.analysis.equilibria import find_equilibria
+    from dynsys.analysis.orbits.equilibria import find_equilibria
 
     res = find_equilibria(m, p, box=[(-1, 1), (-1, 1), (0.1, 1.5), (-1.5, 1.5)], n_seeds=64)
     names = {}
@@ -154,8 +154,8 @@ def test_results_plot() -> None:
     """
     import matplotlib.pyplot as plt
 
-    from dynsys.analysis.equilibria import find_equilibria
-    from dynsys.analysis.periodic import find_periodic_orbit
+    from dynsys.analysis.orbits.equilibria import find_equilibria
+    from dynsys.analysis.orbits.periodic import find_periodic_orbit
 
     c = classify(van_der_pol(), n_ics=2, transient=50.0)
     ax = c.plot()
@@ -215,7 +215,7 @@ def test_one_dimensional_map_near_a_flip_is_reported_not_crashed() -> None:
     ln 0.999 ~ -1e-3, within the zero tolerance, so detection asks for a torus; a 1-D map has
     no closed invariant curve, and the answer is ``unknown`` with the reason (it used to be an
     IndexError in the torus test)."""
-    from dynsys.analysis.detection import torus_analysis
+    from dynsys.analysis.attractors.detection import torus_analysis
 
     a = detect(logistic_map(), [[0.2]], logistic_map().param_vector({"r": 2.999}),
                transient=200)[0]
@@ -258,7 +258,7 @@ def test_detect_batches_the_section_crossings(case: str, monkeypatch: pytest.Mon
     count of integrate calls (samples + crossings [+ torus points]) against the per-IC loop
     it replaces, which made 1 + k [+ k].
     """
-    import dynsys.analysis.poincare as poincare
+    import dynsys.analysis.orbits.poincare as poincare
 
     model = van_der_pol() if case == "van_der_pol" else _hopf_pair()
     p = model.param_vector()

@@ -2,7 +2,7 @@
 
 All runs use the reduced regular chart, 8 seeded ICs from ``IC_BOX``, a transient of 1000
 time units and the default detection options.  Names come from
-:func:`dynsys.models.particle.naming.particle_state`.
+:func:`dynsys.studies.particle.naming.particle_state`.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.analysis.classification import Classification, classify
-from dynsys.models.particle.naming import IC_BOX, particle_state
+from dynsys.analysis.attractors.classification import Classification, classify
 from dynsys.models.particle.reduced import reduced_particle
+from dynsys.studies.particle.naming import IC_BOX, particle_state
 
 
 def run(gamma: float, b3: float, n_ics: int = 8) -> Classification:

@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from dynsys.cli import main
 from dynsys.cli.classify import REFERENCE_HALF_WIDTH, default_box
 from dynsys.models.classic import lorenz, van_der_pol
-from dynsys.models.particle.naming import STATE_NAMES
+from dynsys.studies.particle.naming import STATE_NAMES
 
 
 def _json(*args: str) -> dict:

@@ -149,8 +149,8 @@ def test_cycles():
     args = ["continue", "lorenz", "--sweep", "rho=20:30", "--from", "7,7,19", "--cycles",
             "--json"]
     res = run(args)
-    if importlib.util.find_spec("dynsys.analysis.cycles") is None:
-        assert res.exit_code == 2 and "dynsys.analysis.cycles" in res.output
+    if importlib.util.find_spec("dynsys.analysis.continuation.cycles") is None:
+        assert res.exit_code == 2 and "dynsys.analysis.continuation.cycles" in res.output
         return
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
@@ -181,8 +181,8 @@ def test_cycles_two_param_period_doubling(tmp_path):
     doubles its period at alpha = 0.63030 (beta = 1); --cycles --two-param follows that
     period doubling to beta = 0.9, where an independent one-parameter run (equilibrium ->
     Hopf -> cycle -> period doubling, all at beta = 0.9) must find the same alpha."""
-    from dynsys.analysis.continuation import continue_equilibrium
-    from dynsys.analysis.cycles import continue_cycle
+    from dynsys.analysis.continuation.cycles import continue_cycle
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
     from dynsys.core.modelfile import load_model
 
     path = tmp_path / "lure.toml"
@@ -366,8 +366,8 @@ def test_mirror_branches_are_marked(lorenz_json):
 def test_mirror_signs_checks_the_symmetry_of_the_model(tmp_path):
     """The same branches are no mirror images for a model without the symmetry (a constant
     added to x' breaks it), nor is a branch a mirror image of itself or of another one."""
-    from dynsys.analysis.branch import mirror_signs
-    from dynsys.analysis.continuation import continue_equilibrium, switch_branch
+    from dynsys.analysis.continuation.branch import mirror_signs
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium, switch_branch
     from dynsys.core.modelfile import load_model
     from dynsys.models.classic import lorenz
 

@@ -11,7 +11,7 @@ import pytest
 import xarray as xr
 from click.testing import CliRunner
 
-from dynsys.analysis.classification import classify
+from dynsys.analysis.attractors.classification import classify
 from dynsys.cli import main
 from dynsys.models.classic import logistic_map
 

@@ -89,7 +89,7 @@ def test_lambda1_carries_its_unit(tmp_path: Path, args: list[str], unit: str,
     import matplotlib
 
     matplotlib.use("Agg")
-    from dynsys.analysis.orbit_diagram import OrbitDiagram
+    from dynsys.analysis.attractors.orbit_diagram import OrbitDiagram
 
     out = tmp_path / "od.nc"
     res = CliRunner().invoke(main, ["orbit-diagram", *args, "--out", str(out), "--json"])

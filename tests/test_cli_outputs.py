@@ -79,14 +79,15 @@ def _appears(monkeypatch: pytest.MonkeyPatch, where: str, target: Path) -> None:
 
 
 APPEARS = [
-    (FOLLOW, ["--out", "d.nc"], "d.nc", "dynsys.analysis.following:follow"),
+    (FOLLOW, ["--out", "d.nc"], "d.nc", "dynsys.analysis.attractors.following:follow"),
     (FOLLOW, ["--out", "d.json", "--plot", "f.png"], "f.png",
-     "dynsys.analysis.following:follow"),
-    (ORBIT, ["--out", "d.json"], "d.json", "dynsys.analysis.orbit_diagram:orbit_diagram"),
+     "dynsys.analysis.attractors.following:follow"),
+    (ORBIT, ["--out", "d.json"], "d.json",
+     "dynsys.analysis.attractors.orbit_diagram:orbit_diagram"),
     (CONTINUE, ["--plot", "f.png"], "f.png", "dynsys.cli.continuation:_equilibrium_branches"),
-    (PHASE, ["--out", "d.nc"], "d.nc", "dynsys.models.particle.phase_diagram:phase_diagram"),
+    (PHASE, ["--out", "d.nc"], "d.nc", "dynsys.studies.particle.diagram:phase_diagram"),
     (PHASE, ["--out", "d.nc", "--plot", "f.png"], "f.png",
-     "dynsys.models.particle.phase_diagram:phase_diagram"),
+     "dynsys.studies.particle.diagram:phase_diagram"),
     (COLLECTIVE, ["--out", "d.nc"], "d.nc", "dynsys.collective.simulation:simulate"),
 ]
 
@@ -112,7 +113,7 @@ def test_force_does_not_replace_a_file_that_appears_during_the_run(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "d.json"
     out.write_text("replace me")  # --force replaces this one ...
-    _appears(monkeypatch, "dynsys.analysis.following:follow", out)  # ... not this one
+    _appears(monkeypatch, "dynsys.analysis.attractors.following:follow", out)  # ... not this one
     res = run(*FOLLOW, "--out", out, "--force")
     assert "appeared or changed" in error_line(res)
     assert out.read_text() == USER

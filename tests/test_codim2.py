@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from dynsys.analysis.arclength import ArclengthOptions
-from dynsys.analysis.branch import Branch, SpecialPoint
-from dynsys.analysis.codim2 import _hopf_l1, continue_bifurcation
-from dynsys.analysis.continuation import first_lyapunov_coefficient
+from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.analysis.continuation.codim2 import _hopf_l1, continue_bifurcation
+from dynsys.analysis.continuation.equilibria import first_lyapunov_coefficient
 from dynsys.core.model import ODE, Map
 
 # Newton converges to ||H|| <= 1e-10 and events are located to 1e-11 in arclength, so
@@ -141,7 +141,7 @@ def lorenz84():
 
 @pytest.fixture(scope="module")
 def l84_branch(lorenz84):
-    from dynsys.analysis.continuation import continue_equilibrium
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
 
     return continue_equilibrium(lorenz84, "F", -1.5, start=3.0, params=L84, x0=Z0,
                                 options=ArclengthOptions(ds=1e-3, ds_max=0.025))
@@ -297,8 +297,8 @@ def test_lure_period_doubling_curve():
     period doubling at alpha = 0.63030.  Its curve in (alpha, beta) is checked at its end
     (beta = 1.2) against an independent one-parameter run there (B's continue_cycle from
     the Hopf point alpha = 1/1.2, with its own test function prod(1 + mu_i))."""
-    from dynsys.analysis.continuation import continue_equilibrium
-    from dynsys.analysis.cycles import continue_cycle
+    from dynsys.analysis.continuation.cycles import continue_cycle
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
 
     lure = ODE("lure", ["x", "y", "z"], ["y", "z", "-alpha*z - beta*y - x + x**2"],
                {"alpha": 1.5, "beta": 1.0})

@@ -5,7 +5,8 @@ maps: closed-form normal forms (Kuznetsov, *Elements of Applied Bifurcation Theo
 Tolerances: Newton stops at :math:`\lVert H\rVert_\infty \le 10^{-10}` and zeros of test
 functions are located to :math:`10^{-11}` in arclength, so the located points are checked
 to ``TOL = 1e-8`` (as in ``tests/test_codim2_maps.py``); the normal-form coefficients of
-:mod:`dynsys.analysis.continuation` at exact fixed points are rounding-exact sums of a few
+:mod:`dynsys.analysis.continuation.equilibria` at exact fixed points are rounding-exact sums of a
+few
 terms, checked to 1e-12.
 """
 
@@ -16,15 +17,15 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.arclength import ArclengthOptions
-from dynsys.analysis.branch import AUTO_LABELS, SpecialPoint
-from dynsys.analysis.codim2 import (
+from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.branch import AUTO_LABELS, SpecialPoint
+from dynsys.analysis.continuation.codim2 import (
     MAP_FLIP_TESTS,
     MAP_FOLD_TESTS,
     NS_TESTS,
     continue_bifurcation,
 )
-from dynsys.analysis.continuation import (
+from dynsys.analysis.continuation.equilibria import (
     continue_equilibrium,
     flip_coefficient,
     neimark_sacker_coefficient,

@@ -42,11 +42,16 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.arclength import ArclengthOptions
-from dynsys.analysis.branch import SpecialPoint
-from dynsys.analysis.codim2 import PD_TESTS, _pair_product, _pd_rest, continue_bifurcation
-from dynsys.analysis.cycles import cycle_multipliers
-from dynsys.analysis.periodic import find_periodic_orbit
+from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.branch import SpecialPoint
+from dynsys.analysis.continuation.codim2 import (
+    PD_TESTS,
+    _pair_product,
+    _pd_rest,
+    continue_bifurcation,
+)
+from dynsys.analysis.continuation.cycles import cycle_multipliers
+from dynsys.analysis.orbits.periodic import find_periodic_orbit
 from dynsys.core.model import ODE
 
 TWO_PI = 2 * math.pi
@@ -193,7 +198,7 @@ def test_periodic_qr_tiny_entries():
     matrix with an entry 1e-160: LAPACK's eigenvalues are 1, -0.99999999973 and
     -0.15184000027; periodic QR gives -0.99997 (found on the fold-flip curve above, where
     one point's M has such entries and its -1 came out as -0.9999981) before the Householder
-    vectors of dynsys.analysis.floquet were normalised by hypot norms (the squares of ~1e-160
+    vectors of dynsys.analysis.orbits.floquet were normalised by hypot norms (the squares of ~1e-160
     underflowed in np.linalg.norm, so the transform was not unitary)."""
     m = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, -2.8272], [-1e-160, 8e-11, -0.15184]])
     ref = np.linalg.eigvals(m)
@@ -260,8 +265,8 @@ def test_lure_resonance_1_2_at_zero_divergence():
     has exactly one point, R2 at alpha = 0 (measured there: beta = 1.69871069,
     T = 4.8418351; the other way, toward beta = 0.3, the curve meets alpha = 0 at
     beta = 0.67827832, T = 9.0583182)."""
-    from dynsys.analysis.continuation import continue_equilibrium
-    from dynsys.analysis.cycles import continue_cycle
+    from dynsys.analysis.continuation.cycles import continue_cycle
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
 
     lure = ODE("lure", ["x", "y", "z"], ["y", "z", "-alpha*z - beta*y - x + x**2"],
                {"alpha": 1.5, "beta": 1.0})

@@ -145,7 +145,7 @@ def test_fused_lyapunov_loop_is_in_the_module_lazy_and_cached_on_disk(tmp_path):
     source = compile._model_source(m, compile._model_key(m))
     assert source.endswith(compile._TEMPLATE)
     code = (
-        "import dynsys.models as m; from dynsys.analysis.lyapunov import tangent_system;"
+        "import dynsys.models as m; from dynsys.analysis.lyapunov.spectrum import tangent_system;"
         "ts = tangent_system(m.rossler()); f = ts.kernels.lyapunov_rk4;"
         "n0 = len(f.signatures);"
         "r = ts.spectrum([1.0, 1.0, 1.0], T=2.0, dt=0.01);"

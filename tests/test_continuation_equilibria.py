@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import dynsys
-from dynsys.analysis.arclength import REACHED_BOUND, ArclengthOptions
-from dynsys.analysis.continuation import (
+from dynsys.analysis.continuation.arclength import REACHED_BOUND, ArclengthOptions
+from dynsys.analysis.continuation.equilibria import (
     continue_equilibrium,
     find_branches,
     first_lyapunov_coefficient,
@@ -572,8 +572,8 @@ def test_isola_is_followed_around_its_fold_back_to_the_start_value() -> None:
 def test_compiled_corrector_matches_the_python_one() -> None:
     """The compiled predictor-corrector (EquilibriumProblem.step) and trace's Python corrector
     take the same steps: the same points to round-off, the same located Hopf point."""
-    from dynsys.analysis.arclength import trace
-    from dynsys.analysis.continuation import EquilibriumProblem
+    from dynsys.analysis.continuation.arclength import trace
+    from dynsys.analysis.continuation.equilibria import EquilibriumProblem
     from dynsys.models.classic import lorenz
 
     m = lorenz()

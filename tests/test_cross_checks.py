@@ -4,14 +4,16 @@ The catalogue ``particle`` (rotation-reduced regular chart, states ``X, Y, v, om
 Tarama, Itino, Menzel & Ohta, Eur. Phys. J. Special Topics 223 (2014), arXiv:1309.5438) is
 studied along :math:`b_3` at :math:`\gamma = 1` by four methods that share only the model:
 
-* continuation of equilibria (:func:`dynsys.analysis.continuation.continue_equilibrium`:
+* continuation of equilibria (:func:`dynsys.analysis.continuation.equilibria.continue_equilibrium`:
   pseudo-arclength, test functions, Kuznetsov's first Lyapunov coefficient),
-* continuation of cycles (:func:`dynsys.analysis.cycles.continue_cycle`: multiple shooting,
+* continuation of cycles (:func:`dynsys.analysis.continuation.cycles.continue_cycle`: multiple
+shooting,
   periodic-QR Floquet multipliers, period-doubling test function, branch switching),
-* the orbit diagram of a Poincaré map (:func:`dynsys.analysis.orbit_diagram.orbit_diagram`:
+* the orbit diagram of a Poincaré map
+(:func:`dynsys.analysis.attractors.orbit_diagram.orbit_diagram`:
   brute-force iteration, detected periods, bisection on the period, then Newton on
   :math:`F^m(x) = x,\ \det(DF^m + I) = 0`),
-* simulation and classification (:func:`dynsys.models.particle.phase_diagram.classify_particle`,
+* simulation and classification (:func:`dynsys.studies.particle.diagram.classify_particle`,
   plain :func:`dynsys.integration.drivers.integrate`).
 
 Checked: (1) the first period doubling of the quasi-periodic I cycle (issue 9's acceptance:
@@ -33,15 +35,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.analysis.arclength import ArclengthOptions
-from dynsys.analysis.continuation import continue_equilibrium
-from dynsys.analysis.cycles import continue_cycle
-from dynsys.analysis.equilibria import newton_batch
-from dynsys.analysis.orbit_diagram import orbit_diagram
-from dynsys.analysis.poincare import PoincareMap
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
+from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.cycles import continue_cycle
+from dynsys.analysis.continuation.equilibria import continue_equilibrium
+from dynsys.analysis.orbits.equilibria import newton_batch
+from dynsys.analysis.orbits.poincare import PoincareMap
 from dynsys.integration.drivers import integrate
 from dynsys.integration.events import Hyperplane
-from dynsys.models.particle.phase_diagram import classify_particle
+from dynsys.studies.particle.diagram import classify_particle
 
 GAMMA = {"gamma": 1.0}
 #: Values from notes/issue-9-equilibria.md and notes/issue-9-cycles.md.

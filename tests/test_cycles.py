@@ -1,4 +1,5 @@
-"""Continuation of periodic orbits (dynsys.analysis.cycles.continue_cycle), issue 9 item 2."""
+"""Continuation of periodic orbits (dynsys.analysis.continuation.cycles.continue_cycle), issue 9
+item 2."""
 
 from __future__ import annotations
 
@@ -7,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.arclength import NEWTON_FAILED, ArclengthOptions
-from dynsys.analysis.branch import Branch, SpecialPoint
-from dynsys.analysis.continuation import continue_equilibrium
-from dynsys.analysis.cycles import continue_cycle
-from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.continuation.arclength import NEWTON_FAILED, ArclengthOptions
+from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.analysis.continuation.cycles import continue_cycle
+from dynsys.analysis.continuation.equilibria import continue_equilibrium
+from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
 from dynsys.core.model import ODE, Map
 from dynsys.integration.drivers import integrate
 from dynsys.models.classic import lorenz, rossler

@@ -257,7 +257,7 @@ def test_api_reference_lists_every_public_name():
 
 def test_api_pages_cover_every_public_module():
     modules = conf.public_modules("dynsys.analysis")
-    assert modules[0] == "dynsys.analysis" and "dynsys.analysis.lyapunov" in modules
+    assert modules[0] == "dynsys.analysis" and "dynsys.analysis.lyapunov.spectrum" in modules
     assert not any(part.startswith("_") for m in modules for part in m.split("."))
     assert set(conf.API_PAGES) == {f"dynsys.{p}" for p in
                                    ("core", "integration", "analysis", "models", "collective",

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.equilibria import NONE_FOUND, find_equilibria, linear_type
+from dynsys.analysis.orbits.equilibria import NONE_FOUND, find_equilibria, linear_type
 from dynsys.core.model import ODE, Map
 from dynsys.models.classic import henon_map, lorenz
 
@@ -102,9 +102,9 @@ def test_van_der_pol_poincare_map_fixed_point_is_the_cycle(direction: int) -> No
     # integrations at rtol 1e-10 and 1e-11 of a multiplier ~1e-3: to 1e-6); |mu| < 1, stable.
     # The unstable focus at the origin lies on the section: seeds that run into it are reported
     # as such (NEWTON_MESSAGES[6]), never as a fixed point.
-    from dynsys.analysis.equilibria import NEWTON_MESSAGES
-    from dynsys.analysis.periodic import find_periodic_orbit
-    from dynsys.analysis.poincare import PoincareMap
+    from dynsys.analysis.orbits.equilibria import NEWTON_MESSAGES
+    from dynsys.analysis.orbits.periodic import find_periodic_orbit
+    from dynsys.analysis.orbits.poincare import PoincareMap
     from dynsys.integration.events import Hyperplane
     from dynsys.models.classic import van_der_pol
 

@@ -59,12 +59,13 @@ def test_collective_cli_names_the_models_it_runs():
 
 def test_batch_kernels_compile_only_when_a_batch_runs():
     """The ``prange`` batch kernels (seconds of compilation each on a new machine) have fixed
-    signatures but are compiled on their first call (:func:`dynsys.integration.jit.lazy`):
+    signatures but are compiled on their first call (:func:`dynsys.core.jit.lazy`):
     importing the analyses and running one trajectory compiles none of them; a batch of two
     compiles exactly the one it uses, and gives the same numbers as two single runs."""
     code = (
         "import numpy as np\n"
-        "from dynsys.analysis import equilibria, lyapunov, poincare\n"
+        "from dynsys.analysis.lyapunov import spectrum as lyapunov\n"
+        "from dynsys.analysis.orbits import equilibria, poincare\n"
         "from dynsys.integration import drivers\n"
         "from dynsys.models.classic import lorenz\n"
         "ks = {'integrate': drivers._integrate_batch, 'iterate': drivers._iterate_batch,\n"

@@ -1,5 +1,5 @@
-"""Floquet multipliers by the periodic QR algorithm (dynsys.analysis.floquet) and the
-compiled segment blocks of multiple shooting (dynsys.analysis.shooting)."""
+"""Floquet multipliers by the periodic QR algorithm (dynsys.analysis.orbits.floquet) and the
+compiled segment blocks of multiple shooting (dynsys.analysis.orbits.shooting)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from dynsys.analysis.floquet import periodic_schur, product_multipliers
-from dynsys.analysis.shooting import MultipleShooting, sensitivity_model
+from dynsys.analysis.orbits.floquet import periodic_schur, product_multipliers
+from dynsys.analysis.orbits.shooting import MultipleShooting, sensitivity_model
 from dynsys.core.model import ODE
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.following import follow, hysteresis
+from dynsys.analysis.attractors.following import follow, hysteresis
 from dynsys.core.model import ODE, ModelError
 
 x, y, s, mu = sp.symbols("x y s mu", real=True)

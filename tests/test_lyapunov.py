@@ -1,4 +1,4 @@
-"""Tests of :mod:`dynsys.analysis.lyapunov`: exact answers first, then the famous numbers.
+"""Tests of :mod:`dynsys.analysis.lyapunov.spectrum`: exact answers first, then the famous numbers.
 
 Exact cases: linear flows (exponents are the real parts of the eigenvalues),
 equilibria, sum rules (Σλ = ⟨tr J⟩ for flows, = ⟨ln|det J|⟩ for maps, which
@@ -16,7 +16,7 @@ import pytest
 import sympy as sp
 
 import dynsys
-from dynsys.analysis.lyapunov import (
+from dynsys.analysis.lyapunov.spectrum import (
     _lyapunov_batch,
     kaplan_yorke,
     largest_lyapunov_from_series,
@@ -317,7 +317,7 @@ def test_fused_rk4_loop_equals_the_generic_kernel_bit_for_bit(case, monkeypatch)
     oscillator with a parameter, t0 != 0 and an interval that is not a multiple of dt (short
     last steps); blow-ups in the tangent phase and in the transient, where the fused loop
     gives up and the generic kernel reports the failure exactly as before."""
-    import dynsys.analysis.lyapunov as lyap
+    import dynsys.analysis.lyapunov.spectrum as lyap
 
     model, y0, kwargs = {
         "lorenz": (lorenz(), [1.0, 1.0, 1.0], {"T": 20.0, "transient": 5.0, "dt": 0.01}),
@@ -350,7 +350,7 @@ def test_fused_rk4_loop_equals_the_generic_kernel_bit_for_bit(case, monkeypatch)
 def test_fused_loop_not_used_where_it_does_not_apply(monkeypatch):
     """DOPRI5, a ``bound`` and batches go to the generic kernel (the fused loop is only the
     RK4 single-trajectory case without bound): it must not be called there."""
-    import dynsys.analysis.lyapunov as lyap
+    import dynsys.analysis.lyapunov.spectrum as lyap
 
     model = lorenz()
     ts = tangent_system(model)
@@ -368,7 +368,7 @@ def test_fused_loops_not_used_above_their_dimension_cap():
     compiled.  Its spectrum is the closed form of a linear flow
     (x' = A x with A upper triangular: the exponents are the diagonal, here -0.1 ... -0.7, to
     the RK4 and renormalisation error, 1e-6 at T = 50)."""
-    import dynsys.analysis.lyapunov as lyap
+    import dynsys.analysis.lyapunov.spectrum as lyap
 
     xs = sp.symbols("x0:7", real=True)
     eqs = [-(i + 1) / 10 * xs[i] + (xs[i + 1] if i < 6 else 0) for i in range(7)]
@@ -387,7 +387,7 @@ def test_rk4_step_beyond_the_stability_bound_is_a_failure_not_a_spectrum():
     ⟨tr J⟩ = -13.67). The Jacobian at the initial state (1, 1, 1) has eigenvalues of modulus up
     to 22.5 (computed here independently with NumPy), so dt·ρ = 15.8 > 2.785, the root of
     |1 + z + z²/2 + z³/6 + z⁴/24| = 1 on the negative axis."""
-    from dynsys.analysis.lyapunov import RK4_STABILITY_BOUND
+    from dynsys.analysis.lyapunov.spectrum import RK4_STABILITY_BOUND
     from dynsys.integration.steps import INCONSISTENT
 
     m = lorenz()
@@ -416,7 +416,7 @@ def test_a_broken_sum_rule_is_a_failure():
     """Lorenz at dt = 0.1 is within RK4's stability bound (dt·ρ ≈ 2.3) but far from
     accurate: its exponents summed to -10.8 against ⟨tr J⟩ = -(σ + 1 + β) = -13.667 exactly.
     At dt = 0.01 the sum rule holds to 1e-5 (test_lorenz_rk4_sum_rule)."""
-    from dynsys.analysis.lyapunov import SUM_RULE_RTOL
+    from dynsys.analysis.lyapunov.spectrum import SUM_RULE_RTOL
 
     r = lyapunov_spectrum(lorenz(), [1.0, 1.0, 1.0], T=100.0, transient=10.0, dt=0.1)
     assert not r.success.any()

@@ -9,11 +9,11 @@ import json
 import numpy as np
 import pytest
 
-from dynsys.analysis.classification import classify
-from dynsys.analysis.detection import detect
-from dynsys.analysis.orbit_diagram import orbit_diagram
-from dynsys.analysis.periodic import find_periodic_orbit
-from dynsys.analysis.poincare import orbit_diagram as reexported
+from dynsys.analysis.attractors.classification import classify
+from dynsys.analysis.attractors.detection import detect
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
+from dynsys.analysis.orbits.periodic import find_periodic_orbit
+from dynsys.analysis.orbits.poincare import orbit_diagram as reexported
 from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import logistic_map, rossler
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.analysis.periodic import find_periodic_orbit, floquet_stability
+from dynsys.analysis.orbits.periodic import find_periodic_orbit, floquet_stability
 from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import henon_map, van_der_pol
 

@@ -15,7 +15,7 @@ from click.testing import CliRunner
 from dynsys.cli import main
 from dynsys.core.model import ModelError
 from dynsys.core.outputs import OutputLock
-from dynsys.models.particle import classify_particle, phase_diagram
+from dynsys.studies.particle import classify_particle, phase_diagram
 
 
 def test_classify_particle_validates_and_names():
@@ -216,7 +216,7 @@ def test_numerical_boundaries_match_the_analytic_lines_to_the_grid_resolution():
 def test_boundary_lines_are_the_closed_forms():
     """The paper's values (notes/issue-2-particle.md, from the closed forms): b₃ = κ/ζ = 0.25,
     γ_v = 0 below b₃ = 0.375 and −0.25 at b₃ = 0.5, γ_ω = 2.25; with ζ = 4, κ/ζ = 0.125."""
-    from dynsys.models.particle.phase_diagram import boundary_lines
+    from dynsys.studies.particle.diagram import boundary_lines
 
     lines = boundary_lines((-0.5, 3.0), (0.0, 1.2), n=13)  # b3 = 0, 0.1, ..., 1.2 (+ 0.25)
     gs, bs = lines["motionless_spinning"]
@@ -251,7 +251,7 @@ def test_plot_colours_states_splits_coexistence_and_draws_the_lines():
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_rgba
 
-    from dynsys.models.particle.phase_diagram import (
+    from dynsys.studies.particle.diagram import (
         STATE_COLOURS,
         boundary_lines,
         plot_phase_diagram,
@@ -324,14 +324,14 @@ def test_cli_refuses_bad_new_options_before_work(tmp_path, extra, message):
 
 def test_plot_draws_a_continued_two_parameter_curve_given_as_a_branch():
     """A fold curve continued in (b₃, γ) — parameter order swapped on purpose — is drawn in the
-    diagram's (γ, b₃) axes through dynsys.analysis.branch.overlay."""
+    diagram's (γ, b₃) axes through dynsys.analysis.continuation.branch.overlay."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from dynsys.analysis.branch import Branch
-    from dynsys.models.particle.phase_diagram import plot_phase_diagram
+    from dynsys.analysis.continuation.branch import Branch
+    from dynsys.studies.particle.diagram import plot_phase_diagram
 
     fold = Branch(
         kind="fold", system_kind="ode", parameter="b3", parameter2="gamma",

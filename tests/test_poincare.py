@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.lyapunov import lyapunov_spectrum
-from dynsys.analysis.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
+from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
+from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
 from dynsys.core.model import ODE
 from dynsys.core.system import System
 from dynsys.integration.events import Hyperplane
@@ -125,7 +125,7 @@ def test_poincare_exponent_on_a_stable_cycle_is_ln_multiplier() -> None:
     # amplifies the other step sequence; between renormalisations Q shrinks to mu_F^2 ~ 1e-6,
     # where atol = 1e-12 is a relative 1e-6 per step: measured 2e-8, tolerance 1e-7), and the
     # return time is the period.
-    from dynsys.analysis.periodic import find_periodic_orbit
+    from dynsys.analysis.orbits.periodic import find_periodic_orbit
 
     sec = Hyperplane("x", 0.0, direction=1)
     po = find_periodic_orbit(van_der_pol(), [0.0, 2.2], section=sec)

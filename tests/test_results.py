@@ -18,11 +18,11 @@ import sympy
 import xarray
 
 import dynsys
-from dynsys.analysis.classification import classify
-from dynsys.analysis.equilibria import NONE_FOUND, find_equilibria
-from dynsys.analysis.lyapunov import lyapunov_spectrum
-from dynsys.analysis.periodic import find_periodic_orbit
-from dynsys.analysis.poincare import PoincareMap, orbit_diagram
+from dynsys.analysis.attractors.classification import classify
+from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
+from dynsys.analysis.orbits.equilibria import NONE_FOUND, find_equilibria
+from dynsys.analysis.orbits.periodic import find_periodic_orbit
+from dynsys.analysis.orbits.poincare import PoincareMap, orbit_diagram
 from dynsys.collective import ModelI, simulate
 from dynsys.collective.results import CollectiveResult, load, save
 from dynsys.core.model import ODE

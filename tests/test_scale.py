@@ -16,7 +16,7 @@ import pytest
 import sympy as sp
 
 import dynsys
-import dynsys.analysis.lyapunov as lyap
+import dynsys.analysis.lyapunov.spectrum as lyap
 import dynsys.core.compile as comp
 from dynsys.core import limits
 from dynsys.core.compile import _eval_vec
@@ -353,7 +353,7 @@ def test_lu_determinant_sign_equals_slogdet_on_random_sparse_matrices():
     permutation parity equals the sign of the permutation matrix's dense determinant."""
     from scipy import sparse
 
-    from dynsys.analysis import sparse_linear as sl
+    from dynsys.core import sparse_linear as sl
 
     rng = np.random.default_rng(3)
     signs = set()
@@ -388,7 +388,7 @@ def test_rightmost_eigenvalues_are_the_closed_form_brusselator_spectrum():
     matrices :math:`\begin{pmatrix} B - 1 - D_u\mu_m & A^2 \\ -B & -A^2 - D_v\mu_m\end{pmatrix}`
     (closed form); ARPACK's shift-invert set is their rightmost ones, to 1e-10, and contains at
     least the Bendixson radius (so the count of unstable ones is complete)."""
-    from dynsys.analysis import sparse_linear as sl
+    from dynsys.core import sparse_linear as sl
 
     n, L, A, B = 128, 64.0, 2.0, 3.1
     m = brusselator_1d(n=n, L=L, B=B)
@@ -498,8 +498,8 @@ def test_bratu_fold_on_the_sparse_path_is_the_continuum_fold_by_richardson():
     it, and the fold's eigenvector is a null vector of H_x there."""
     from scipy.optimize import brentq
 
-    from dynsys.analysis import sparse_linear as sl
-    from dynsys.analysis.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.core import sparse_linear as sl
 
     q = brentq(lambda z: z - 1.0 / math.tanh(z), 0.5, 3.0)
     lam_star = 8.0 * q**2 / math.cosh(q) ** 2
@@ -528,7 +528,7 @@ def test_bratu_fold_on_the_sparse_path_is_the_continuum_fold_by_richardson():
 
 def test_bratu_fold_sparse_equals_dense():
     """31 interior points, both paths forced: the same fold to 1e-9."""
-    from dynsys.analysis.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
 
     m = _bratu(31)
     opts = ArclengthOptions(ds=0.05, ds_max=0.5, max_points=40)
@@ -569,7 +569,7 @@ def test_homogeneous_hopf_of_the_diffusive_brusselator_on_the_sparse_path():
     a_, b_ = sp.symbols("A B", real=True)
     two = dynsys.ODE("Brusselator", [u, v], [a_ - (b_ + 1) * u + u**2 * v, b_ * u - u**2 * v],
                      {"A": 2.0, "B": 5.0})
-    _, l1_two = dynsys.analysis.continuation.first_lyapunov_coefficient(
+    _, l1_two = dynsys.analysis.continuation.equilibria.first_lyapunov_coefficient(
         two, [2.0, 2.5], method="symbolic")
     assert l1_two == pytest.approx(-1 / 6, rel=1e-12)
     assert hopfs[0].data["criticality"] == "supercritical"
@@ -584,8 +584,8 @@ def test_newton_and_find_equilibria_on_a_sparse_brusselator():
     iteration, to one step where rounding meets the tolerance); find_equilibria returns it,
     with its rightmost eigenvalues and eigenvectors and its type (a saddle above the Turing
     threshold: the closed-form count of unstable modes)."""
-    from dynsys.analysis import sparse_linear as sl
-    from dynsys.analysis.equilibria import newton_batch
+    from dynsys.analysis.orbits.equilibria import newton_batch
+    from dynsys.core import sparse_linear as sl
 
     n, B = 192, 3.0
     m = brusselator_1d(n=n, L=96.0, B=B)
@@ -646,7 +646,7 @@ def test_periodic_orbit_on_the_runtime_tangent_equals_the_generated_system(monke
     non-zeros, ``model.tangent()`` never built) and gives the period, point and multipliers of
     the generated n + n² system to 1e-9, and the closed forms (T = 2π/ω, r = √μ, z = 0,
     multipliers 1, e^{-2μT}, e^{-c_i T}) to 1e-8."""
-    import dynsys.analysis.periodic as periodic
+    import dynsys.analysis.orbits.periodic as periodic
 
     m = _hopf_chain(6)
     T = 2 * np.pi / 1.3
@@ -678,7 +678,7 @@ def test_period_two_orbit_of_a_map_on_the_runtime_tangent(monkeypatch):
     :math:`x_\pm = (r + 1 \pm \sqrt{(r - 3)(r + 1)})/2r`, :math:`z = 0`, with the multipliers
     :math:`4 + 2r - r^2` and :math:`c_i^2` (closed forms, to 1e-10); the run-time tangent map
     and the generated one agree to 1e-12."""
-    import dynsys.analysis.periodic as periodic
+    import dynsys.analysis.orbits.periodic as periodic
 
     x = sp.Symbol("x", real=True)
     zs = sp.symbols("z0:6", real=True)
@@ -710,8 +710,8 @@ def test_lorenz96_40_travelling_wave_without_any_symbolic_tangent(monkeypatch):
     formula :math:`\det\Phi(T) = e^{\int_0^T \operatorname{tr} J} = e^{-nT}` (divergence
     :math:`-n`) holds for the multipliers' product to 1e-7 relative in its logarithm; along
     the continued branch the same sum rule holds at every point."""
-    import dynsys.analysis.shooting as shooting
-    from dynsys.analysis.arclength import ArclengthOptions
+    import dynsys.analysis.orbits.shooting as shooting
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
 
     def refuse(*args, **kwargs):
         raise AssertionError("a symbolic variational system was built")
@@ -745,8 +745,8 @@ def test_continue_cycle_runtime_sensitivity_equals_the_generated_system(monkeypa
     forcing f_p) and the generated n + n² + n system give the same branch (parameters,
     periods, states, multipliers) to 1e-8, and both the closed forms r = √μ, T = 2π/ω and
     the multipliers 1, e^{-2μT}, e^{-c_i T} to 1e-8."""
-    import dynsys.analysis.shooting as shooting
-    from dynsys.analysis.arclength import ArclengthOptions
+    import dynsys.analysis.orbits.shooting as shooting
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
 
     m = _hopf_chain(6)
     T = 2 * np.pi / 1.3

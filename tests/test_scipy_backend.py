@@ -28,8 +28,8 @@ from dynsys import (
 from dynsys.integration.steps import DIVERGED, LEFT_BOUND, MAX_STEPS, SUCCESS, TERMINAL_EVENT
 from dynsys.integration.trajectory import Trajectory
 from dynsys.models.classic import henon_map, lorenz, van_der_pol
-from dynsys.models.particle.naming import IC_BOX, particle_state
 from dynsys.models.particle.reduced import reduced_particle
+from dynsys.studies.particle.naming import IC_BOX, particle_state
 
 RTOL, ATOL = 1e-10, 1e-12
 #: Period of the Van der Pol limit cycle at mu = 1 (reference value of the issue).

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from dynsys.analysis.sweeps import SweepError, plot_categorical, sweep
 from dynsys.core.limits import MAX_WORKERS, LimitError
+from dynsys.sweeps.parameter_sweep import SweepError, plot_categorical, sweep
 
 GRID = {"a": [0.0, 1.0, 2.0], "b": [10.0, 20.0]}
 
@@ -123,7 +123,7 @@ def test_unpicklable_function_with_workers_is_refused_before_work():
 
 def test_interactive_function_with_workers_is_refused_before_work():
     """A spawned worker cannot import a function typed into a REPL or notebook."""
-    script = ("from dynsys.analysis.sweeps import sweep\n"
+    script = ("from dynsys.sweeps.parameter_sweep import sweep\n"
               "def f(point):\n    return {'x': 1.0}\n"
               "sweep(f, {'a': [0.0, 1.0]}, workers=2)\n")
     res = subprocess.run([sys.executable, "-"], input=script, capture_output=True, text=True,
@@ -144,7 +144,7 @@ PARENT_SCRIPT = """
 import sys
 sys.path.insert(0, sys.argv[1])
 from slowmod import slow
-from dynsys.analysis.sweeps import sweep
+from dynsys.sweeps.parameter_sweep import sweep
 
 if __name__ == "__main__":
     sweep(slow, {"a": [0.0, 1.0, 2.0, 3.0]}, fixed={"folder": sys.argv[1]}, workers=2)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from dynsys.analysis.sweeps import sweep
+from dynsys.sweeps.parameter_sweep import sweep
 
 distributed = pytest.importorskip("distributed")
 
@@ -103,7 +103,7 @@ def test_a_local_pool_replaces_a_killed_worker(tmp_path):
 
 
 def test_a_local_pool_gives_up_on_a_task_that_always_kills_its_worker(monkeypatch):
-    from dynsys.analysis import sweeps
+    from dynsys.sweeps import parameter_sweep as sweeps
 
     monkeypatch.setattr(sweeps, "POOL_RESTARTS", 1)  # default 3: 4 pools, 4 spawn start-ups
     with pytest.raises(sweeps.SweepError, match="died 2 times"):

@@ -9,8 +9,8 @@ import subprocess
 import pytest
 import xarray as xr
 
-from dynsys.analysis.sweeps import SweepError, read_header, resumes, sweep
 from dynsys.core.outputs import OutputError
+from dynsys.sweeps.parameter_sweep import SweepError, read_header, resumes, sweep
 
 GRID = {"a": [0.0, 1.0, 2.0], "b": [10.0, 20.0]}
 

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from dynsys.analysis.sweeps import SweepError, read_header, sweep
-from dynsys.analysis.tiles import FORMAT, TileStore, default_tile, read_tiles, tile_blocks
 from dynsys.core.outputs import OutputError
+from dynsys.sweeps.parameter_sweep import SweepError, read_header, sweep
+from dynsys.sweeps.tiles import FORMAT, TileStore, default_tile, read_tiles, tile_blocks
 
 pytest.importorskip("zarr")
 
@@ -25,7 +25,7 @@ GRID = {"a": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6], "b": [1, 2, 3]}
 
 
 def rich(point, seed):
-    """Every kind of value the store must give back exactly (see dynsys.analysis.tiles)."""
+    """Every kind of value the store must give back exactly (see dynsys.sweeps.tiles)."""
     a, b = point["a"], point["b"]
     if a == 0.2 and b == 2:
         raise ValueError("no convergence")
@@ -232,7 +232,7 @@ KILLED_SCRIPT = """
 import sys
 sys.path.insert(0, sys.argv[1])
 from killmod import slow
-from dynsys.analysis.sweeps import sweep
+from dynsys.sweeps.parameter_sweep import sweep
 
 sweep(slow, {"a": list(range(8)), "b": list(range(8))}, fixed={"folder": sys.argv[1]},
       store=sys.argv[2], tile=(2, 4))
@@ -284,7 +284,7 @@ def test_a_killed_run_resumes_without_recomputing_a_finished_tile(tmp_path):
 
 
 def _indices(store: TileStore, key) -> list[int]:
-    from dynsys.analysis.tiles import block_indices
+    from dynsys.sweeps.tiles import block_indices
 
     return block_indices(store.shape, dict(store.blocks())[key])
 
@@ -324,7 +324,8 @@ def test_read_tiles_and_sweep_error_keep_their_old_import_paths():
     """``read_tiles`` builds a sweep's dataset and lives in sweeps (tiles, the storage below
     sweeps, imports nothing of them); the old path still gives the same objects."""
     import dynsys
-    from dynsys.analysis import sweeps, tiles
+    from dynsys.sweeps import parameter_sweep as sweeps
+    from dynsys.sweeps import tiles
 
     assert tiles.read_tiles is sweeps.read_tiles is dynsys.read_tiles
     assert tiles.SweepError is sweeps.SweepError is dynsys.SweepError

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.analysis.classification import Classification, classify
-from dynsys.analysis.detection import (
+from dynsys.analysis.attractors.classification import Classification, classify
+from dynsys.analysis.attractors.detection import (
     LOOP_PROMINENCE,
     detect,
     flip_parent,
@@ -27,15 +27,15 @@ from dynsys.analysis.detection import (
     loop_count,
     period_label,
 )
-from dynsys.analysis.orbit_diagram import orbit_diagram
-from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
-from dynsys.analysis.poincare import PoincareMap, principal_section
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
+from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.orbits.poincare import PoincareMap, principal_section
 from dynsys.core.model import ODE, Model
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import henon_map, logistic_map, rossler, van_der_pol
-from dynsys.models.particle.naming import IC_BOX, particle_state
 from dynsys.models.particle.reduced import reduced_particle
+from dynsys.studies.particle.naming import IC_BOX, particle_state
 
 
 def _particle(b3: float) -> Classification:
@@ -289,7 +289,7 @@ def test_torus_analysis_of_a_trajectory_with_one_return_has_no_frequency_and_no_
     slice" warning, printed by every worker of bench_phase_diagram.py."""
     import warnings
 
-    from dynsys.analysis.detection import torus_analysis
+    from dynsys.analysis.attractors.detection import torus_analysis
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

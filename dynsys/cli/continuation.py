@@ -9,18 +9,18 @@ continued parameter, ``--param`` the fixed ones; the older ``--param NAME=START:
 
 * The equilibrium branches start at ``NAME = START`` — from the equilibrium Newton's method
   reaches from ``--from`` (the one nearest it), or from every equilibrium
-  :func:`~dynsys.analysis.equilibria.find_equilibria` finds there when ``--from`` is omitted
-  (:func:`~dynsys.analysis.continuation.find_branches`) — and are followed by
+  :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` finds there when ``--from`` is omitted
+  (:func:`~dynsys.analysis.continuation.equilibria.find_branches`) — and are followed by
   pseudo-arclength continuation toward ``STOP`` (``START > STOP`` sweeps downward), through
   folds, until the range edge.  Special points: fold, Hopf (frequency, first Lyapunov
   coefficient, criticality), branch point, neutral saddle (never reported as Hopf); for
   maps fold, flip, Neimark–Sacker.
 * ``--cycles`` continues the cycles born at every Hopf point found, and the period-doubled
   cycles born at each period doubling met on them
-  (:func:`dynsys.analysis.cycles.continue_cycle`).
+  (:func:`dynsys.analysis.continuation.cycles.continue_cycle`).
 * ``--two-param NAME2=START:STOP`` runs the one-parameter branches at ``NAME2 = START`` and
   continues every fold and Hopf point found in ``(NAME, NAME2)`` toward ``NAME2 = STOP``
-  (:func:`~dynsys.analysis.codim2.continue_bifurcation`), with their Bogdanov–Takens,
+  (:func:`~dynsys.analysis.continuation.codim2.continue_bifurcation`), with their Bogdanov–Takens,
   zero-Hopf, cusp and Bautin points, and with ``--cycles`` every period doubling of the
   cycles too; for maps every fold, flip and Neimark–Sacker point, with their strong
   resonances (R1–R4) and fold-flip points; the curves stay inside ``NAME``'s range.
@@ -31,7 +31,7 @@ continued parameter, ``--param`` the fixed ones; the older ``--param NAME=START:
   which a number below :data:`ZERO_TOL` times its scale (the largest component of the state;
   the larger end of the parameter's range, at least 1) prints as 0, and a branch that is the
   mirror image of an earlier one under a symmetry of the model (a sign flip of some
-  coordinates, :func:`~dynsys.analysis.branch.mirror_signs`) says so (``mirror image of
+  coordinates, :func:`~dynsys.analysis.continuation.branch.mirror_signs`) says so (``mirror image of
   branch 2 under (x, y, z) -> (-x, -y, z)``; in the JSON ``"mirror_of"``, the index of that
   branch in ``branches``, and ``"mirror_signs"``).  A bar of the points traced is shown on
   stderr when it is a terminal (``--progress``/``--quiet``: always / never).  ``--plot`` draws the
@@ -68,7 +68,7 @@ from dynsys.cli.main import (
 from dynsys.core.outputs import dumps_json, write_atomic
 
 if TYPE_CHECKING:
-    from dynsys.analysis.branch import Branch, SpecialPoint
+    from dynsys.analysis.continuation.branch import Branch, SpecialPoint
     from dynsys.core.model import Model
 
 __all__ = ["MAX_CYCLE_BRANCHES", "MAX_SWITCHED_BRANCHES", "SEEDS_PER_SCALE", "SEED_SCALES",
@@ -86,7 +86,7 @@ SEED_SCALES = (2.0, 20.0, 200.0)
 SEEDS_PER_SCALE = 64
 #: In the text output a number below ``ZERO_TOL`` times its scale prints as 0: it is far
 #: below what the continuation resolves (Newton's tolerance 1e-10 on the residual, location
-#: to 1e-11 in arclength: :class:`~dynsys.analysis.arclength.ArclengthOptions`), so its
+#: to 1e-11 in arclength: :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`), so its
 #: digits (``4.7e-164`` for the origin of Lorenz) are rounding noise.  The JSON keeps them.
 ZERO_TOL = 1e-12
 
@@ -154,7 +154,7 @@ def _text(branch: Branch, number: int, mirror: tuple[int, np.ndarray] | None,
           scales: dict[str, float], names: tuple[str, ...]) -> list[str]:
     """The text lines of branch ``number`` (1-based): a header, then one per special point;
     near-zero numbers print as 0 (:func:`_num`), a mirror image says of which branch."""
-    from dynsys.analysis.branch import AUTO_LABELS
+    from dynsys.analysis.continuation.branch import AUTO_LABELS
 
     what = (f"{branch.kind} curve in ({branch.parameter}, {branch.parameter2})"
             if branch.parameter2 else f"{branch.kind} branch in {branch.parameter}")
@@ -186,8 +186,8 @@ def _text(branch: Branch, number: int, mirror: tuple[int, np.ndarray] | None,
 
 def _mirrors(m: Model, branches: list[Branch]) -> dict[int, tuple[int, np.ndarray]]:
     """``{k: (j, signs)}``: branch ``k`` is the mirror image of the earlier branch ``j``
-    under the sign flip ``signs`` (:func:`~dynsys.analysis.branch.mirror_signs`)."""
-    from dynsys.analysis.branch import mirror_signs
+    under the sign flip ``signs`` (:func:`~dynsys.analysis.continuation.branch.mirror_signs`)."""
+    from dynsys.analysis.continuation.branch import mirror_signs
 
     out: dict[int, tuple[int, np.ndarray]] = {}
     for k, b in enumerate(branches):
@@ -213,9 +213,9 @@ def _cycles(m: Model, branches: list[Branch], name: str, stop: float,
             params: dict[str, float]) -> list[Branch]:
     """Cycle branches from every Hopf point, then from each period doubling met."""
     try:
-        from dynsys.analysis.cycles import continue_cycle
+        from dynsys.analysis.continuation.cycles import continue_cycle
     except ImportError:
-        raise click.UsageError("--cycles needs dynsys.analysis.cycles (periodic-orbit "
+        raise click.UsageError("--cycles needs dynsys.analysis.continuation.cycles (periodic-orbit "
                                "continuation), which is not installed") from None
     out: list[Branch] = []
     queue = [sp for b in branches for sp in b.special_points
@@ -236,7 +236,7 @@ def _plot(path: Any, one: list[Branch], two: list[Branch], name: str,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from dynsys.analysis.branch import overlay
+    from dynsys.analysis.continuation.branch import overlay
 
     ncols = 2 if two else 1
     fig, axes = plt.subplots(1, ncols, figsize=(6 * ncols, 4.5), squeeze=False)
@@ -282,7 +282,7 @@ def continue_(model: str, sweep: Sweep, params: dict[str, float], from_: list[fl
 
     MODEL is a catalogue name (dynsys models) or a .toml/.yaml model file.
     """
-    from dynsys.analysis.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.arclength import ArclengthOptions
     from dynsys.cli.models import resolve_model
     from dynsys.core.progress import task
 
@@ -317,10 +317,11 @@ def continue_(model: str, sweep: Sweep, params: dict[str, float], from_: list[fl
                                                    suffixes=(".png", ".pdf", ".svg"), lock=True)
     if cycles:
         try:
-            import dynsys.analysis.cycles  # noqa: F401
+            import dynsys.analysis.continuation.cycles  # noqa: F401
         except ImportError:
-            raise click.UsageError("--cycles needs dynsys.analysis.cycles (periodic-orbit "
-                                   "continuation), which is not available") from None
+            raise click.UsageError("--cycles needs dynsys.analysis.continuation.cycles "
+                                   "(periodic-orbit continuation), which is not available"
+                                   ) from None
     options = ArclengthOptions(max_points=max_points)
     with task(f"continue {name}", unit="point") as bar:
         branches = _equilibrium_branches(m, name, start, stop, params, from_, options)
@@ -328,7 +329,7 @@ def continue_(model: str, sweep: Sweep, params: dict[str, float], from_: list[fl
         cycle_branches = _cycles(m, branches, name, stop, params) if cycles else []
         curves: list[Branch] = []
         if two_param is not None:
-            from dynsys.analysis.codim2 import (
+            from dynsys.analysis.continuation.codim2 import (
                 CURVE_TYPES,
                 DEFAULT_OPTIONS,
                 PD_OPTIONS,
@@ -365,7 +366,7 @@ def _equilibrium_branches(m: Model, name: str, start: float, stop: float,
                           params: dict[str, float], from_: list[float] | None,
                           options: Any) -> list[Branch]:
     """The branches from START, then those switched onto at their branch points."""
-    from dynsys.analysis.continuation import continue_equilibrium
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
 
     if from_ is not None:
         branches = [continue_equilibrium(m, name, stop, start=start, params=params, x0=from_,
@@ -407,7 +408,7 @@ def _equilibria_at(m: Model, params: dict[str, float]) -> list[np.ndarray]:
     :math:`[-s, s]^n` for each scale :math:`s` (equilibria of Lorenz at large rho lie
     far outside :math:`[-2, 2]^3`); seeded, so the run is reproducible.
     """
-    from dynsys.analysis.equilibria import find_equilibria
+    from dynsys.analysis.orbits.equilibria import find_equilibria
     from dynsys.integration.inputs import check_box
 
     rng = np.random.default_rng(0)
@@ -428,12 +429,13 @@ def switched_branches(m: Model, point: SpecialPoint, name: str, start: float, st
                       options: Any = None) -> list[Branch]:
     """The other branches through a branch point, toward both ends of the range.
 
-    :func:`dynsys.analysis.continuation.switch_branch` toward ``stop`` and toward ``start``,
+    :func:`dynsys.analysis.continuation.equilibria.switch_branch` toward ``stop`` and toward
+    ``start``,
     each with both halves (``direction=±1``) where the new tangent has no parameter
     component (a pitchfork); a direction that finds no branch or leaves the range at once is
     skipped, and a branch found twice is kept once.
     """
-    from dynsys.analysis.continuation import switch_branch
+    from dynsys.analysis.continuation.equilibria import switch_branch
 
     found: list[Branch] = []
     for end in (stop, start):

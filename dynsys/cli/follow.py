@@ -1,6 +1,7 @@
 """``dynsys follow MODEL``: attractors and their basin fractions followed across a parameter.
 
-Runs :func:`dynsys.analysis.following.follow` on ``MODEL`` (a catalogue name, ``particle``
+Runs :func:`dynsys.analysis.attractors.following.follow` on ``MODEL`` (a catalogue name,
+``particle``
 included, or a model file, resolved as by ``dynsys classify``) over ``--sweep
 NAME=START:STOP:N`` (``N`` values from ``START`` to ``STOP`` inclusive, as ``numpy.linspace``,
 followed in that order: ``START > STOP`` follows downward), the other parameters fixed by
@@ -10,7 +11,7 @@ deprecation line on stderr).  The initial conditions are drawn from the model's 
 (:func:`dynsys.cli.classify.default_box`); the particle's attractors get the paper's names.
 
 ``--out`` receives the result: NetCDF (``.nc``, the Dataset of
-:meth:`~dynsys.analysis.following.FollowResult.to_xarray`) or JSON (``.json``, the object
+:meth:`~dynsys.analysis.attractors.following.FollowResult.to_xarray`) or JSON (``.json``, the object
 printed by ``--json``); it is never replaced without ``--force``.  ``--out`` and ``--plot``
 are locked while the command runs (a second run writing either is refused), and a file that
 appears at either meanwhile is not replaced (:mod:`dynsys.core.outputs`).  With ``--json`` one
@@ -122,7 +123,8 @@ def write_outputs(out_path: Path, fig_path: Path | None, result: Any, payload: d
 
 
 def json_payload(result: Any) -> dict[str, Any]:
-    """The documented JSON object of a :class:`~dynsys.analysis.following.FollowResult`."""
+    """The documented JSON object of a
+    :class:`~dynsys.analysis.attractors.following.FollowResult`."""
     from dynsys.core.results import jsonable
 
     return {"param": result.param, "values": jsonable(result.values),
@@ -151,7 +153,7 @@ def follow(model: str, sweep: Sweep, params: dict[str, float], n_ics: int, seed:
            transient: float, out: str, force: bool, as_json: bool,
            figure: str | None) -> None:
     """Follow the attractors of MODEL and their basin fractions across one parameter."""
-    from dynsys.analysis.following import follow as run_follow
+    from dynsys.analysis.attractors.following import follow as run_follow
     from dynsys.cli.classify import _namer, default_box
     from dynsys.cli.models import require_iterations, resolve_model
     from dynsys.core.progress import task

@@ -11,7 +11,7 @@ that diverges or runs out of steps (:data:`~dynsys.core.limits.DEFAULT_MAX_STEPS
 status 1 and one line saying which.
 
 ``dynsys lyapunov --backend scipy`` integrates the variational equations with SciPy's
-``solve_ivp`` (``DOP853``; :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum` with
+``solve_ivp`` (``DOP853``; :func:`~dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum` with
 ``backend="scipy"``), the independent check of the compiled engine; maps exit with status 2.
 The exponents are per unit time for a flow, per iterate for a map (``unit`` in the JSON,
 and in the text).  With ``--progress`` (default: when stderr is a terminal) a first run on a
@@ -153,7 +153,7 @@ def lyapunov(model: str, extra: dict[str, float], y0: list[float] | None, T: flo
              transient: float, dt: float | None, k: int | None, backend: str,
              as_json: bool) -> None:
     """Lyapunov spectrum of MODEL (Benettin/QR), with error bars and Kaplan-Yorke dimension."""
-    from dynsys.analysis.lyapunov import lyapunov_spectrum
+    from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
     from dynsys.core.system import exponent_unit
     from dynsys.integration.inputs import check_backend
 

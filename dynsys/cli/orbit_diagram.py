@@ -1,13 +1,14 @@
 """``dynsys orbit-diagram MODEL``: orbit diagram, largest exponent and bifurcations.
 
-Runs :func:`dynsys.analysis.orbit_diagram.orbit_diagram` on ``MODEL`` (catalogue name or model
+Runs :func:`dynsys.analysis.attractors.orbit_diagram.orbit_diagram` on ``MODEL`` (catalogue name or
+model
 file) over ``--sweep NAME=START:STOP:N`` (``START < STOP``), the other parameters fixed by
 ``--param NAME=VALUE`` (the grammar of every command, :func:`dynsys.cli.main.sweep_options`;
 the older ``--param NAME=START:STOP:N`` and ``--fix NAME=VALUE`` still work, with a
 deprecation line on stderr).  A map is iterated directly; a flow through its Poincaré map on
 ``--section STATE=VALUE[:DIR]`` (the hyperplane ``STATE = VALUE`` crossed upwards, ``DIR``
 ``+`` or ``-``; default: the principal section through the attractor at the first value,
-:func:`~dynsys.analysis.poincare.principal_section`).  The initial state is the model's
+:func:`~dynsys.analysis.orbits.poincare.principal_section`).  The initial state is the model's
 reference state (else the centre of its default box).
 
 :math:`\\lambda_1` is per iterate of the map: per iterate for a map, per return to the section
@@ -15,7 +16,8 @@ for a flow (not per unit time, the unit of ``dynsys lyapunov`` and ``dynsys clas
 flow); the unit is ``lyapunov_unit`` in the JSON, the ``units`` of ``lambda1`` in the NetCDF,
 the first line of the text output and the axis label of ``--plot``.
 
-``--out`` receives NetCDF (``.nc``, :meth:`~dynsys.analysis.orbit_diagram.OrbitDiagram.to_xarray`)
+``--out`` receives NetCDF (``.nc``,
+:meth:`~dynsys.analysis.attractors.orbit_diagram.OrbitDiagram.to_xarray`)
 or JSON (``.json``); never replaced without ``--force``, locked while the command runs (as for
 ``dynsys follow``); a figure given as ``--out`` is refused with the hint to use ``--plot``.
 ``--json`` prints ``{"param", "values", "lyapunov", "lyapunov_unit", "period",
@@ -81,8 +83,8 @@ def orbit_diagram(model: str, sweep: Sweep, params: dict[str, float],
                   coordinate: str | None, out: str, force: bool, as_json: bool,
                   figure: str | None) -> None:
     """Orbit diagram of MODEL over one parameter, with lambda_1 and the bifurcations found."""
-    from dynsys.analysis.orbit_diagram import orbit_diagram as run
-    from dynsys.analysis.poincare import principal_section
+    from dynsys.analysis.attractors.orbit_diagram import orbit_diagram as run
+    from dynsys.analysis.orbits.poincare import principal_section
     from dynsys.cli.classify import default_box
     from dynsys.cli.models import resolve_model
     from dynsys.core.progress import stage

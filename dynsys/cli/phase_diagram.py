@@ -122,7 +122,7 @@ _PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 def _paths(out: str, store: str | None, plot: str | None, force: bool
            ) -> tuple[Path, Path, Path | None]:
     """``--out``, ``--store`` and ``--plot``, checked (folders made) before any work."""
-    from dynsys.analysis.sweeps import resumes
+    from dynsys.sweeps.parameter_sweep import resumes
 
     target = output_path(out, force=True, suffixes=(".nc",))
     checkpoint = output_path(target.with_suffix(".jsonl") if store is None else store,
@@ -191,7 +191,7 @@ def _plot(ds: Any, figure: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from dynsys.models.particle.phase_diagram import plot_phase_diagram
+    from dynsys.studies.particle.diagram import plot_phase_diagram
 
     ax = plot_phase_diagram(ds)
     try:
@@ -236,8 +236,8 @@ def phase_diagram(gamma: np.ndarray, b3: np.ndarray, extra: dict[str, float], n_
                   as_json: bool) -> None:
     """Dynamical phase diagram of the spinning particle (checkpointed, resumable)."""
     from dynsys.core.progress import shown
-    from dynsys.models.particle.phase_diagram import check_phase_diagram
-    from dynsys.models.particle.phase_diagram import phase_diagram as particle_diagram
+    from dynsys.studies.particle.diagram import check_phase_diagram
+    from dynsys.studies.particle.diagram import phase_diagram as particle_diagram
 
     check_phase_diagram(gamma, b3, params=extra, n_ics=n_ics, transient=transient)
     if scheduler is not None:

@@ -167,7 +167,8 @@ _KERNELS = ("rhs", "jac", "dfdp", "obs", "jsp")
 RUNTIME_TANGENT_MIN_DIM = 7
 #: largest state dimension whose module carries a straight-line ``rk4_step`` (larger ones get
 #: ``pass``: its text grows as 4 n lines and only the fused Lyapunov loops of flows of at most
-#: :data:`dynsys.analysis.lyapunov._FUSED_MAX_DIM` = 6 states and of their variational systems
+#: :data:`dynsys.analysis.lyapunov.spectrum._FUSED_MAX_DIM` = 6 states and of their variational
+#: systems
 #: use it)
 STRAIGHT_LINE_MAX_DIM = 6 + 6 * 6 + 1  # a flow of 6 states with its variational system
 #: largest kernel (statements after common-subexpression elimination) written out
@@ -201,7 +202,7 @@ _TEMPLATE = r'''# ---- the fixed template dynsys.core.compile._TEMPLATE (no text
 import numpy as np
 from numba import njit
 
-from dynsys.analysis.renormalisation import _renormalise
+from dynsys.core.linalg import _renormalise
 from dynsys.integration.steps import SUCCESS, _fixed_steps, check_state
 
 _rk4_step_inline = njit(error_model='numpy', nogil=True, _nrt=False)(rk4_step)
@@ -893,7 +894,7 @@ class CompiledModel:
         The module's fixed-template loops inlining its straight-line ``rk4_step`` (compiled
         lazily on their first call, then cached on disk): RK4 integration of the system in
         place, and (meaningful for a variational system with accumulator) the
-        Benettin/QR loop by RK4; used by :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`
+        Benettin/QR loop by RK4; used by :func:`dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`
         for the transient and the tangent phase of one trajectory.
     """
 

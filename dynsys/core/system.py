@@ -7,7 +7,8 @@ protocol both satisfy; derived systems are systems again:
 * :class:`~dynsys.core.model.Model` — flows and maps defined by SymPy expressions.  Its
   :meth:`~dynsys.core.model.Model.tangent` system is a ``Model`` too (of dimension
   :math:`n + n^2`).
-* :class:`~dynsys.analysis.poincare.PoincareMap` — the first-return map :math:`P` of a flow to a
+* :class:`~dynsys.analysis.orbits.poincare.PoincareMap` — the first-return map :math:`P` of a flow
+to a
   hyperplane, a map of the flow's dimension.
 
 Which members do what:
@@ -24,7 +25,7 @@ Which members do what:
     Maps: ``(y_next (k, dim), J (k, dim, dim))`` with :math:`J = \partial F/\partial y` at each
     row of ``y``, from one step of the tangent system started at :math:`Q = I` (for a
     ``PoincareMap``, :math:`DP = (I - f n^{\mathsf T}/n\cdot f)\,\Phi(\tau)`, see
-    :meth:`~dynsys.analysis.poincare.PoincareMap.step_with_jacobian`).  NaN where no image
+    :meth:`~dynsys.analysis.orbits.poincare.PoincareMap.step_with_jacobian`).  NaN where no image
     exists.  A flow ``Model`` refuses it.
 the compiled kernels
     Flows are advanced only by the compiled integrators, which take a ``Model``'s kernels

@@ -2,7 +2,7 @@
 
 Modules, by role (each depends only on modules above it):
 
-:mod:`~dynsys.integration.jit`
+:mod:`~dynsys.core.jit`
     numba signature types and compile options shared by the compiled kernels.
 :mod:`~dynsys.integration.inputs`
     Checks of Python input: batch broadcasting of initial conditions and parameters, number
@@ -28,6 +28,6 @@ Modules, by role (each depends only on modules above it):
 Names with a leading underscore that one module imports from another are internal to dynsys:
 compiled kernels without argument checks (``_accept_step``, ``_advance``, ``_locate_events``,
 ...) and helpers of the compiled code (``_EPS``, ``_run``), shared by the drivers here and the
-Lyapunov driver of :mod:`dynsys.analysis.lyapunov`.  The checked public counterparts of the
+Lyapunov driver of :mod:`dynsys.analysis.lyapunov.spectrum`.  The checked public counterparts of the
 kernels, where there are any, are listed in each module's ``__all__``.
 """

@@ -38,6 +38,7 @@ from numba import prange, types
 
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE
+from dynsys.core.jit import A1, A2, A3, A4, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
 from dynsys.integration.events import (
@@ -55,7 +56,6 @@ from dynsys.integration.inputs import (
     non_negative,
     positive,
 )
-from dynsys.integration.jit import A1, A2, A3, A4, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.integration.location import _event_value, _locate_events
 from dynsys.integration.steps import (
     _EPS,
@@ -338,7 +338,7 @@ def stepping(
     """The integrator options of :func:`integrate` (same names and defaults), checked.
 
     Also the check for compiled callers of the trajectory core, e.g. the Poincaré map's
-    tangent returns (:class:`~dynsys.analysis.poincare.PoincareMap`).
+    tangent returns (:class:`~dynsys.analysis.orbits.poincare.PoincareMap`).
 
     Raises
     ------

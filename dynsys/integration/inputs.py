@@ -13,7 +13,7 @@ Everything here runs before any compiled code, so bad input fails with a clear `
   analyses: the compiled engine, or SciPy as its independent check;
 * :func:`check_array` checks a work array handed to a compiled kernel, and
   :func:`python_entry` builds the checked public face of a compiled kernel (the low-level API
-  of :mod:`dynsys.integration.steps` and :func:`dynsys.analysis.lyapunov.gram_schmidt`).
+  of :mod:`dynsys.integration.steps` and :func:`dynsys.analysis.lyapunov.spectrum.gram_schmidt`).
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from dynsys.core.compile import RHS_TYPE
-from dynsys.integration.jit import A1, A2, A3, I1, NOALLOC, f8, i8
+from dynsys.core.jit import A1, A2, A3, I1, NOALLOC, f8, i8
 from dynsys.integration.steps import _EPS, _interpolate
 
 __all__: list[str] = []

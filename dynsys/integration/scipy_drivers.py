@@ -13,13 +13,14 @@ checks:
 
 * :mod:`dynsys.integration.scipy_drivers` (this module) — trajectories, events and the
   guarded solver (:func:`solve`) the others integrate with;
-* :mod:`dynsys.analysis.scipy_lyapunov` — Benettin/QR spectra on the variational equations;
-* :mod:`dynsys.analysis.scipy_equilibria` — equilibria by :func:`scipy.optimize.root` from
-  the seeds of :func:`~dynsys.analysis.equilibria.find_equilibria`;
-* :mod:`dynsys.analysis.scipy_periodic` — periodic orbits by shooting with ``solve_ivp`` and
+* :mod:`dynsys.analysis.lyapunov.scipy_lyapunov` — Benettin/QR spectra on the variational equations;
+* :mod:`dynsys.analysis.orbits.scipy_equilibria` — equilibria by :func:`scipy.optimize.root` from
+  the seeds of :func:`~dynsys.analysis.orbits.equilibria.find_equilibria`;
+* :mod:`dynsys.analysis.orbits.scipy_periodic` — periodic orbits by shooting with ``solve_ivp`` and
   :func:`scipy.optimize.root`.
 
-:func:`~dynsys.analysis.detection.detect` and :func:`~dynsys.analysis.classification.classify`
+:func:`~dynsys.analysis.attractors.detection.detect` and
+:func:`~dynsys.analysis.attractors.classification.classify`
 take ``backend`` too and pass it to every integration and refinement they run.
 
 Method

@@ -65,9 +65,9 @@ import numpy as np
 from numba import types
 
 from dynsys.core.compile import RHS_TYPE, CompiledModel
+from dynsys.core.jit import A1, A2, INLINE, NOALLOC, f8, i8
 from dynsys.core.model import Model
 from dynsys.integration.inputs import check_array, python_entry
-from dynsys.integration.jit import A1, A2, INLINE, NOALLOC, f8, i8
 
 __all__ = [
     "DIVERGED",

@@ -26,7 +26,7 @@ __all__ = ["BatchedResult", "Trajectory"]
 class BatchedResult(Result):
     """A :class:`~dynsys.core.results.Result` over a batch of ``b`` trajectories of one system
     (initial conditions × parameter points): the fields and the :meth:`to_xarray` frame that
-    :class:`Trajectory` and :class:`~dynsys.analysis.lyapunov.LyapunovResult` share.
+    :class:`Trajectory` and :class:`~dynsys.analysis.lyapunov.spectrum.LyapunovResult` share.
 
     Attributes
     ----------

@@ -25,7 +25,7 @@ Robustness
   a second sweep appending to the same store is refused.
 * With ``store=PATH.zarr`` the grid is cut into tiles (``tile=``, default about 64
   points: 8 × 8 on a 2-D grid) and each finished tile is written to a Zarr store
-  atomically (complete or absent): see :mod:`dynsys.analysis.tiles`. Its header also
+  atomically (complete or absent): see :mod:`dynsys.sweeps.tiles`. Its header also
   records the function's identity (``module:qualname``), the dynsys version and the tile
   shape; a resume recomputes no finished tile. This is the store for long sweeps: the
   JSON-lines store is one line per point and suits small ones.
@@ -96,11 +96,11 @@ from typing import IO, Any
 import numpy as np
 import xarray as xr
 
-from dynsys.analysis.tiles import SweepError, TileStore, block_indices, default_tile
 from dynsys.core import limits
 from dynsys.core.outputs import OutputLock
 from dynsys.core.progress import bar
 from dynsys.core.results import version_attrs
+from dynsys.sweeps.tiles import SweepError, TileStore, block_indices, default_tile
 
 __all__ = ["SweepError", "function_identity", "plot_categorical", "read_header", "read_tiles",
            "resumes", "sweep"]
@@ -199,7 +199,7 @@ def read_header(path: str | os.PathLike) -> dict | None:
     """The header of a sweep store, or ``None`` if the file is missing or empty.
 
     A path ending in ``.zarr`` is read as a tile store
-    (:meth:`dynsys.analysis.tiles.TileStore.read_header`), whose header also has
+    (:meth:`dynsys.sweeps.tiles.TileStore.read_header`), whose header also has
     ``function``, ``version`` and ``tile``.
 
     Returns
@@ -563,7 +563,7 @@ def sweep(
         Keyword arguments passed unchanged to every call (recorded in the store).
     store
         Checkpoint: a JSON-lines file (one line per point), or a folder ending in
-        ``.zarr``, a tile store (:mod:`dynsys.analysis.tiles`; needs ``zarr``). Finished
+        ``.zarr``, a tile store (:mod:`dynsys.sweeps.tiles`; needs ``zarr``). Finished
         points (tiles) are skipped on a re-run. It is locked while the sweep runs and
         never deleted.
     seed
@@ -578,7 +578,7 @@ def sweep(
         terminal.
     tile
         Tile shape of a tile store: one integer for every axis or one per axis (default
-        about 64 points, :func:`dynsys.analysis.tiles.default_tile`); recorded in the
+        about 64 points, :func:`dynsys.sweeps.tiles.default_tile`); recorded in the
         header. Only with a ``.zarr`` store.
 
     Returns
@@ -728,7 +728,7 @@ def read_tiles(path: str | os.PathLike) -> Any:
     Returns
     -------
     xarray.Dataset
-        As :func:`dynsys.analysis.sweeps.sweep` returns it.
+        As :func:`dynsys.sweeps.parameter_sweep.sweep` returns it.
 
     Raises
     ------

@@ -1,6 +1,6 @@
 r"""A Zarr tile store for long parameter sweeps: a tile is either complete or absent.
 
-:func:`dynsys.analysis.sweeps.sweep` with ``store="NAME.zarr"`` splits its grid into
+:func:`dynsys.sweeps.parameter_sweep.sweep` with ``store="NAME.zarr"`` splits its grid into
 rectangular *tiles* (blocks of consecutive grid points, e.g. 8 × 8 of a 2-D grid) and
 computes and stores a tile at a time. This module is that store.
 
@@ -28,7 +28,7 @@ Guarantees
 * **A store belongs to one sweep.** The header holds the format, the axes and their
   values, the fixed arguments, the seed, the function's identity (``module:qualname``),
   the dynsys version and the tile shape; a sweep with any of them different is refused
-  (:class:`~dynsys.analysis.sweeps.SweepError`) instead of mixing results.
+  (:class:`~dynsys.sweeps.parameter_sweep.SweepError`) instead of mixing results.
 
 Zarr is optional (the ``io`` and ``dev`` extras); without it a tile store is refused with
 an error naming the package to install. Only a local (or network-mounted POSIX) folder is
@@ -67,7 +67,7 @@ _PARTIAL = ".partial-"
 
 class SweepError(ValueError):
     """Invalid sweep arguments or a store that does not match them (also
-    :class:`dynsys.analysis.sweeps.SweepError`)."""
+    :class:`dynsys.sweeps.parameter_sweep.SweepError`)."""
 
 
 def _zarr() -> Any:
@@ -180,7 +180,7 @@ def _fsync_dir(folder: Path) -> None:
 class TileStore:
     """A sweep's tile store on disk (see the module docstring for layout and guarantees).
 
-    Open it with :meth:`open`; :func:`dynsys.analysis.sweeps.sweep` does this for a
+    Open it with :meth:`open`; :func:`dynsys.sweeps.parameter_sweep.sweep` does this for a
     ``store`` ending in ``.zarr``.
 
     Attributes
@@ -375,10 +375,11 @@ class TileStore:
 
 def __getattr__(name: str) -> Any:
     """``read_tiles``, which builds a sweep's dataset and lives in
-    :mod:`dynsys.analysis.sweeps`; importable from here for existing code (loaded on first use,
+    :mod:`dynsys.sweeps.parameter_sweep`; importable from here for existing code (loaded on first
+    use,
     so that this module, which sweeps build on, does not import them)."""
     if name == "read_tiles":
-        from dynsys.analysis import sweeps
+        from dynsys.sweeps import parameter_sweep as sweeps
 
         return sweeps.read_tiles
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

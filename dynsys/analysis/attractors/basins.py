@@ -2,7 +2,7 @@ r"""Basins of attraction at scale: known attractors recognised cheaply, the rest
 
 :func:`basin_fractions` maps every initial condition of a batch to the attractor it reaches,
 and returns the attractors with their basin fractions.  Full detection
-(:func:`dynsys.analysis.detection.detect`: sampling, Poincaré section, shooting, Lyapunov
+(:func:`dynsys.analysis.attractors.detection.detect`: sampling, Poincaré section, shooting, Lyapunov
 spectrum; about 0.1 s per initial condition on a 3-D flow) is run only for trajectories that
 are not recognised cheaply:
 
@@ -19,7 +19,8 @@ are not recognised cheaply:
    [1]_, checked on short chunks of the batched integration instead of every step.
 3. Trajectories still unlabelled after ``transient`` are handed to full detection, a few at
    a time (``detect_batch``); each new attractor is merged with the known ones
-   (:func:`~dynsys.analysis.classification.same_attractor`) or added to them, and the rest are
+   (:func:`~dynsys.analysis.attractors.classification.same_attractor`) or added to them, and the
+   rest are
    checked against the enlarged set after one more chunk.  ``seeds`` (e.g. the attractors of a
    neighbouring parameter value) are detected first, so their attractors are known from the
    start.
@@ -51,8 +52,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dynsys.analysis.classification import model_inputs
-from dynsys.analysis.detection import Attractor, DetectOptions, detect, failed_trajectory
+from dynsys.analysis.attractors.classification import model_inputs
+from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect, failed_trajectory
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
@@ -180,7 +181,7 @@ class _Mapper:
 
     def add(self, a: Attractor) -> int:
         """Label of ``a``: a known attractor it matches, or a new one."""
-        from dynsys.analysis.classification import same_attractor
+        from dynsys.analysis.attractors.classification import same_attractor
 
         for j, b in enumerate(self.attractors):
             if same_attractor(b, a, self.same_tol):
@@ -279,7 +280,7 @@ def basin_fractions(
     detect_batch
         Unrecognised trajectories detected per round.
     options, same_tol, backend
-        As for :func:`~dynsys.analysis.classification.classify`.
+        As for :func:`~dynsys.analysis.attractors.classification.classify`.
 
     Returns
     -------

@@ -1,12 +1,12 @@
 r"""Attractor classification: which attractors exist at a parameter point, and their basins.
 
 :func:`classify` hands ``n_ics`` seeded initial conditions to
-:func:`dynsys.analysis.detection.detect`, which runs them through the transient and the
+:func:`dynsys.analysis.attractors.detection.detect`, which runs them through the transient and the
 sampled window (one batched compiled integration) and decides what each trajectory settled
 on, merges trajectories that reached the same attractor, and returns a :class:`Classification`
 whose attractors carry
 
-* a generic type (:data:`dynsys.analysis.detection.ATTRACTOR_KINDS`) and its numbers:
+* a generic type (:data:`dynsys.analysis.attractors.detection.ATTRACTOR_KINDS`) and its numbers:
   equilibrium values and eigenvalues, period and Floquet multipliers, the
   Lyapunov spectrum with error bars;
 * the basin fraction: the share of the initial conditions that reached it
@@ -16,7 +16,7 @@ whose attractors carry
   ``namer(attractor, model, params) -> str`` (default: the generic type, with
   the period for periodic orbits).  The general code knows nothing about any
   particular model; the spinning particle's names live in
-  :mod:`dynsys.models.particle.naming`.
+  :mod:`dynsys.studies.particle.naming`.
 
 Two trajectories reached the same attractor when they have the same type
 (and period) and their sampled points overlap: the mean distance from each
@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dynsys.analysis.detection import Attractor, DetectOptions, detect
+from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
@@ -262,7 +262,7 @@ def model_inputs(model: Any, params: Any, options: Any) -> tuple[np.ndarray, Det
     ------
     TypeError
         ``model`` is not a :class:`~dynsys.core.model.Model`, ``options`` neither ``None``
-        nor :class:`~dynsys.analysis.detection.DetectOptions`.
+        nor :class:`~dynsys.analysis.attractors.detection.DetectOptions`.
     ValueError
         Unknown or invalid parameters (``model.param_vector``).
     """
@@ -313,14 +313,14 @@ def classify(
         Naming hook ``namer(attractor, model, params) -> str``
         (default :func:`generic_name`).
     options
-        :class:`~dynsys.analysis.detection.DetectOptions`.
+        :class:`~dynsys.analysis.attractors.detection.DetectOptions`.
     same_tol
         Relative overlap tolerance for merging trajectories into one attractor.
     spectrum
-        Lyapunov estimator passed to :func:`~dynsys.analysis.detection.detect`.
+        Lyapunov estimator passed to :func:`~dynsys.analysis.attractors.detection.detect`.
     backend
         ``"numba"`` (compiled) or, for flows, ``"scipy"``: the transient and everything
-        :func:`~dynsys.analysis.detection.detect` integrates or refines run on
+        :func:`~dynsys.analysis.attractors.detection.detect` integrates or refines run on
         ``solve_ivp``/:func:`scipy.optimize.root` (:mod:`dynsys.integration.scipy_drivers`), the
         independent check of the compiled engine; recorded in ``meta["backend"]``.  The naming
         hook is called as given.

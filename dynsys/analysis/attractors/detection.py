@@ -11,11 +11,11 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
     nothing is known about its fate (raise ``max_steps`` or shorten the span);
 ``equilibrium``
     the samples have collapsed to a point; the point is refined by Newton's
-    method (:func:`dynsys.analysis.equilibria.newton_batch`) and linearised;
+    method (:func:`dynsys.analysis.orbits.equilibria.newton_batch`) and linearised;
 ``periodic``
     the points on a Poincaré section repeat with period :math:`k` (``k``
     distinct points; for maps the iterates themselves); the orbit is refined by
-    shooting (:func:`dynsys.analysis.periodic.find_periodic_orbit`), which gives the
+    shooting (:func:`dynsys.analysis.orbits.periodic.find_periodic_orbit`), which gives the
     period and the Floquet multipliers.  Every orbit is named by its period label
     ``period_k``: for maps its least period (:func:`least_period`); for flows the number of
     loops of the cycle (:func:`period_label`: the least period :math:`k` in returns, or more
@@ -43,7 +43,7 @@ Given states after a transient, :func:`detect` decides, for flows and maps alike
     with the reason in ``message``.
 
 The section of a flow is chosen from the attractor itself
-(:func:`dynsys.analysis.poincare.principal_section`: through the mean, normal to the
+(:func:`dynsys.analysis.orbits.poincare.principal_section`: through the mean, normal to the
 principal axis), unless one is given.
 
 References
@@ -63,9 +63,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynsys.analysis.equilibria import Equilibrium, equilibrium_at, newton_batch
-from dynsys.analysis.periodic import PeriodicOrbit, find_periodic_orbit
-from dynsys.analysis.poincare import PoincareMap, principal_section
+from dynsys.analysis.orbits.equilibria import Equilibrium, equilibrium_at, newton_batch
+from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.orbits.poincare import PoincareMap, principal_section
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta
@@ -408,7 +408,7 @@ def period_label(model: Model, point: np.ndarray, period: float, params: np.ndar
         A flow (a map: ``returns`` is returned).
     point, period
         A point of the cycle and its period :math:`T` (e.g. a refined
-        :class:`~dynsys.analysis.periodic.PeriodicOrbit`).
+        :class:`~dynsys.analysis.orbits.periodic.PeriodicOrbit`).
     params
         Parameter vector.
     returns
@@ -424,11 +424,11 @@ def period_label(model: Model, point: np.ndarray, period: float, params: np.ndar
     int
         For a flow :math:`\max(\text{returns}, L)`, :math:`L` the :func:`loop_count` of the
         cycle integrated over :math:`[0, T)`: a hyperplane section (e.g.
-        :func:`~dynsys.analysis.poincare.principal_section`) misses a loop that stays on one
+        :func:`~dynsys.analysis.orbits.poincare.principal_section`) misses a loop that stays on one
         side of the plane, so a cycle has at least as many loops as every coordinate has
         maxima; and never fewer than the section's returns.  ``returns`` if the integration
         fails.  The one rule by which :func:`detect` and
-        :func:`~dynsys.analysis.orbit_diagram.orbit_diagram` label a flow's cycles.
+        :func:`~dynsys.analysis.attractors.orbit_diagram.orbit_diagram` label a flow's cycles.
     """
     if model.kind == "map":
         return int(returns)
@@ -468,7 +468,7 @@ def flip_parent(orbit: PeriodicOrbit, points: np.ndarray, candidate: PeriodicOrb
         ``True`` when all of
 
         1. the candidate converged and has a real multiplier below :math:`-1`
-           (:attr:`~dynsys.analysis.periodic.PeriodicOrbit.flip`);
+           (:attr:`~dynsys.analysis.orbits.periodic.PeriodicOrbit.flip`);
         2. its least period is :math:`m` (:func:`least_period`: not a fixed point of a map
            taken as a period-:math:`m` point, whose multipliers are powers of its own);
         3. its period is half the orbit's, :math:`|T_c - T/2| \le` ``period_rtol``
@@ -689,7 +689,8 @@ def detect(
     integrator stopped is ``divergent`` or ``unresolved`` and nothing more is computed for it.
     The section crossings of all flow trajectories that neither failed nor collapsed to a point
     are one more batched integration, each trajectory on its own section
-    (:meth:`~dynsys.analysis.poincare.PoincareMap.crossings` with ``sections``), and so are the
+    (:meth:`~dynsys.analysis.orbits.poincare.PoincareMap.crossings` with ``sections``), and so are
+    the
     continued crossings of every torus candidate; shooting and Newton run per trajectory.
 
     Parameters
@@ -707,11 +708,11 @@ def detect(
         :class:`DetectOptions`.
     section
         Flows: the section used for repetition (default per trajectory:
-        :func:`~dynsys.analysis.poincare.principal_section`).
+        :func:`~dynsys.analysis.orbits.poincare.principal_section`).
     spectrum
         ``spectrum(model, y0 (k, dim), params, duration) -> (lambdas (k, n), errors (k, n))``,
         the Lyapunov estimator used for non-repeating attractors (default
-        :func:`dynsys.analysis.lyapunov.lyapunov_spectrum` via :func:`_default_spectrum`).
+        :func:`dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum` via :func:`_default_spectrum`).
     backend
         ``"numba"`` or, for flows, ``"scipy"``: every integration (samples, sections, torus
         points, the default spectrum) and refinement (Newton, shooting) runs on that engine
@@ -912,8 +913,8 @@ def _crossings(model: Model, sections: list[Hyperplane], starts: np.ndarray, n: 
 
 def _default_spectrum(model: Model, y0: np.ndarray, params: np.ndarray,
                       duration: float, backend: str = "numba") -> tuple[np.ndarray, np.ndarray]:
-    """Lyapunov spectrum and its standard error from :mod:`dynsys.analysis.lyapunov`."""
-    from dynsys.analysis.lyapunov import lyapunov_spectrum
+    """Lyapunov spectrum and its standard error from :mod:`dynsys.analysis.lyapunov.spectrum`."""
+    from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
 
     res = lyapunov_spectrum(model, y0, params, T=duration, backend=backend)
     return res.exponents, res.error

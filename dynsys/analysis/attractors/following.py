@@ -9,11 +9,13 @@ from value to value (global continuation in the sense of Attractors.jl's
    seeded generator (``numpy.random.default_rng([seed, i])``) plus, as extra seeds, a point of
    every attractor found at :math:`p_{i-1}` (kicked by ``kick`` times its extent, so that an
    attractor that lost stability is left).  Basin fractions count the fresh states only.
-2. **Recognition.** They are mapped by :func:`dynsys.analysis.basins.basin_fractions`: the
+2. **Recognition.** They are mapped by :func:`dynsys.analysis.attractors.basins.basin_fractions`:
+the
    seeds are detected first; fresh states that land on a known attractor are recognised
    cheaply, the rest go through full detection.
 3. **Matching.** The attractors at :math:`p_i` are matched one-to-one to the attractors
-   already tracked by the set distance :func:`~dynsys.analysis.basins.set_distance` between
+   already tracked by the set distance :func:`~dynsys.analysis.attractors.basins.set_distance`
+   between
    their sampled sets (the optimal assignment minimising the total distance,
    :func:`scipy.optimize.linear_sum_assignment`), first to those present at
    :math:`p_{i-1}`, then to those that vanished earlier (compared with their last sampled
@@ -40,9 +42,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynsys.analysis.basins import attractor_cloud, basin_fractions, set_distance
-from dynsys.analysis.classification import Namer, generic_name
-from dynsys.analysis.detection import Attractor, DetectOptions, detect
+from dynsys.analysis.attractors.basins import attractor_cloud, basin_fractions, set_distance
+from dynsys.analysis.attractors.classification import Namer, generic_name
+from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
 from dynsys.core.model import Model, ModelError
 from dynsys.core.progress import advance
@@ -270,7 +272,7 @@ def follow(
         Fresh initial conditions per value, drawn with ``default_rng([seed, i])`` uniformly
         from ``ic_box`` (default :math:`[-1, 1]^{\dim}`) or by ``sampler(rng, ics)``.
     transient
-        As for :func:`~dynsys.analysis.classification.classify`.
+        As for :func:`~dynsys.analysis.attractors.classification.classify`.
     threshold
         Largest set distance for a match (default: a tenth of the largest side of the
         bounding box of the first value's initial conditions and attractors).
@@ -278,11 +280,12 @@ def follow(
         Seeds from the previous value are displaced by ``kick`` times the attractor's extent
         (at least ``kick``), seeded.
     namer
-        Naming hook (default :func:`~dynsys.analysis.classification.generic_name`).
+        Naming hook (default :func:`~dynsys.analysis.attractors.classification.generic_name`).
     options, backend
         As for ``classify``.
     **mapper
-        Passed to :func:`~dynsys.analysis.basins.basin_fractions` (``eps``, ``chunk``, ...).
+        Passed to :func:`~dynsys.analysis.attractors.basins.basin_fractions` (``eps``, ``chunk``,
+        ...).
 
     Returns
     -------
@@ -469,7 +472,7 @@ def hysteresis(
     previous value's last sampled state, displaced by ``kick`` (times ``1 + |y|``, seeded) so
     that a state that became unstable is left; the downward sweep starts from the upward
     sweep's last state and runs through the values in reverse.  Each value is one
-    :func:`~dynsys.analysis.detection.detect` call after ``transient``.
+    :func:`~dynsys.analysis.attractors.detection.detect` call after ``transient``.
 
     Returns
     -------

@@ -2,15 +2,16 @@ r"""Orbit diagrams of maps and flows, with the largest Lyapunov exponent and the
 
 :func:`orbit_diagram` iterates a map :class:`~dynsys.core.system.System` (a map
 :class:`~dynsys.core.model.Model`, or a flow through its
-:class:`~dynsys.analysis.poincare.PoincareMap`) at every value of one parameter, all values
+:class:`~dynsys.analysis.orbits.poincare.PoincareMap`) at every value of one parameter, all values
 in one batch, and keeps the iterates after a transient.  Alongside it measures, per value,
 
 * the largest Lyapunov exponent :math:`\lambda_1 = \frac1N\sum_n \ln\lVert DF(x_n)v_n\rVert`
   over the kept iterates (Benettin/QR, renormalised every iterate [1]_; per iterate, i.e. per
-  return for a Poincaré map), by :func:`dynsys.analysis.lyapunov.lyapunov_spectrum`;
+  return for a Poincaré map), by :func:`dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`;
 * the period :math:`k`: the smallest :math:`k` with
   :math:`\max_n\lVert x_{n+k}-x_n\rVert_\infty \le` ``period_tol`` :math:`(1 + \max|x|)`
-  (:func:`~dynsys.analysis.detection.repetition_period`), 0 when none up to ``max_period``.
+  (:func:`~dynsys.analysis.attractors.detection.repetition_period`), 0 when none up to
+  ``max_period``.
 
 From the scan it finds the bifurcations between neighbouring values and refines them:
 
@@ -27,16 +28,19 @@ From the scan it finds the bifurcations between neighbouring values and refines 
     chaos (:math:`k = 0`, :math:`\lambda_1 > 0`) at one value, a period-:math:`k` orbit at
     the next: a periodic window opens by a saddle-node of :math:`F^k`, located from
     :math:`F^k(x) = x,\ \det(DF^k - I) = 0`.  The window is named by its own period
-    :math:`k` (:func:`~dynsys.analysis.detection.least_period` of the orbit found there, for a
-    flow's cycle its :func:`~dynsys.analysis.detection.period_label`: the rule by which
-    :func:`~dynsys.analysis.detection.detect` names orbits), not as a period doubling.
+    :math:`k` (:func:`~dynsys.analysis.attractors.detection.least_period` of the orbit found there,
+    for a
+    flow's cycle its :func:`~dynsys.analysis.attractors.detection.period_label`: the rule by which
+    :func:`~dynsys.analysis.attractors.detection.detect` names orbits), not as a period doubling.
 ``chaos``
     a periodic orbit at one value, chaos at the next (the end of a cascade or of a window,
     e.g. by a crisis); located by bisection on the detected period only.
 
 The periods a :class:`Bifurcation` records are the labels of the orbits either side, by the
-rule of :func:`~dynsys.analysis.detection.detect`: for a map the period; for the Poincaré map
-of a flow the :func:`~dynsys.analysis.detection.period_label` of the flow's cycle (its loops,
+rule of :func:`~dynsys.analysis.attractors.detection.detect`: for a map the period; for the Poincaré
+map
+of a flow the :func:`~dynsys.analysis.attractors.detection.period_label` of the flow's cycle (its
+loops,
 never fewer than its returns to the section; the scan's ``period`` counts returns).
 
 Each :class:`Bifurcation` records the method that gave its value (``"multiplier"`` when
@@ -95,7 +99,8 @@ class Bifurcation:
     period_before, period_after
         Labels of the orbits either side (0: no period, chaos): the detected periods; for a
         flow's Poincaré map the loops of the cycles
-        (:func:`~dynsys.analysis.detection.period_label`); for a ``window`` ``period_after``
+        (:func:`~dynsys.analysis.attractors.detection.period_label`); for a ``window``
+        ``period_after``
         is the window's own period.
     method
         ``"multiplier"`` (Newton on the augmented system) or ``"bisection"``.
@@ -219,7 +224,8 @@ def _param_rows(system: System, parameter: str, vals: np.ndarray,
 def _run(system: System, y: np.ndarray, P: np.ndarray, n_transient: int, n_keep: int,
          lyap: bool) -> tuple[np.ndarray, np.ndarray]:
     r"""Kept orbits ``(k, n_keep, dim)`` and :math:`\lambda_1` ``(k,)`` over the same iterates
-    (NaN if not ``lyap``), from :func:`dynsys.analysis.lyapunov.lyapunov_spectrum` (compiled,
+    (NaN if not ``lyap``), from :func:`dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`
+    (compiled,
     batched; per return for a Poincaré map)."""
     k, _ = y.shape
     if n_transient:
@@ -227,7 +233,7 @@ def _run(system: System, y: np.ndarray, P: np.ndarray, n_transient: int, n_keep:
     orbit = system.iterate(y, n_keep - 1, P)[:, :n_keep]
     lam = np.full(k, np.nan)
     if lyap and n_keep >= 2:
-        from dynsys.analysis.lyapunov import lyapunov_spectrum
+        from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
 
         ok = np.all(np.isfinite(y), axis=1)
         if np.any(ok):
@@ -239,7 +245,7 @@ def _run(system: System, y: np.ndarray, P: np.ndarray, n_transient: int, n_keep:
 
 
 def _periods(orbits: np.ndarray, tol: float, max_period: int) -> np.ndarray:
-    from dynsys.analysis.detection import repetition_period  # detection imports poincare
+    from dynsys.analysis.attractors.detection import repetition_period  # detection imports poincare
 
     out = np.zeros(orbits.shape[0], dtype=np.int64)
     for i, o in enumerate(orbits):
@@ -324,7 +330,7 @@ def orbit_diagram(
     ----------
     system
         A map :class:`~dynsys.core.system.System` (a map Model or a
-        :class:`~dynsys.analysis.poincare.PoincareMap`), or a flow Model with ``section``.
+        :class:`~dynsys.analysis.orbits.poincare.PoincareMap`), or a flow Model with ``section``.
     parameter, values
         The swept parameter and its values (increasing for the bifurcation search); all
         values run as one batch.
@@ -357,7 +363,7 @@ def orbit_diagram(
     from dynsys.core.model import Model
 
     if isinstance(system, Model) and system.kind == "ode":
-        from dynsys.analysis.poincare import PoincareMap
+        from dynsys.analysis.orbits.poincare import PoincareMap
 
         if section is None:
             raise ValueError(f"{system.name!r} is a flow: give section= (a Hyperplane) for "
@@ -414,7 +420,7 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
                   per: np.ndarray, lam: np.ndarray, jp: int, n_transient: int, n_keep: int,
                   tol: float, max_period: int, n_bisect: int, h: float) -> list[Bifurcation]:
     """Scan neighbouring values for period changes; refine each bracket."""
-    from dynsys.analysis.detection import least_period
+    from dynsys.analysis.attractors.detection import least_period
 
     def period_at(r: float, start: np.ndarray) -> int:
         p = P[0].copy()
@@ -481,9 +487,10 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
 def _label(system: System, x: np.ndarray, p: np.ndarray, k: int) -> int:
     """The label of the period-``k`` orbit through ``x`` at the parameters ``p``: ``k`` for a
     map (0: none); for the Poincaré map of a flow the
-    :func:`~dynsys.analysis.detection.period_label` of the flow's cycle of ``k`` returns."""
-    from dynsys.analysis.detection import period_label
-    from dynsys.analysis.poincare import PoincareMap
+    :func:`~dynsys.analysis.attractors.detection.period_label` of the flow's cycle of ``k``
+    returns."""
+    from dynsys.analysis.attractors.detection import period_label
+    from dynsys.analysis.orbits.poincare import PoincareMap
 
     if k <= 0 or not isinstance(system, PoincareMap):
         return k

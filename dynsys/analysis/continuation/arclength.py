@@ -227,9 +227,9 @@ class Curve:
 
 def null_vector(jac: np.ndarray) -> np.ndarray:
     """Unit null vector of an ``(m, m+1)`` matrix of rank ``m`` (last right singular vector;
-    for a :mod:`scipy.sparse` matrix :func:`dynsys.analysis.sparse_linear.null_vector`)."""
+    for a :mod:`scipy.sparse` matrix :func:`dynsys.core.sparse_linear.null_vector`)."""
     if _is_sparse(jac):
-        from dynsys.analysis import sparse_linear
+        from dynsys.core import sparse_linear
 
         t = sparse_linear.null_vector(jac)
         if t is None:
@@ -286,9 +286,9 @@ class _Problem:
                        ) -> np.ndarray | None:
         r""":math:`\begin{pmatrix} H_u \\ r^{\mathsf T}\end{pmatrix}^{-1} b`: dense (one
         work array of size :math:`(m+1)^2`, made on first use), or by a sparse LU
-        (:func:`dynsys.analysis.sparse_linear.solve_bordered`) when ``j`` is sparse."""
+        (:func:`dynsys.core.sparse_linear.solve_bordered`) when ``j`` is sparse."""
         if _is_sparse(j):
-            from dynsys.analysis import sparse_linear
+            from dynsys.core import sparse_linear
 
             return sparse_linear.solve_bordered(j, row, b)
         m = self.m
@@ -426,7 +426,7 @@ def _correct_start(prob: _Problem, u0: np.ndarray) -> np.ndarray:
             return v
         jx = prob.jacobian(v)[:, :m]
         if _is_sparse(jx):
-            from dynsys.analysis import sparse_linear
+            from dynsys.core import sparse_linear
 
             dx = sparse_linear.solve(jx, h)
             if dx is None:
@@ -802,7 +802,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         locate a zero of component ``which`` call it with ``which=`` (the other components
         may then be left NaN: an expensive test, such as eigenvalues, need not be computed).
         ``H_u`` is a NumPy array, or a :mod:`scipy.sparse` matrix when ``jacobian`` returns
-        one: every solve is then a sparse LU (:mod:`dynsys.analysis.sparse_linear`).
+        one: every solve is then a sparse LU (:mod:`dynsys.core.sparse_linear`).
     locate
         Locate the zeros of the tests accurately (otherwise an event is the point
         ``index + 1``, flagged ``converged=False``).

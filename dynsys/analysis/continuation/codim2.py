@@ -6,7 +6,7 @@ A fold (saddle-node) or Hopf point found on a one-parameter branch of equilibria
 fold, flip or Neimark–Sacker point of fixed points of a map, persists along a curve in the
 plane of two parameters.
 :func:`continue_bifurcation` follows that curve with the pseudo-arclength method of
-:mod:`dynsys.analysis.arclength`, using *minimally augmented systems* (Govaerts [1]_,
+:mod:`dynsys.analysis.continuation.arclength`, using *minimally augmented systems* (Govaerts [1]_,
 Kuznetsov [2]_ sec. 10.2): the bifurcation condition is a scalar (fold, period doubling) or
 two scalars (Hopf) obtained from a bordered linear system, so the unknowns are only the state
 (the initial point and period for cycles), the parameters and, for Hopf,
@@ -75,7 +75,7 @@ differentiated from :attr:`~dynsys.core.model.Model.jacobian` and lambdified to 
 (:class:`MultilinearForms`); :math:`f`, :math:`J` and :math:`f_p` are the compiled kernels.
 
 Codimension-2 points (test functions, located by the secant iteration of
-:func:`~dynsys.analysis.arclength.trace`, [2]_ sec. 10.2.2 and 8.1–8.7):
+:func:`~dynsys.analysis.continuation.arclength.trace`, [2]_ sec. 10.2.2 and 8.1–8.7):
 
 on fold curves
     * Bogdanov–Takens: :math:`\psi_{BT} = \hat w\cdot\hat v` (unit null vectors; a Jordan
@@ -90,7 +90,7 @@ on Hopf curves
     * zero-Hopf: :math:`\psi_{ZH} = \prod \lambda_i` over the eigenvalues other than the
       critical pair (another zero eigenvalue);
     * Bautin (generalised Hopf): :math:`\psi_{GH} = \ell_1`, the first Lyapunov coefficient
-      (:func:`~dynsys.analysis.continuation.first_lyapunov_coefficient`), evaluated where
+      (:func:`~dynsys.analysis.continuation.equilibria.first_lyapunov_coefficient`), evaluated where
       :math:`\kappa > 0`;
     * double Hopf (``"hopf_hopf"``): :math:`\psi_{HH} = \prod_{i<j}(\lambda_i+\lambda_j)`
       over the eigenvalues other than the critical pair (reported only for a second pair
@@ -118,7 +118,7 @@ on fold and flip curves of maps
     * generalised flip (``"generalized_flip"``, GPD, on flip curves; [2]_ sec. 9.3):
       :math:`\psi_{GPD} = c`, the cubic coefficient of the flip normal form
       :math:`\xi \mapsto -(1 + \beta)\xi + c\,\xi^3` from
-      :func:`~dynsys.analysis.continuation.flip_coefficient` (it has a pole at a 1:2
+      :func:`~dynsys.analysis.continuation.equilibria.flip_coefficient` (it has a pole at a 1:2
       resonance, where :math:`\langle p, q\rangle \to 0`).
 on Neimark–Sacker curves of maps (:data:`NS_TESTS`)
     The strong resonances R1–R4, :math:`e^{i\theta}` a root of unity of order 1–4:
@@ -127,7 +127,7 @@ on Neimark–Sacker curves of maps (:data:`NS_TESTS`)
     :math:`\prod_i(\mu_i \mp 1)` over the multipliers other than the critical pair, and
     the Chenciner (degenerate Neimark–Sacker) point (``"chenciner"``, CH; [2]_ sec. 9.4):
     :math:`\psi_{CH} = d`, the real part of the cubic normal-form coefficient from
-    :func:`~dynsys.analysis.continuation.neimark_sacker_coefficient`, evaluated where
+    :func:`~dynsys.analysis.continuation.equilibria.neimark_sacker_coefficient`, evaluated where
     :math:`|\nu| < 1` (NaN on the neutral-saddle part; poles at R1 and R3).  Where
     :math:`d` vanishes identically, as for area-preserving maps (Hénon's :math:`b = -1`),
     its rounding noise changes sign: a located zero whose neighbouring values are below
@@ -147,7 +147,8 @@ on Neimark–Sacker curves of maps (:data:`NS_TESTS`)
 on period-doubling curves of cycles (:data:`PD_TESTS`)
     BifurcationKit's R2, foldFlip and pdNS [4]_, the codimension-2 points of the flip of
     the Poincaré map (Kuznetsov [2]_ ch. 9), with the Floquet multipliers :math:`\mu_i` of
-    :math:`M` (periodic QR, :func:`~dynsys.analysis.cycles.cycle_multipliers`) other than
+    :math:`M` (periodic QR, :func:`~dynsys.analysis.continuation.cycles.cycle_multipliers`) other
+    than
     the trivial one (nearest 1) and the critical one (nearest :math:`-1`):
 
     * fold-flip (``"fold_flip"``, multipliers :math:`\{1, 1, -1\}`):
@@ -209,8 +210,8 @@ from dynsys.core.limits import LimitError
 from dynsys.core.results import make_meta
 
 if TYPE_CHECKING:
-    from dynsys.analysis.arclength import ArclengthOptions, Curve
-    from dynsys.analysis.branch import Branch, SpecialPoint
+    from dynsys.analysis.continuation.arclength import ArclengthOptions, Curve
+    from dynsys.analysis.continuation.branch import Branch, SpecialPoint
     from dynsys.core.model import Model
 
 __all__ = ["CURVE_TYPES", "DEFAULT_OPTIONS", "FOLD_TESTS", "HOPF_TESTS", "MAP_FLIP_TESTS",
@@ -353,10 +354,11 @@ def multilinear_forms(model: Model) -> MultilinearForms:
 
 def _hopf_l1(model: Model, x: np.ndarray, p: np.ndarray, kappa: float) -> float:
     r""":math:`\ell_1` at a point of a Hopf curve, whose critical pair is
-    :math:`\pm i\sqrt\kappa` (:func:`dynsys.analysis.continuation.first_lyapunov_coefficient`);
+    :math:`\pm i\sqrt\kappa`
+    (:func:`dynsys.analysis.continuation.equilibria.first_lyapunov_coefficient`);
     NaN where :math:`\kappa \le 0`, :math:`J` is singular (a zero-Hopf point) or the value
     is not finite."""
-    from dynsys.analysis.continuation import first_lyapunov_coefficient
+    from dynsys.analysis.continuation.equilibria import first_lyapunov_coefficient
 
     if not kappa > 0:
         return float("nan")
@@ -502,10 +504,10 @@ class _Fold(_Augmented):
                      ) -> float:
         r"""The normal-form test of a map curve: :math:`\hat w\cdot B(\hat v, \hat v)` on
         fold curves (cusp), the flip coefficient :math:`c` of
-        :func:`~dynsys.analysis.continuation.flip_coefficient` on flip curves (GPD)."""
+        :func:`~dynsys.analysis.continuation.equilibria.flip_coefficient` on flip curves (GPD)."""
         if self.sigma > 0:
             return float(w @ self.forms.B(x, p, v, v))
-        from dynsys.analysis.continuation import flip_coefficient
+        from dynsys.analysis.continuation.equilibria import flip_coefficient
 
         try:
             return flip_coefficient(self.model, x, p)
@@ -691,9 +693,9 @@ class _NeimarkSacker(_Hopf):
 
     def _coefficient(self, x: np.ndarray, p: np.ndarray, nu: float) -> float:
         r"""The Chenciner test: the coefficient :math:`d` of
-        :func:`~dynsys.analysis.continuation.neimark_sacker_coefficient` where
+        :func:`~dynsys.analysis.continuation.equilibria.neimark_sacker_coefficient` where
         :math:`|\nu| < 1`; NaN on the neutral-saddle part and where it is undefined."""
-        from dynsys.analysis.continuation import neimark_sacker_coefficient
+        from dynsys.analysis.continuation.equilibria import neimark_sacker_coefficient
 
         if not abs(nu) < 1.0:
             return float("nan")
@@ -759,9 +761,10 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
     point
         For a flow a ``"fold"``, ``"hopf"`` or ``"period_doubling"``, for a map a
         ``"fold"``, ``"flip"`` or ``"neimark_sacker"``
-        :class:`~dynsys.analysis.branch.SpecialPoint` (:data:`CURVE_TYPES`; from
-        :func:`~dynsys.analysis.continuation.continue_equilibrium` or
-        :func:`~dynsys.analysis.cycles.continue_cycle`, or built by hand: its ``state``,
+        :class:`~dynsys.analysis.continuation.branch.SpecialPoint` (:data:`CURVE_TYPES`; from
+        :func:`~dynsys.analysis.continuation.equilibria.continue_equilibrium` or
+        :func:`~dynsys.analysis.continuation.cycles.continue_cycle`, or built by hand: its
+        ``state``,
         ``params`` and ``param`` need only be close; the start is corrected with ``param2``
         fixed).  For a Hopf point ``data["frequency"]`` is used if present, else the
         eigenvalue pair nearest the imaginary axis.  A period doubling needs
@@ -781,7 +784,7 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
         The first parameter; default ``point.meta["parameter"]`` (or ``data``), else the
         one parameter whose value equals ``point.param``.
     options
-        :class:`~dynsys.analysis.arclength.ArclengthOptions`; default
+        :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`; default
         :data:`DEFAULT_OPTIONS` (:data:`PD_OPTIONS` for period doubling).
     tests
         Detect and locate the codimension-2 points (:data:`FOLD_TESTS`,
@@ -825,7 +828,7 @@ def continue_bifurcation(system: Model, point: SpecialPoint, param2: str, stop2:
         ``param2`` equal to the first parameter, ``stop2`` equal to the start, or a start
         that does not converge.
     """
-    from dynsys.analysis.arclength import ArclengthOptions, trace
+    from dynsys.analysis.continuation.arclength import ArclengthOptions, trace
 
     model, param2, stop2 = _check_inputs(system, point, param2, stop2)
     p1 = _param_name(model, point, param)
@@ -920,7 +923,7 @@ def _branch(model: Model, aug: _Fold | _Hopf, kind: str, p1: str, p2: str, curve
             options: ArclengthOptions) -> Branch:
     from dataclasses import asdict
 
-    from dynsys.analysis.branch import Branch, SpecialPoint
+    from dynsys.analysis.continuation.branch import Branch, SpecialPoint
 
     n = model.dim
     u = curve.u
@@ -1076,7 +1079,7 @@ class _PeriodDoubling:
         return p
 
     def _shoot(self, u: np.ndarray, which: str) -> Any:
-        from dynsys.analysis.shooting import MultipleShooting
+        from dynsys.analysis.orbits.shooting import MultipleShooting
 
         n = self.n
         key = u.tobytes() + which.encode()
@@ -1143,7 +1146,7 @@ class _PeriodDoubling:
         other than the trivial and the critical one; NaN where the monodromy matrix or the
         bordered solve fails.
         """
-        from dynsys.analysis.cycles import cycle_multipliers
+        from dynsys.analysis.continuation.cycles import cycle_multipliers
 
         mono = self.monodromy(u)
         nan = np.full(len(PD_TESTS), np.nan)
@@ -1191,9 +1194,9 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
     """Two-parameter curve of a period doubling of cycles (single shooting)."""
     from dataclasses import asdict
 
-    from dynsys.analysis.arclength import trace
-    from dynsys.analysis.branch import Branch, SpecialPoint
-    from dynsys.analysis.cycles import cycle_multipliers
+    from dynsys.analysis.continuation.arclength import trace
+    from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+    from dynsys.analysis.continuation.cycles import cycle_multipliers
 
     n = model.dim
     data = dict(getattr(point, "data", {}) or {})
@@ -1247,7 +1250,7 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
 def _pd_special(model: Model, pd: _PeriodDoubling, event: Any, curve: Curve,
                 cls: Any) -> Any:
     """The SpecialPoint of a located zero of a :data:`PD_TESTS` test, or None."""
-    from dynsys.analysis.cycles import cycle_multipliers
+    from dynsys.analysis.continuation.cycles import cycle_multipliers
 
     n = model.dim
     u = event.u

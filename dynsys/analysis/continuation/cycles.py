@@ -1,21 +1,22 @@
 r"""Continuation of periodic orbits (cycles) of flows in one parameter.
 
 :func:`continue_cycle` follows a branch of cycles of :math:`\dot y = f(y; p)` by
-pseudo-arclength continuation (:func:`dynsys.analysis.arclength.trace`) of the multiple
-shooting system of :mod:`dynsys.analysis.shooting`: unknowns
+pseudo-arclength continuation (:func:`dynsys.analysis.continuation.arclength.trace`) of the multiple
+shooting system of :mod:`dynsys.analysis.orbits.shooting`: unknowns
 :math:`u = (x_0, \dots, x_{m-1}, T, p)`, equations
 :math:`\varphi_{T/m}(x_i) = x_{i+1}` (cyclically) and the phase condition
 :math:`f_k(x_0) = 0`, with the exact Jacobian from the compiled variational and
 parameter-sensitivity equations.  At every point the Floquet multipliers are computed from
-the segment blocks by the periodic QR algorithm (:mod:`dynsys.analysis.floquet`), so that
+the segment blocks by the periodic QR algorithm (:mod:`dynsys.analysis.orbits.floquet`), so that
 multipliers of size :math:`10^{-8}` and :math:`10^{8}` are both accurate.
 
 Starts
 ------
 ``source`` is one of
 
-* a ``"hopf"`` :class:`~dynsys.analysis.branch.SpecialPoint` (of
-  :func:`~dynsys.analysis.continuation.continue_equilibrium`): the cycle of small amplitude
+* a ``"hopf"`` :class:`~dynsys.analysis.continuation.branch.SpecialPoint` (of
+  :func:`~dynsys.analysis.continuation.equilibria.continue_equilibrium`): the cycle of small
+  amplitude
   :math:`r` is predicted by the Hopf normal form [1]_ (sec. 3.5),
 
   .. math::
@@ -29,7 +30,7 @@ Starts
   equilibrium's eigenvalue); the prediction is corrected with the amplitude
   :math:`\langle x_0 - x_e, \Re q\rangle` fixed and :math:`p` free, so a wrong sign of
   :math:`\ell_1` cannot send Newton back to the equilibrium;
-* a :class:`~dynsys.analysis.periodic.PeriodicOrbit` (:func:`find_periodic_orbit`);
+* a :class:`~dynsys.analysis.orbits.periodic.PeriodicOrbit` (:func:`find_periodic_orbit`);
 * a ``"period_doubling"`` special point of a periodic :class:`Branch` (branch switching):
   the doubled cycle starts from :math:`x_{PD} + h v` with period :math:`2T`, :math:`v` the
   eigenvector of the multiplier :math:`-1` (``sp.data["eigenvector"]``), corrected with
@@ -70,7 +71,7 @@ from typing import Any
 
 import numpy as np
 
-from dynsys.analysis.arclength import (
+from dynsys.analysis.continuation.arclength import (
     REACHED_BOUND,
     ArclengthOptions,
     Curve,
@@ -78,11 +79,11 @@ from dynsys.analysis.arclength import (
     null_vector,
     trace,
 )
-from dynsys.analysis.branch import Branch, SpecialPoint
-from dynsys.analysis.continuation import _number
-from dynsys.analysis.floquet import product_multipliers
-from dynsys.analysis.periodic import PeriodicOrbit
-from dynsys.analysis.shooting import MAX_SEGMENTS, MultipleShooting
+from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.analysis.continuation.equilibria import _number
+from dynsys.analysis.orbits.floquet import product_multipliers
+from dynsys.analysis.orbits.periodic import PeriodicOrbit
+from dynsys.analysis.orbits.shooting import MAX_SEGMENTS, MultipleShooting
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
@@ -129,7 +130,7 @@ def _nontrivial(mu: np.ndarray) -> tuple[np.ndarray, int]:
 
 def cycle_multipliers(blocks: list[np.ndarray]) -> np.ndarray:
     """Floquet multipliers (incl. the trivial one) from the segment blocks, by decreasing
-    modulus (:func:`dynsys.analysis.floquet.product_multipliers`)."""
+    modulus (:func:`dynsys.analysis.orbits.floquet.product_multipliers`)."""
     return product_multipliers(blocks)
 
 
@@ -399,8 +400,9 @@ def continue_cycle(
     system
         A flow (:class:`~dynsys.core.model.Model` with ``kind == "ode"``), autonomous.
     source
-        A ``"hopf"`` or ``"period_doubling"`` :class:`~dynsys.analysis.branch.SpecialPoint`,
-        or a converged :class:`~dynsys.analysis.periodic.PeriodicOrbit`.
+        A ``"hopf"`` or ``"period_doubling"``
+        :class:`~dynsys.analysis.continuation.branch.SpecialPoint`,
+        or a converged :class:`~dynsys.analysis.orbits.periodic.PeriodicOrbit`.
     param
         The continued parameter.
     stop
@@ -422,9 +424,9 @@ def continue_cycle(
         Number of shooting segments :math:`m` (1: single shooting; default
         :data:`DEFAULT_SEGMENTS`, and at a period doubling twice the primary branch's, at
         most 64, so that the segments keep their length).  At most
-        :data:`~dynsys.analysis.shooting.MAX_SEGMENTS`.
+        :data:`~dynsys.analysis.orbits.shooting.MAX_SEGMENTS`.
     options
-        :class:`~dynsys.analysis.arclength.ArclengthOptions`; default ``ds = 0.01``,
+        :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`; default ``ds = 0.01``,
         ``ds_max = 0.2``, ``newton_tol = 1e-9`` (the integration tolerances bound the
         attainable residual), ``max_points = 500``.
     tests
@@ -443,7 +445,7 @@ def continue_cycle(
         along the cycle), ``eigenvalues`` the Floquet multipliers (incl. the trivial one),
         ``stable`` whether all non-trivial ones satisfy :math:`|\mu| < 1`, ``period`` and
         ``amplitude`` (max − min of the first state over a period).  ``status`` is the
-        :mod:`~dynsys.analysis.arclength` code; a Newton failure or a step underflow is
+        :mod:`~dynsys.analysis.continuation.arclength` code; a Newton failure or a step underflow is
         reported there, never a jump to another branch.  ``meta`` holds the start
         (``meta["start"]``), segments and phase component.
 

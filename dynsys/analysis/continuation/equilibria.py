@@ -7,7 +7,7 @@ r"""Continuation of equilibria (flows) and fixed points (maps) in one parameter.
     H(x, p) = f(x; p) = 0 \quad\text{(flow)}, \qquad H(x, p) = f(x; p) - x = 0
     \quad\text{(map)}
 
-by pseudo-arclength continuation (:func:`dynsys.analysis.arclength.trace`) with the
+by pseudo-arclength continuation (:func:`dynsys.analysis.continuation.arclength.trace`) with the
 compiled symbolic Jacobian :math:`H_u = [f_x \mid f_p]` (``model.compiled.eval_jac`` and
 ``eval_dfdp``; :math:`f_x - I` for maps), from ``start`` toward ``stop`` (either order),
 through folds, stopping at the range edges.  At every point the eigenvalues of
@@ -74,11 +74,12 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys.analysis import sparse_linear
-from dynsys.analysis.arclength import ArclengthOptions, Curve, trace
-from dynsys.analysis.branch import Branch, SpecialPoint
-from dynsys.analysis.linear_solve import _solve_inplace
+from dynsys.analysis.continuation.arclength import ArclengthOptions, Curve, trace
+from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.core import sparse_linear
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
+from dynsys.core.jit import Address, fast_entry
+from dynsys.core.linalg import _solve_inplace
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
 
@@ -139,19 +140,6 @@ def _eval_jacs(jac, us, p, ip, out):  # pragma: no cover - compiled
         jac(0.0, us[k, :n], p, out[k])
 
 
-class _Address:
-    """A compiled function by its address (numba's wrapper address protocol), which numba
-    unboxes without re-checking the signature of a ``cfunc`` on every call."""
-
-    __slots__ = ("_addr",)
-
-    def __init__(self, addr: int) -> None:
-        self._addr = addr
-
-    def __wrapper_address__(self) -> int:
-        return self._addr
-
-
 _STEP_SIG = types.int64(RHS_TYPE, MAT_TYPE, MAT_TYPE, types.float64[::1], types.float64[::1],
                         types.float64, types.float64[::1], types.int64, types.boolean,
                         types.float64, types.int64, types.float64[::1], types.float64[::1],
@@ -162,7 +150,8 @@ _STEP_SIG = types.int64(RHS_TYPE, MAT_TYPE, MAT_TYPE, types.float64[::1], types.
 @numba.njit(_STEP_SIG, cache=True)
 def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v, t, hu, h, jb,
                     db):  # pragma: no cover - compiled
-    """One predictor-corrector step of :func:`~dynsys.analysis.arclength.trace`, compiled.
+    """One predictor-corrector step of :func:`~dynsys.analysis.continuation.arclength.trace`,
+    compiled.
 
     The same iteration as ``arclength._Problem.correct`` followed by the bordered tangent
     solve: predictor ``vk + ds tk``, Newton on ``H = 0``, ``tk . (v - vk) = ds``; returns the
@@ -234,32 +223,19 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
     return its
 
 
-def _fast_entry(dispatcher: Any) -> Any:
-    """The compiled entry point of a dispatcher with one explicit signature.
-
-    Calling it skips the dispatcher's type resolution of the ``cfunc`` arguments (about 30 µs
-    per call, measured; the call itself takes about 10 µs); if numba's internals differ, the
-    dispatcher itself is used.
-    """
-    try:
-        return dispatcher.overloads[dispatcher.signatures[0]].entry_point
-    except (AttributeError, IndexError, KeyError):  # pragma: no cover - other numba versions
-        return dispatcher
-
-
 # ---------------------------------------------------------------------------- problem
 class EquilibriumProblem:
     r"""``H(u)`` and ``H_u(u)`` of the equilibria of ``model`` in parameter ``param``.
 
     ``u = (x, p)``; ``H = f(x; p)`` for flows, ``f(x; p) - x`` for maps, with the other
     parameters at ``pvec``.  ``residual``, ``jacobian`` and ``tests`` are the callables
-    :func:`~dynsys.analysis.arclength.trace` takes.
+    :func:`~dynsys.analysis.continuation.arclength.trace` takes.
 
     ``linear_algebra`` (``"auto"``, ``"dense"``, ``"sparse"``;
-    :func:`dynsys.analysis.sparse_linear.choose_sparse`): on the *sparse path* (flows only)
+    :func:`dynsys.core.sparse_linear.choose_sparse`): on the *sparse path* (flows only)
     ``jacobian`` returns :math:`H_u` as a :class:`scipy.sparse.csc_matrix` assembled from the
     ``jsp`` kernel's non-zeros and :math:`f_p`, and every solve is a sparse LU
-    (:mod:`dynsys.analysis.sparse_linear`); no :math:`n \times n` array is formed.  Its test
+    (:mod:`dynsys.core.sparse_linear`); no :math:`n \times n` array is formed.  Its test
     functions (:meth:`tests`):
 
     * fold: :math:`\dot p` as on the dense path; by Cramer's rule
@@ -267,12 +243,12 @@ class EquilibriumProblem:
       (Govaerts 2000, sec. 4.4), so its sign is the product of the two LU determinant signs;
     * Hopf: :math:`(-1)^{c}\min_j |\Re\lambda_j|/(1 + |\lambda_j|)` over the complex pairs
       among the rightmost eigenvalues
-      (:func:`~dynsys.analysis.sparse_linear.rightmost_eigenvalues`),
+      (:func:`~dynsys.core.sparse_linear.rightmost_eigenvalues`),
       :math:`c` the number of unstable pairs: continuous, and zero exactly when a pair
       crosses the imaginary axis, where :math:`c` changes by one; its zero is located by the
       secant/bisection iteration on the real part of that pair;
     * branch point: the sign of :math:`\det\begin{pmatrix}H_u\\ t^{\mathsf T}\end{pmatrix}`
-      from its LU factors (:func:`~dynsys.analysis.sparse_linear.lu_sign_logdet`) times
+      from its LU factors (:func:`~dynsys.core.sparse_linear.lu_sign_logdet`) times
       :math:`|\det|^{1/(n+1)}`.
     """
 
@@ -296,10 +272,10 @@ class EquilibriumProblem:
         if self.sparse:
             self._sparse_setup()
             return
-        self._kernel = _fast_entry(_eval_h_hu)
-        self._step = _fast_entry(_arclength_step)
+        self._kernel = fast_entry(_eval_h_hu)
+        self._step = fast_entry(_arclength_step)
         try:
-            self._funcs = tuple(_Address(int(f.address)) for f in (c.rhs, c.jac, c.dfdp))
+            self._funcs = tuple(Address(int(f.address)) for f in (c.rhs, c.jac, c.dfdp))
         except AttributeError:  # pragma: no cover - kernels that are not numba cfuncs
             self._funcs = (c.rhs, c.jac, c.dfdp)
         self._pairs = np.triu_indices(self.n, 1)
@@ -339,7 +315,7 @@ class EquilibriumProblem:
 
     def spectrum(self, u: np.ndarray, hu: Any = None) -> np.ndarray:
         """Eigenvalues of :math:`f_x` at ``u``: all of them (dense path), or the rightmost ones
-        (sparse path, :func:`~dynsys.analysis.sparse_linear.rightmost_eigenvalues`; cached per
+        (sparse path, :func:`~dynsys.core.sparse_linear.rightmost_eigenvalues`; cached per
         point, so that a branch stores the spectra its tests computed)."""
         u = np.ascontiguousarray(u, dtype=np.float64)
         hu = self.jacobian(u) if hu is None else hu
@@ -381,7 +357,8 @@ class EquilibriumProblem:
     def step(self, vk: np.ndarray, tk: np.ndarray, ds: float, tol: float, max_iter: int
              ) -> tuple[np.ndarray | None, int, np.ndarray | None, np.ndarray | None]:
         """One compiled predictor-corrector step (the ``corrector`` hook of
-        :func:`~dynsys.analysis.arclength.trace`): ``(v, iterations, H_u(v), tangent)``, or
+        :func:`~dynsys.analysis.continuation.arclength.trace`): ``(v, iterations, H_u(v),
+        tangent)``, or
         ``(None, iterations, None, None)`` when Newton failed; the tangent is ``None`` when
         its bordered system is singular (trace then projects the previous one)."""
         n = self.n
@@ -436,7 +413,8 @@ class EquilibriumProblem:
     def unstable_counts(self) -> tuple[int]:
         """The unstable real eigenvalues plus the unstable complex pairs (eigenvalues with
         positive real part; maps: multipliers outside the unit circle) at the point of the last
-        :meth:`tests` call: the ``counts`` hook of :func:`~dynsys.analysis.arclength.trace`.
+        :meth:`tests` call: the ``counts`` hook of
+        :func:`~dynsys.analysis.continuation.arclength.trace`.
         Each crossing (real, or a Hopf pair) changes it by one, and so does a pair that
         splits into two real eigenvalues off the axis (no halving for that); two crossings
         change it by two."""
@@ -715,7 +693,7 @@ def _sparse_first_lyapunov(model: Model, x: np.ndarray, pv: np.ndarray, ev: np.n
     :func:`first_lyapunov_coefficient` with the sparse Jacobian :math:`A`, its eigenvectors
     :math:`q` (:math:`(A - i\omega I)q = 0`) and :math:`p` (:math:`(A^{\mathsf T} +
     i\omega I)p = 0`) by inverse iteration with complex sparse LU factors
-    (:func:`~dynsys.analysis.sparse_linear.near_null_vector`), the forms by central
+    (:func:`~dynsys.core.sparse_linear.near_null_vector`), the forms by central
     differences of the sparse Jacobian (:func:`_fd_forms`) and the two solves by sparse LU.
     ``ev``: the rightmost eigenvalues at ``x``; the pair nearest the axis is used."""
     from scipy import sparse
@@ -865,7 +843,7 @@ def _start_state(model: Model, pvec: np.ndarray, x0: Any) -> np.ndarray:
             raise ValueError(f"x0 must have shape ({model.dim},) for model {model.name!r} "
                              f"({', '.join(model.state_names)}), got {np.shape(x0)}")
         return model.state_vector(arr)
-    from dynsys.analysis.equilibria import find_equilibria
+    from dynsys.analysis.orbits.equilibria import find_equilibria
 
     res = find_equilibria(model, pvec)
     if not res.equilibria:
@@ -1003,19 +981,19 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
         Other parameter values (mapping or full vector); defaults from the model.
     x0
         Guess of the equilibrium at ``start`` (corrected by Newton); default: the first
-        equilibrium :func:`~dynsys.analysis.equilibria.find_equilibria` returns (stable
+        equilibrium :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` returns (stable
         ones first).  :func:`find_branches` starts from all of them.
     options
-        :class:`~dynsys.analysis.arclength.ArclengthOptions`.
+        :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`.
     tests
         Detect and locate special points (fold, Hopf, branch point, neutral saddle; for
         maps fold, flip, Neimark–Sacker).
     linear_algebra
         ``"auto"`` (default), ``"dense"`` or ``"sparse"``
-        (:func:`~dynsys.analysis.sparse_linear.choose_sparse`): ``"auto"`` takes the sparse
+        (:func:`~dynsys.core.sparse_linear.choose_sparse`): ``"auto"`` takes the sparse
         path for a flow of at least
-        :data:`~dynsys.analysis.sparse_linear.SPARSE_MIN_DIM` states whose Jacobian fills
-        at most :data:`~dynsys.analysis.sparse_linear.SPARSE_MAX_DENSITY` of the matrix:
+        :data:`~dynsys.core.sparse_linear.SPARSE_MIN_DIM` states whose Jacobian fills
+        at most :data:`~dynsys.core.sparse_linear.SPARSE_MAX_DENSITY` of the matrix:
         sparse LU solves of the bordered corrector, stability from the rightmost
         eigenvalues only (:class:`EquilibriumProblem`).  The branch then stores those
         eigenvalues (NaN-padded to the widest set), not the full spectrum; branch points are
@@ -1111,7 +1089,8 @@ def find_branches(system: Model, param: str, stop: float, *, start: float | None
                   options: ArclengthOptions | None = None, tests: bool = True,
                   n_seeds: int = 64, box: Sequence[tuple[float, float]] | None = None,
                   seed: int = 0, linear_algebra: str = "auto") -> tuple[Branch, ...]:
-    """Continue every equilibrium :func:`~dynsys.analysis.equilibria.find_equilibria` finds at
+    """Continue every equilibrium :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` finds
+    at
     ``start`` (seeds ``n_seeds``, ``box``, ``seed``), each toward ``stop``.
 
     An equilibrium already reached as the far end of an earlier branch (a branch that
@@ -1119,7 +1098,7 @@ def find_branches(system: Model, param: str, stop: float, *, start: float | None
     :func:`continue_equilibrium`; returns the branches in the order of the equilibria.
     """
     model, param, p0, p1, pvec = _prepare(system, param, stop, start, params)
-    from dynsys.analysis.equilibria import find_equilibria
+    from dynsys.analysis.orbits.equilibria import find_equilibria
 
     res = find_equilibria(model, pvec, n_seeds=n_seeds, box=box, seed=seed)
     if not res.equilibria:
@@ -1160,7 +1139,7 @@ def switch_branch(system: Model, point: SpecialPoint, stop: float, *,
     system
         The model the point was found on.
     point
-        A ``"branch_point"`` :class:`~dynsys.analysis.branch.SpecialPoint` of
+        A ``"branch_point"`` :class:`~dynsys.analysis.continuation.branch.SpecialPoint` of
         :func:`continue_equilibrium`.
     stop
         The other end of the range (the point's parameter value is the first end).

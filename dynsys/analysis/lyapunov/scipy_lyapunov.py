@@ -1,4 +1,5 @@
-r"""The SciPy backend of :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum`: Benettin on solve_ivp.
+r"""The SciPy backend of :func:`~dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`: Benettin on
+solve_ivp.
 
 ``lyapunov_spectrum(..., backend="scipy")`` validates its input, then :func:`lyapunov_batch`
 integrates the variational system :math:`(y, Q, s)` as on the compiled engine (``Q`` the
@@ -17,7 +18,8 @@ uses modified Gram–Schmidt:
 The same renormalisation times, transient, bound and step limit apply, and the arrays filled
 are those of the compiled kernel, so the result (exponents, block error bars, running
 estimates, trace average, statuses) is built by the same code of
-:mod:`dynsys.analysis.lyapunov`.  Flows only (maps have no ``solve_ivp``).  The layout of the
+:mod:`dynsys.analysis.lyapunov.spectrum`.  Flows only (maps have no ``solve_ivp``).  The layout of
+the
 SciPy backend is described in :mod:`dynsys.integration.scipy_drivers`.
 
 References
@@ -41,7 +43,7 @@ from dynsys.integration.scipy_drivers import solve
 from dynsys.integration.steps import LEFT_BOUND, SUCCESS
 
 if TYPE_CHECKING:
-    from dynsys.analysis.lyapunov import _Run
+    from dynsys.analysis.lyapunov.spectrum import _Run
 
 __all__ = ["lyapunov_batch"]
 
@@ -57,7 +59,7 @@ def lyapunov_batch(model: Model, k: int, run: _Run, Y0: np.ndarray, P: np.ndarra
         The flow (dimension ``n``) and the number of tangent vectors (state
         ``[y, Q row-major (n × k), s]``).
     run
-        The validated settings of :func:`~dynsys.analysis.lyapunov.lyapunov_spectrum`
+        The validated settings of :func:`~dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`
         (transient, ``n_int`` intervals of ``renorm``, tolerances, bound, step limit, record
         stride).
     Y0, P

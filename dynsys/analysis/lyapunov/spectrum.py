@@ -18,11 +18,11 @@ The same integration carries the accumulator :math:`\dot s = \operatorname{tr}J`
 :math:`\sum_i \lambda_i = \langle \operatorname{tr} J\rangle` can be checked on
 each finite-time estimate.
 
-A Poincaré map (:class:`~dynsys.analysis.poincare.PoincareMap`) is a map whose step is a
+A Poincaré map (:class:`~dynsys.analysis.orbits.poincare.PoincareMap`) is a map whose step is a
 return to the section: :math:`Q_{n+1} = DP(y_n)\,Q_n` with
 :math:`DP = (I - f n^{\mathsf T}/n\cdot f)\,\Phi(\tau_n)`, the flow's variational equations
 integrated to the crossing inside the same compiled loop
-(:func:`~dynsys.analysis.poincare._tangent_return`, one call per batch), and the same
+(:func:`~dynsys.analysis.orbits.poincare._tangent_return`, one call per batch), and the same
 renormalisation, error bars and result.  The exponents are per return; divided by the mean
 return time :math:`\langle\tau\rangle` (``LyapunovResult.return_time``) they are the flow's
 non-trivial exponents [Guckenheimer & Holmes 1983, sec. 1.4].  :math:`DP` annihilates the flow
@@ -76,10 +76,11 @@ import numpy as np
 import sympy as sp
 from numba import prange, types
 
-from dynsys.analysis.poincare import RETURN_ARG_TYPES, PoincareMap, _tangent_return
-from dynsys.analysis.renormalisation import _gram_schmidt, _renormalise
+from dynsys.analysis.orbits.poincare import RETURN_ARG_TYPES, PoincareMap, _tangent_return
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM, CompiledModel
+from dynsys.core.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8, lazy
+from dynsys.core.linalg import _gram_schmidt, _renormalise
 from dynsys.core.model import Model, State
 from dynsys.core.results import make_meta
 from dynsys.integration.drivers import Stepping, _run, stepping
@@ -93,7 +94,6 @@ from dynsys.integration.inputs import (
     positive,
     python_entry,
 )
-from dynsys.integration.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.integration.steps import (
     DOPRI5,
     INCONSISTENT,
@@ -301,7 +301,7 @@ def _return_map_core(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_ste
     r"""Benettin/QR spectrum, per return, of one orbit of a Poincaré map.
 
     Every return advances :math:`(y, Q)` to :math:`(P(y), DP(y)\,Q)` by
-    :func:`~dynsys.analysis.poincare._tangent_return`, and every ``renorm`` returns ``Q`` is
+    :func:`~dynsys.analysis.orbits.poincare._tangent_return`, and every ``renorm`` returns ``Q`` is
     re-orthonormalised by :func:`_renormalise`, as for a map in :func:`_lyapunov_core`.  The
     first ``transient`` returns are discarded (``Q`` reset to ``I`` at each).  :math:`DP`
     annihilates the flow direction, so the last exponent is :math:`-\infty` exactly:
@@ -311,8 +311,9 @@ def _return_map_core(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, max_ste
     Parameters
     ----------
     f_base ... bound
-        The leading arguments of :func:`~dynsys.analysis.poincare._tangent_return`
-        (:meth:`PoincareMap._return_args <dynsys.analysis.poincare.PoincareMap._return_args>`).
+        The leading arguments of :func:`~dynsys.analysis.orbits.poincare._tangent_return`
+        (:meth:`PoincareMap._return_args
+        <dynsys.analysis.orbits.poincare.PoincareMap._return_args>`).
     t0, y0, p
         Start time of the flow, state and parameters.
     transient, n_int, renorm, stride, cum, total, y_end
@@ -413,7 +414,8 @@ class LyapunovResult(BatchedResult):
         ordered by their final estimates, which matters only in non-generic
         cases such as invariant coordinate subspaces.)
     error
-        ``(b, k)`` standard error from block estimates (see :mod:`dynsys.analysis.lyapunov`).
+        ``(b, k)`` standard error from block estimates (see
+        :mod:`dynsys.analysis.lyapunov.spectrum`).
     spread
         ``(b, k)`` standard deviation of the running estimate over the second half.
     t_running, running
@@ -583,7 +585,8 @@ class TangentSystem:
     def _measure(self, run: _Run, Y0: np.ndarray, P: np.ndarray,
                  backend: str = "numba") -> LyapunovResult:
         """The spectra of the validated batch ``Y0``, ``P`` with the settings ``run``, computed
-        by the compiled kernel or (``backend="scipy"``) :mod:`dynsys.analysis.scipy_lyapunov`."""
+        by the compiled kernel or (``backend="scipy"``)
+        :mod:`dynsys.analysis.lyapunov.scipy_lyapunov`."""
         model = self.model
         n = model.dim
         is_map = model.kind == "map"
@@ -599,7 +602,7 @@ class TangentSystem:
         info_i = np.zeros((b, 2), dtype=np.int64)
         info_f = np.zeros((b, 2))
         if backend == "scipy":
-            from dynsys.analysis.scipy_lyapunov import lyapunov_batch
+            from dynsys.analysis.lyapunov.scipy_lyapunov import lyapunov_batch
 
             lyapunov_batch(model, kv, run, Y0, P, cum, total, y_end, info_i, info_f)
         elif return_map:
@@ -875,7 +878,7 @@ def lyapunov_spectrum(
     ----------
     model
         A flow, a map, or the Poincaré map of a flow
-        (:class:`~dynsys.analysis.poincare.PoincareMap`): a map whose iterations are returns
+        (:class:`~dynsys.analysis.orbits.poincare.PoincareMap`): a map whose iterations are returns
         to the section, integrated with the map's own options (``method``, ``rtol``, ``atol``,
         ... given to it; those here do not apply), its parameters the defaults.  Exponents are
         per return; ``return_time`` of the result converts them to the flow's.
@@ -919,7 +922,7 @@ def lyapunov_spectrum(
     backend
         ``"numba"`` (compiled) or, for flows, ``"scipy"``: the same renormalisation times on
         :func:`scipy.integrate.solve_ivp` (``DOP853`` at ``rtol``/``atol`` for either method;
-        :mod:`dynsys.analysis.scipy_lyapunov`), recorded in ``meta["backend"]``.
+        :mod:`dynsys.analysis.lyapunov.scipy_lyapunov`), recorded in ``meta["backend"]``.
 
     Returns
     -------

@@ -13,7 +13,7 @@ contributes a root.  Roots are accepted only when the residual
 :math:`\lVert F\rVert_\infty` is below ``tol`` and the last Newton step is
 below ``xtol``, so a reported equilibrium is always a verified one.
 
-The Poincaré map :math:`P` of a flow (:class:`~dynsys.analysis.poincare.PoincareMap`) is a
+The Poincaré map :math:`P` of a flow (:class:`~dynsys.analysis.orbits.poincare.PoincareMap`) is a
 map too: its fixed points :math:`P(y^*) = y^*` are the periodic orbits of the flow that cross
 the section once per period.  Newton's method runs on :math:`F = P - \mathrm{id}` with
 :math:`DP = (I - f n^{\mathsf T}/n\cdot f)\,\Phi(\tau)` from the variational equations
@@ -59,16 +59,15 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys.analysis import sparse_linear
-from dynsys.analysis.linear_solve import _solve_inplace
-from dynsys.analysis.poincare import PoincareMap
-from dynsys.core import limits
+from dynsys.analysis.orbits.poincare import PoincareMap
+from dynsys.core import limits, sparse_linear
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
+from dynsys.core.jit import lazy
+from dynsys.core.linalg import _solve_inplace
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import System
 from dynsys.integration.inputs import check_backend, check_box, non_negative, positive
-from dynsys.integration.jit import lazy
 from dynsys.integration.steps import SUCCESS
 
 if TYPE_CHECKING:
@@ -219,14 +218,14 @@ def newton_batch(
     backend
         ``"numba"``, or ``"scipy"``: the same checked input solved by
         :func:`scipy.optimize.root` with the symbolic Jacobian
-        (:func:`dynsys.analysis.scipy_equilibria.root_batch`, same contract).
+        (:func:`dynsys.analysis.orbits.scipy_equilibria.root_batch`, same contract).
     linear_algebra
         ``"auto"``, ``"dense"`` or ``"sparse"``
-        (:func:`~dynsys.analysis.sparse_linear.choose_sparse`; ``backend="numba"`` only).
+        (:func:`~dynsys.core.sparse_linear.choose_sparse`; ``backend="numba"`` only).
         Dense: compiled Gaussian elimination on the ``jac`` kernel, all seeds in parallel.
-        Sparse (``"auto"`` from :data:`~dynsys.analysis.sparse_linear.NEWTON_SPARSE_MIN_DIM`
+        Sparse (``"auto"`` from :data:`~dynsys.core.sparse_linear.NEWTON_SPARSE_MIN_DIM`
         states with a Jacobian that fills at most
-        :data:`~dynsys.analysis.sparse_linear.SPARSE_MAX_DENSITY` of the matrix): the same
+        :data:`~dynsys.core.sparse_linear.SPARSE_MAX_DENSITY` of the matrix): the same
         iteration with the ``jsp`` kernel's non-zeros and a sparse LU per step, no
         :math:`n \times n` array.  A singular Jacobian is one SuperLU cannot factor (an
         exactly zero pivot), or a step that is not finite.
@@ -250,7 +249,7 @@ def newton_batch(
     t = _finite_time(t)
     sparse_linear.check_linear_algebra(linear_algebra)
     if check_backend(backend) == "scipy":
-        from dynsys.analysis.scipy_equilibria import root_batch
+        from dynsys.analysis.orbits.scipy_equilibria import root_batch
 
         return root_batch(model, x, params, tol=tol, xtol=xtol, max_iter=max_iter, t=t)
     cm = model.compiled
@@ -372,7 +371,7 @@ def _newton_sparse(model: Model, x: np.ndarray, params: np.ndarray, tol: float, 
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     r""":func:`_damped_newton` with the Jacobian's structural non-zeros (the ``jsp`` kernel)
     as :class:`scipy.sparse` matrices and each step a sparse LU solve
-    (:func:`dynsys.analysis.sparse_linear.solve`); :math:`DF = f_x - I` for maps."""
+    (:func:`dynsys.core.sparse_linear.solve`); :math:`DF = f_x - I` for maps."""
     from scipy import sparse
 
     cm, is_map = model.compiled, model.kind == "map"
@@ -536,13 +535,13 @@ def equilibrium_at(model: Model | System, point: np.ndarray, params: np.ndarray,
     r"""Linearise ``model`` at ``point`` (assumed to be an equilibrium) and classify it.
 
     A model is linearised with its compiled Jacobian at time ``t``; a map system without
-    kernels (a :class:`~dynsys.analysis.poincare.PoincareMap`) by its ``step_with_jacobian``.
+    kernels (a :class:`~dynsys.analysis.orbits.poincare.PoincareMap`) by its ``step_with_jacobian``.
     ``residual`` is :math:`\lVert F(y^*)\rVert_\infty`, evaluated here when ``None``.
 
     On the sparse path (a flow; ``linear_algebra`` as for :func:`newton_batch`, ``"auto"``
-    from :data:`~dynsys.analysis.sparse_linear.SPARSE_MIN_DIM` states on) the Jacobian
+    from :data:`~dynsys.core.sparse_linear.SPARSE_MIN_DIM` states on) the Jacobian
     stays sparse and only its rightmost eigenvalues and eigenvectors are computed
-    (:func:`~dynsys.analysis.sparse_linear.rightmost_eigenvalues`: at least 8, and at least
+    (:func:`~dynsys.core.sparse_linear.rightmost_eigenvalues`: at least 8, and at least
     two stable ones); stability and the saddle/node distinction are then exact (under that
     function's assumption), "focus" refers to the computed eigenvalues.
     """
@@ -699,10 +698,11 @@ def find_equilibria(
     model
         An autonomous :class:`~dynsys.core.model.Model` (a non-autonomous one is
         evaluated at the fixed time ``t``), or a
-        :class:`~dynsys.analysis.poincare.PoincareMap`: its fixed points are the periodic
+        :class:`~dynsys.analysis.orbits.poincare.PoincareMap`: its fixed points are the periodic
         orbits of the flow that cross the section once per period, found by Newton on
         :math:`P(y) - y` with :math:`DP` from
-        :meth:`~dynsys.analysis.poincare.PoincareMap.step_with_jacobian`; their eigenvalues are
+        :meth:`~dynsys.analysis.orbits.poincare.PoincareMap.step_with_jacobian`; their eigenvalues
+        are
         0 (off the section) and the non-trivial Floquet multipliers.  The seeds are projected
         onto the section.
     params
@@ -722,7 +722,7 @@ def find_equilibria(
         Tolerance of :func:`linear_type`.
     backend
         ``"numba"`` (compiled damped Newton) or ``"scipy"`` (:func:`scipy.optimize.root` from
-        the same seeds, :mod:`dynsys.analysis.scipy_equilibria`); see :func:`newton_batch`.
+        the same seeds, :mod:`dynsys.analysis.orbits.scipy_equilibria`); see :func:`newton_batch`.
         A Poincaré map has the compiled engine only.
     linear_algebra
         ``"auto"``, ``"dense"`` or ``"sparse"``: Newton's steps and the linearisation of a

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys.integration.jit import JIT
+from dynsys.core.jit import JIT
 
 __all__ = ["periodic_schur", "product_multipliers"]
 

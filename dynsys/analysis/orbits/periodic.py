@@ -50,8 +50,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynsys.analysis.poincare import PoincareMap
-from dynsys.analysis.shooting import _segments
+from dynsys.analysis.orbits.poincare import PoincareMap
+from dynsys.analysis.orbits.shooting import _segments
 from dynsys.core import limits
 from dynsys.core.compile import RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.model import Model, ModelError
@@ -206,7 +206,7 @@ def _variational_step(model: Model, Y: np.ndarray, span: float, p: np.ndarray,
     :meth:`~dynsys.core.model.Model.tangent` runs through :func:`integrate` / :func:`iterate`;
     from there on the run-time kernel :attr:`~dynsys.core.compile.CompiledModel.tangent`
     (:math:`\dot Q = J(y)\,Q`, resp. :math:`Q \mapsto J(y)\,Q`) runs through the same
-    compiled cores (:func:`~dynsys.analysis.shooting._segments`, which calls
+    compiled cores (:func:`~dynsys.analysis.orbits.shooting._segments`, which calls
     :func:`~dynsys.integration.drivers._integrate_core`, and
     :func:`~dynsys.integration.drivers._iterate_core`), with the settings :func:`integrate`
     and :func:`iterate` would use.
@@ -343,7 +343,7 @@ def find_periodic_orbit(
     backend
         ``"numba"``, or for flows ``"scipy"``: the return time measured and the shooting
         system solved on SciPy (``solve_ivp`` and :func:`scipy.optimize.root`,
-        :mod:`dynsys.analysis.scipy_periodic`); ``max_iter`` then bounds the evaluations of
+        :mod:`dynsys.analysis.orbits.scipy_periodic`); ``max_iter`` then bounds the evaluations of
         :math:`G`.
 
     Returns
@@ -398,7 +398,7 @@ def find_periodic_orbit(
         period = float(ret.t[0, n_returns] - ret.t[0, 0])
     shooting = _flow_orbit
     if backend == "scipy":
-        from dynsys.analysis.scipy_periodic import shoot as shooting
+        from dynsys.analysis.orbits.scipy_periodic import shoot as shooting
     x, T, phi, status, msg, it, res = shooting(model, x, float(period), normal, c, p, tol,
                                                max_iter, integ)
     mu = _sort_multipliers(np.linalg.eigvals(phi))

@@ -7,8 +7,8 @@ crossed in a given direction.  Its Poincaré (first-return) map
 ``step``, ``iterate`` and ``step_with_jacobian``).  So the map analyses accept a discrete
 :class:`~dynsys.core.model.Model` and the Poincaré map of a flow interchangeably: here
 :func:`orbit_diagram` and :func:`map_orbit`; elsewhere
-:func:`~dynsys.analysis.lyapunov.lyapunov_spectrum` (exponents per return) and
-:func:`~dynsys.analysis.equilibria.find_equilibria` (fixed points of :math:`P`, i.e. periodic
+:func:`~dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum` (exponents per return) and
+:func:`~dynsys.analysis.orbits.equilibria.find_equilibria` (fixed points of :math:`P`, i.e. periodic
 orbits of the flow, with their multipliers).
 
 The crossings are located during the compiled integration of :mod:`dynsys.integration.drivers`
@@ -45,13 +45,13 @@ import numpy as np
 from numba import prange, types
 
 from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
+from dynsys.core.jit import A1, A2, I1, JIT, f8, i8, lazy
 from dynsys.core.model import Model, ModelError
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import Params, System, as_map
 from dynsys.integration.drivers import Stepping, _integrate_core, integrate, stepping
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import batch_inputs, check_iterations, check_span, positive
-from dynsys.integration.jit import A1, A2, I1, JIT, f8, i8, lazy
 from dynsys.integration.steps import NO_RETURN, SUCCESS, TERMINAL_EVENT, check_state
 
 if TYPE_CHECKING:
@@ -435,7 +435,7 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     The normal :math:`n` is the leading eigenvector of the sample covariance (PCA), with
     the sign fixed so that its largest component is positive; the plane is
     :math:`n\cdot y = n\cdot\bar y`.  It is the generic choice of section used by
-    :mod:`dynsys.analysis.detection` when none is given.
+    :mod:`dynsys.analysis.attractors.detection` when none is given.
 
     A cycle is cut by this plane once in each direction per loop *that reaches the plane*; a
     loop that stays on one side of it (between a minimum and a maximum of :math:`n\cdot y`
@@ -444,7 +444,7 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     at :math:`\gamma = 1`, :math:`b_3 = 0.856` has 3 maxima of every coordinate per period,
     but its small middle loop stays between :math:`-0.092` and :math:`-0.070` along
     :math:`n` from the plane (its mirror copy: between 0.073 and 0.094), and it gives 2
-    points.  :func:`~dynsys.analysis.detection.period_label` counts the loops.
+    points.  :func:`~dynsys.analysis.attractors.detection.period_label` counts the loops.
     """
     x = np.asarray(samples, dtype=float)
     if x.ndim != 2 or x.shape[0] < 2 or not np.all(np.isfinite(x)):
@@ -459,11 +459,12 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
 
 
 def __getattr__(name: str) -> Any:
-    """``orbit_diagram`` and ``OrbitDiagram``, which live in :mod:`dynsys.analysis.orbit_diagram`
+    """``orbit_diagram`` and ``OrbitDiagram``, which live in
+    :mod:`dynsys.analysis.attractors.orbit_diagram`
     (kept importable from here for existing code; loaded on first use, so that this module,
     which the orbit diagram builds on, does not import it)."""
     if name in ("OrbitDiagram", "orbit_diagram"):
-        from dynsys.analysis import orbit_diagram as module
+        import dynsys.analysis.attractors.orbit_diagram as module
 
         return getattr(module, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

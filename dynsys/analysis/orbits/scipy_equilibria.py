@@ -1,11 +1,12 @@
 r"""The SciPy backend of equilibrium location: :func:`scipy.optimize.root` from every seed.
 
 ``find_equilibria(..., backend="scipy")`` (and the equilibrium refinement of
-:func:`~dynsys.analysis.detection.detect`) go through
-:func:`~dynsys.analysis.equilibria.newton_batch`, which checks its input and then, on this
+:func:`~dynsys.analysis.attractors.detection.detect`) go through
+:func:`~dynsys.analysis.orbits.equilibria.newton_batch`, which checks its input and then, on this
 backend, calls :func:`root_batch` in place of the compiled damped Newton iteration.
 :func:`root_batch` has the same contract (roots, status codes of
-:data:`~dynsys.analysis.equilibria.NEWTON_MESSAGES`, iterations, residuals), so deduplication,
+:data:`~dynsys.analysis.orbits.equilibria.NEWTON_MESSAGES`, iterations, residuals), so
+deduplication,
 linearisation and the result are shared.
 
 Each seed is solved by MINPACK's ``hybrj`` (Powell's hybrid method [Powell70]_, ``method="hybr"``
@@ -61,7 +62,7 @@ def root_batch(model: Model, x: np.ndarray, p: np.ndarray, *, tol: float, xtol: 
     Returns
     -------
     roots, status, n_iter, residual
-        As for :func:`~dynsys.analysis.equilibria.newton_batch`: status 0 converged, 1
+        As for :func:`~dynsys.analysis.orbits.equilibria.newton_batch`: status 0 converged, 1
         ``maxfev`` reached, 3 non-finite residual, 5 no further progress; ``n_iter`` counts
         evaluations of :math:`F`.
     """

@@ -1,8 +1,8 @@
-r"""The SciPy backend of :func:`~dynsys.analysis.periodic.find_periodic_orbit`: shooting with
+r"""The SciPy backend of :func:`~dynsys.analysis.orbits.periodic.find_periodic_orbit`: shooting with
 ``solve_ivp`` and :func:`scipy.optimize.root`.
 
 ``find_periodic_orbit(..., backend="scipy")`` measures the first return time on the SciPy
-integrator (:class:`~dynsys.analysis.poincare.PoincareMap` with ``backend="scipy"``) and then
+integrator (:class:`~dynsys.analysis.orbits.poincare.PoincareMap` with ``backend="scipy"``) and then
 calls :func:`shoot` in place of the compiled engine's Newton iteration.  It solves the same
 shooting system with phase condition,
 
@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import root
 
-from dynsys.analysis.periodic import INTEGRATION_FAILED, NOT_CONVERGED, _wrap
+from dynsys.analysis.orbits.periodic import INTEGRATION_FAILED, NOT_CONVERGED, _wrap
 from dynsys.core.model import Model
 from dynsys.integration.drivers import integrate
 from dynsys.integration.steps import SUCCESS
@@ -74,7 +74,7 @@ def shoot(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: float, p
     Returns
     -------
     x, T, phi, status, message, n_iter, residual
-        As for the compiled shooting of :mod:`dynsys.analysis.periodic`: status 0 converged,
+        As for the compiled shooting of :mod:`dynsys.analysis.orbits.periodic`: status 0 converged,
         ``NOT_CONVERGED`` (or the period left ``T > 0``), ``INTEGRATION_FAILED``; ``phi`` is the
         monodromy matrix at the returned point, ``n_iter`` the evaluations of :math:`G`.
     """

@@ -37,7 +37,7 @@ with :math:`J` applied from its structural non-zeros and :math:`f_p` from the co
 segment :math:`i` is :math:`[\,\Phi_i \mid -I\,]` in the columns of
 :math:`(x_i, x_{i+1})`, :math:`f(\varphi_\tau(x_i))/m` in the :math:`T` column and
 :math:`w_i` in the :math:`p` column; the Floquet multipliers are the eigenvalues of
-:math:`\Phi_{m}\cdots\Phi_1` (:mod:`dynsys.analysis.floquet`).
+:math:`\Phi_{m}\cdots\Phi_1` (:mod:`dynsys.analysis.orbits.floquet`).
 
 With :math:`m = 1` this is single shooting.  Several segments keep the integration
 intervals short, which bounds the growth of errors along unstable orbits (each
@@ -62,12 +62,11 @@ import numba
 import numpy as np
 from numba import types
 
-from dynsys.analysis.continuation import _Address, _fast_entry
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
+from dynsys.core.jit import A1, A2, A3, I1, JIT, Address, f8, fast_entry, i8
 from dynsys.core.limits import DEFAULT_MAX_STEPS
 from dynsys.core.model import Model, State
 from dynsys.integration.drivers import _integrate_core
-from dynsys.integration.jit import A1, A2, A3, I1, JIT, f8, i8
 from dynsys.integration.steps import DOPRI5, STATUS_MESSAGES, SUCCESS
 
 __all__ = ["MAX_SEGMENTS", "SENSITIVITY_RUNTIME_MIN_DIM", "MultipleShooting", "Evaluation",
@@ -279,19 +278,19 @@ class MultipleShooting:
         self.n_evaluations = 0
         # the compiled evaluation, called by its entry point with the kernels by address (no
         # per-call typing of the cfunc arguments), and its work arrays
-        self._shoot = _fast_entry(_shoot)
+        self._shoot = fast_entry(_shoot)
         kernels = (self._f, self._cm.rhs, self._cm.jac, self._cm.dfdp)
         try:
-            self._kernels = tuple(_Address(int(k.address)) for k in kernels)
+            self._kernels = tuple(Address(int(k.address)) for k in kernels)
         except AttributeError:  # pragma: no cover - kernels that are not numba cfuncs
             self._kernels = kernels
         self._pw = self.p.copy()
         self._kpw = self._kernel_params(self.p)
         self._work = (np.empty(n), np.empty(n), np.empty((n, n)), np.empty((n, self.p.size)))
-        self._trajectory = _fast_entry(_integrate_core)
+        self._trajectory = fast_entry(_integrate_core)
         try:
-            self._orbit_kernels = (_Address(int(self._cm.rhs.address)),
-                                   _Address(int(self._cm.obs.address)))
+            self._orbit_kernels = (Address(int(self._cm.rhs.address)),
+                                   Address(int(self._cm.obs.address)))
         except AttributeError:  # pragma: no cover - kernels that are not numba cfuncs
             self._orbit_kernels = (self._cm.rhs, self._cm.obs)
 

@@ -13,8 +13,14 @@ Tarama, Itino, Menzel & Ohta (2014), eqs. (1.1)-(1.4), and Tarama & Ohta (2012):
   :func:`phase_boundaries`, :func:`lyapunov_functional`;
 * :func:`realspace_trajectory`, :func:`plot_trajectory`.
 
-See ``docs/particle.md``.
+The paper's study of the model (its state names and phase diagram: ``classify_particle``,
+``phase_diagram``, ...) is :mod:`dynsys.studies.particle`; those names are still found here,
+with a :class:`DeprecationWarning`, for one release.  See ``docs/particle.md``.
 """
+
+import importlib
+import warnings
+from typing import Any
 
 from .equations import (
     CITATION,
@@ -26,16 +32,9 @@ from .equations import (
     omega_equation,
     spinning_particle,
 )
-from .naming import IC_BOX, STATE_NAMES, particle_state
-from .phase_diagram import (
-    boundary_lines,
-    classify_particle,
-    classify_point,
-    phase_diagram,
-    plot_phase_diagram,
-)
 from .realspace import RealSpaceTrajectory, plot_trajectory, realspace_trajectory
 from .reduced import (
+    IC_BOX,
     chart_equations,
     from_cartesian,
     from_polar,
@@ -64,14 +63,11 @@ __all__ = [
     "PAPER_PARAMS",
     "ClosedForms",
     "RealSpaceTrajectory",
-    "STATE_NAMES",
     "SteadyState",
     "cartesian_equations",
     "cartesian_tensors",
     "chart_equations",
     "circular_state",
-    "classify_particle",
-    "classify_point",
     "closed_forms",
     "deformable_particle",
     "from_cartesian",
@@ -80,11 +76,7 @@ __all__ = [
     "lyapunov_functional",
     "motionless_state",
     "omega_equation",
-    "particle_state",
     "phase_boundaries",
-    "phase_diagram",
-    "plot_phase_diagram",
-    "boundary_lines",
     "plot_trajectory",
     "polar_equations",
     "realspace_trajectory",
@@ -95,3 +87,17 @@ __all__ = [
     "to_cartesian",
     "to_polar",
 ]
+
+
+#: names of the particle study, found here for one release (:mod:`dynsys.studies.particle`)
+_MOVED_TO_STUDY = ("STATE_NAMES", "boundary_lines", "classify_particle", "classify_point",
+                   "particle_state", "phase_diagram", "plot_phase_diagram")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MOVED_TO_STUDY:
+        warnings.warn(f"dynsys.models.particle.{name} has moved to dynsys.studies.particle."
+                      f"{name}; the old name is kept for one release", DeprecationWarning,
+                      stacklevel=2)
+        return getattr(importlib.import_module("dynsys.studies.particle"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

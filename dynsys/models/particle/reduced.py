@@ -91,6 +91,7 @@ from .equations import (
 )
 
 __all__ = [
+    "IC_BOX",
     "chart_equations",
     "from_cartesian",
     "from_polar",
@@ -99,6 +100,13 @@ __all__ = [
     "to_cartesian",
     "to_polar",
 ]
+
+#: Initial conditions for :func:`~dynsys.analysis.attractors.classification.classify` in the regular
+#: chart
+#: ``(X, Y, v, omega)``.  ``v >= 0`` picks one of the two mirror copies
+#: (:math:`v\to -v` is the rotation by :math:`\pi`); the box spans the deformations,
+#: speeds and spins of all the paper's states at order-one values.
+IC_BOX = ((-1.0, 1.0), (-1.0, 1.0), (0.0, 1.0), (-1.0, 1.0))
 
 _R = {"real": True}
 CHART_X, CHART_Y, SPEED, PHI, DEFORM, PSI, THETA = sp.symbols("X Y v phi s psi theta", **_R)

@@ -1,6 +1,7 @@
 r"""The paper's names for the states of the spinning particle: a naming hook for :func:`classify`.
 
-The general classifier (:mod:`dynsys.analysis.classification`) reports generic attractor types
+The general classifier (:mod:`dynsys.analysis.attractors.classification`) reports generic attractor
+types
 of the rotation-reduced particle in the regular chart
 (:func:`~dynsys.models.particle.reduced_particle`, states ``X, Y, v, omega`` with
 :math:`X + iY = s e^{2i\psi}`).  :func:`particle_state` turns them into the names
@@ -32,11 +33,11 @@ name                rule (reduced regular chart; tolerances in :data:`TOL`)
 ``period_doubled``  periodic with :math:`k \ge 2` loops and a flip parent of :math:`k/2`
                     loops and half the period, lying between the points it split into
                     (:attr:`Attractor.period_doubled`,
-                    :func:`~dynsys.analysis.detection.flip_parent`; the period is
+                    :func:`~dynsys.analysis.attractors.detection.flip_parent`; the period is
                     ``attractor.period_k`` and ``attractor.orbit.period``)
 ``periodic_k``      any other cycle of :math:`k \ge 2` loops, e.g. a periodic window's own
                     cycle: the generic name
-                    (:func:`~dynsys.analysis.classification.generic_name`)
+                    (:func:`~dynsys.analysis.attractors.classification.generic_name`)
 ``chaotic``         generic type ``chaotic``
 ``divergent``       generic type ``divergent``
 ==================  ========================================================================
@@ -47,11 +48,12 @@ frame rotates by :math:`\int_0^T\dot\phi\,dt` per period, incommensurate with
 system) keeps its generic type.
 
 :math:`k` is the period label ``attractor.period_k``: the loops of the cycle
-(:func:`~dynsys.analysis.detection.period_label`, the fewest maxima per period of any
+(:func:`~dynsys.analysis.attractors.detection.period_label`, the fewest maxima per period of any
 coordinate, never fewer than the returns to the detection's section).  The stable cycle of the
 periodic window at :math:`\gamma = 1`, :math:`b_3 = 0.856` (period 14.0454, three maxima of
 :math:`X, Y, v, \omega` per period; born in a fold of cycles at :math:`b_3 = 0.85326`, it flips
-at 0.85940, by :func:`~dynsys.analysis.cycles.continue_cycle`) is ``periodic_3``, although its
+at 0.85940, by :func:`~dynsys.analysis.continuation.cycles.continue_cycle`) is ``periodic_3``,
+although its
 small middle loop does not reach the section (through the mean of the attractor, normal to
 its principal axis: 2 returns, ``attractor.n_returns``).  It is not ``period_doubled``: the
 flipped cycles that coexist with it (of period 10.03 at 0.856, 5.05 at 0.854) have periods far
@@ -76,11 +78,10 @@ from functools import cache
 
 import numpy as np
 
-from dynsys.analysis.classification import generic_name
-from dynsys.analysis.detection import Attractor
+from dynsys.analysis.attractors.classification import generic_name
+from dynsys.analysis.attractors.detection import Attractor
 from dynsys.core.model import Model
-
-from .reduced import reduced_particle
+from dynsys.models.particle.reduced import IC_BOX, reduced_particle
 
 __all__ = ["IC_BOX", "STATE_NAMES", "TOL", "loop_winding", "particle_state"]
 
@@ -94,12 +95,6 @@ STATE_NAMES = (
 #: are Newton-refined to ~1e-10, so 1e-6 separates exact zeros from the O(0.1)
 #: values of the non-zero branches by five orders of magnitude.
 TOL = {"v": 1e-6, "s": 1e-6, "omega": 1e-6, "phi_dot": 1e-6}
-
-#: Initial conditions for :func:`~dynsys.analysis.classification.classify` in the regular chart
-#: ``(X, Y, v, omega)``.  ``v >= 0`` picks one of the two mirror copies
-#: (:math:`v\to -v` is the rotation by :math:`\pi`); the box spans the deformations,
-#: speeds and spins of all the paper's states at order-one values.
-IC_BOX = ((-1.0, 1.0), (-1.0, 1.0), (0.0, 1.0), (-1.0, 1.0))
 
 
 @cache
@@ -143,8 +138,8 @@ def particle_state(attractor: Attractor, model: Model, params: np.ndarray) -> st
     Parameters
     ----------
     attractor
-        From :func:`dynsys.analysis.detection.detect` /
-        :func:`dynsys.analysis.classification.classify`.
+        From :func:`dynsys.analysis.attractors.detection.detect` /
+        :func:`dynsys.analysis.attractors.classification.classify`.
     model
         The regular-chart reduced particle (states ``X, Y, v, omega``).
     params

@@ -4,9 +4,10 @@ The paper's Fig. 3 marks, on a grid of :math:`(\gamma, b_3)` at
 :math:`\kappa=0.5, a_1=-1, a_2=0.75, b_1=-0.5, b_2=1, \zeta=2, c_2=2`, which state a
 particle reaches. Here each grid point is classified by
 :func:`classify_particle` and the grid is run by the generic
-:func:`dynsys.analysis.sweeps.sweep`, so a long diagram checkpoints every point, resumes after
+:func:`dynsys.sweeps.parameter_sweep.sweep`, so a long diagram checkpoints every point, resumes
+after
 an interruption and can run on several processes or a dask cluster; with a ``.zarr``
-store it is computed and stored by tiles (:mod:`dynsys.analysis.tiles`).
+store it is computed and stored by tiles (:mod:`dynsys.sweeps.tiles`).
 
 :func:`plot_phase_diagram` draws it with one colour per state, cells where several
 attractors coexist split into one stripe per state, and on top the paper's three
@@ -43,14 +44,13 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from dynsys.analysis.classification import Classification, classify
-from dynsys.analysis.sweeps import sweep
+from dynsys.analysis.attractors.classification import Classification, classify
 from dynsys.core import limits
 from dynsys.core.model import ModelError
-
-from .equations import PAPER_PARAMS
-from .naming import IC_BOX, STATE_NAMES, particle_state
-from .reduced import reduced_particle
+from dynsys.models.particle.equations import PAPER_PARAMS
+from dynsys.models.particle.reduced import IC_BOX, reduced_particle
+from dynsys.studies.particle.naming import STATE_NAMES, particle_state
+from dynsys.sweeps.parameter_sweep import sweep
 
 __all__ = ["BOUNDARY_STYLES", "STATE_COLOURS", "boundary_lines", "check_phase_diagram",
            "classify_particle", "classify_point", "phase_diagram", "plot_phase_diagram",
@@ -113,10 +113,11 @@ def classify_particle(
 ) -> Classification:
     """Classify the spinning particle at one parameter point with the paper's names.
 
-    Runs :func:`dynsys.analysis.classification.classify` on the regular-chart reduced system
+    Runs :func:`dynsys.analysis.attractors.classification.classify` on the regular-chart reduced
+    system
     :func:`~dynsys.models.particle.reduced_particle` with initial conditions drawn
-    from :data:`~dynsys.models.particle.naming.IC_BOX` and the naming hook
-    :func:`~dynsys.models.particle.naming.particle_state`. This is what
+    from :data:`~dynsys.models.particle.reduced.IC_BOX` and the naming hook
+    :func:`~dynsys.studies.particle.naming.particle_state`. This is what
     ``dynsys classify`` runs.
 
     Parameters
@@ -132,7 +133,8 @@ def classify_particle(
 
 def classify_point(point: Mapping[str, float], *, n_ics: int = 8, transient: float = 1000.0,
                    seed: int = 0, **fixed: float) -> dict[str, Any]:
-    """One grid point of a phase diagram, as a flat record for :func:`dynsys.analysis.sweeps.sweep`.
+    """One grid point of a phase diagram, as a flat record for
+    :func:`dynsys.sweeps.parameter_sweep.sweep`.
 
     Returns ``state`` (largest basin), ``basin`` (its fraction), ``states`` (all
     distinct names, ``+``-joined, sorted), ``n_attractors`` and ``lambda1`` (the
@@ -222,13 +224,13 @@ def phase_diagram(
         Other parameters held fixed (defaults: the paper's); not ``gamma`` or ``b3``.
     n_ics, seed, transient
         As for :func:`classify_particle`; every point gets its own seed derived
-        from ``seed`` (see :func:`dynsys.analysis.sweeps.sweep`). ``transient`` is at most
+        from ``seed`` (see :func:`dynsys.sweeps.parameter_sweep.sweep`). ``transient`` is at most
         :data:`~dynsys.core.limits.MAX_TRANSIENT`. All arguments are checked by
         :func:`check_phase_diagram` before any point is computed.
     store, workers, client, progress, tile
         Checkpoint (a ``.jsonl`` file, or a ``.zarr`` tile store for large diagrams),
         parallelism (processes or a ``dask.distributed.Client``), progress bar and tile
-        shape, as for :func:`dynsys.analysis.sweeps.sweep`. The result does not depend
+        shape, as for :func:`dynsys.sweeps.parameter_sweep.sweep`. The result does not depend
         on any of them.
 
     Returns
@@ -289,7 +291,7 @@ def boundary_lines(
     M. Tarama, T. Ohta, J. Phys.: Condens. Matter 24, 464129 (2012); Tarama et al. (2014),
     Fig. 3 (the broken, thin solid and dotted lines).
     """
-    from .states import phase_boundaries
+    from dynsys.models.particle.states import phase_boundaries
 
     params = {k: v for k, v in (params or {}).items() if k not in _AXES}
     (g0, g1), (b0, b1) = sorted(map(float, gamma)), sorted(map(float, b3))
@@ -354,7 +356,7 @@ def plot_phase_diagram(
     ds
         A dataset from :func:`phase_diagram` (dimensions ``gamma``, ``b3``; variables
         ``state`` and ``states``), complete or partial (e.g. from
-        :func:`dynsys.analysis.sweeps.read_tiles` while a run goes on).
+        :func:`dynsys.sweeps.parameter_sweep.read_tiles` while a run goes on).
     ax
         Matplotlib axes (default: a new figure).
     boundaries
@@ -363,7 +365,8 @@ def plot_phase_diagram(
     branches
         Continued curves to draw on top, e.g. two-parameter fold and Hopf curves in
         (γ, b₃). Each item is either an object with a method ``overlay(ax, x=, y=)``, or
-        something :func:`dynsys.analysis.branch.overlay` accepts (a ``Branch``); both are
+        something :func:`dynsys.analysis.continuation.branch.overlay` accepts (a ``Branch``); both
+        are
         called with ``x="gamma", y="b3"``.
     params
         Parameters for the lines (default: those recorded in ``ds.attrs["fixed"]``, else
@@ -423,7 +426,7 @@ def plot_phase_diagram(
         if callable(getattr(item, "overlay", None)):
             item.overlay(ax, x="gamma", y="b3")
         else:
-            from dynsys.analysis.branch import overlay
+            from dynsys.analysis.continuation.branch import overlay
 
             overlay([item], ax, x="gamma", y="b3")
     ax.set_xlim(ge[0], ge[-1])

@@ -1,0 +1,61 @@
+"""Continuation of equilibria, fixed points, periodic orbits and bifurcation curves.
+
+:mod:`~dynsys.analysis.continuation.arclength`
+    The pseudo-arclength tracer: predictor-corrector with step control, event location and
+    branch-point detection, for any residual and Jacobian.
+:mod:`~dynsys.analysis.continuation.branch`
+    The :class:`Branch` and :class:`SpecialPoint` results shared by every continuation.
+:mod:`~dynsys.analysis.continuation.equilibria`
+    Branches of equilibria and fixed points in one parameter: :func:`continue_equilibrium`,
+    :func:`find_branches`, :func:`switch_branch`, normal-form coefficients.
+:mod:`~dynsys.analysis.continuation.cycles`
+    Branches of periodic orbits from Hopf points and cycles: :func:`continue_cycle`.
+:mod:`~dynsys.analysis.continuation.codim2`
+    Fold, Hopf, Neimark–Sacker and period-doubling curves in two parameters with their
+    codimension-2 points: :func:`continue_bifurcation`.
+"""
+
+from __future__ import annotations
+
+from dynsys._lazy import lazy_exports
+
+#: public name -> module that defines it (imported on first access)
+_EXPORTS: dict[str, str] = {
+    "ArclengthOptions": "dynsys.analysis.continuation.arclength",
+    "Curve": "dynsys.analysis.continuation.arclength",
+    "trace": "dynsys.analysis.continuation.arclength",
+    "Branch": "dynsys.analysis.continuation.branch",
+    "SpecialPoint": "dynsys.analysis.continuation.branch",
+    "overlay": "dynsys.analysis.continuation.branch",
+    "EquilibriumProblem": "dynsys.analysis.continuation.equilibria",
+    "continue_equilibrium": "dynsys.analysis.continuation.equilibria",
+    "find_branches": "dynsys.analysis.continuation.equilibria",
+    "first_lyapunov_coefficient": "dynsys.analysis.continuation.equilibria",
+    "flip_coefficient": "dynsys.analysis.continuation.equilibria",
+    "neimark_sacker_coefficient": "dynsys.analysis.continuation.equilibria",
+    "switch_branch": "dynsys.analysis.continuation.equilibria",
+    "continue_cycle": "dynsys.analysis.continuation.cycles",
+    "cycle_multipliers": "dynsys.analysis.continuation.cycles",
+    "continue_bifurcation": "dynsys.analysis.continuation.codim2",
+}
+
+__all__ = [
+    "ArclengthOptions",
+    "Branch",
+    "Curve",
+    "EquilibriumProblem",
+    "SpecialPoint",
+    "continue_bifurcation",
+    "continue_cycle",
+    "continue_equilibrium",
+    "cycle_multipliers",
+    "find_branches",
+    "first_lyapunov_coefficient",
+    "flip_coefficient",
+    "neimark_sacker_coefficient",
+    "overlay",
+    "switch_branch",
+    "trace",
+]
+
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
