@@ -76,7 +76,7 @@ def natural_stepping(rhs: Callable, jac: Callable, params: np.ndarray, ip: int,
 
 
 def particle_equilibrium_rows(args: argparse.Namespace) -> list[Row]:
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.curve import ArclengthOptions
     from dynsys.analysis.continuation.equilibria import continue_equilibrium
     from dynsys.models.classic import particle
 

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.curve import ArclengthOptions
 from dynsys.analysis.continuation.cycles import continue_cycle
 from dynsys.analysis.continuation.equilibria import continue_equilibrium
 from dynsys.analysis.orbits.periodic import find_periodic_orbit

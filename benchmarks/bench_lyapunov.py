@@ -8,7 +8,7 @@ QR every
   10 steps;
 * ``dynsys rk4 generic`` the same through the generic compiled kernel (``_lyapunov_core``,
   the model's kernels called through function pointers), i.e. with the per-model loops of the
-  generated modules (``dynsys.core.compile._TEMPLATE``: each module's straight-line RK4 step,
+  generated modules (``dynsys.core.kernel_source._TEMPLATE``: each module's straight-line RK4 step,
   stages in registers, for the transient and the variational equations) switched off;
   bit-identical exponents;
 * ``dynsys rk4 1thr`` the same in a process started with ``NUMBA_NUM_THREADS=1`` (tests whether

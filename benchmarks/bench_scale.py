@@ -88,7 +88,7 @@ import numpy as np
 import dynsys
 import dynsys.analysis.orbits.periodic as periodic
 import dynsys.analysis.orbits.shooting as shooting
-from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.curve import ArclengthOptions
 from dynsys.models.lattice import lorenz96
 n, path = int(sys.argv[1]), sys.argv[2]
 threshold = 1 if path == "runtime" else 10**9

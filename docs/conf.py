@@ -90,8 +90,11 @@ API_PAGES = {
     "dynsys.core": "Core: models, kernels, results, limits",
     "dynsys.integration": "Integration",
     "dynsys.analysis": "Analysis",
+    "dynsys.sweeps": "Sweeps",
     "dynsys.models": "Model catalogue and the spinning particle",
+    "dynsys.studies": "Studies of the paper's particle",
     "dynsys.collective": "Collective models",
+    "dynsys.continuum": "The continuum picture",
     "dynsys.cli": "Command line",
 }
 
@@ -150,7 +153,8 @@ def copy_sources(app) -> None:
 
 #: section titles of the API index, by the subpackage defining the exported names
 API_GROUPS = {"dynsys.core": "Models, compiled kernels and systems",
-              "dynsys.integration": "Integration", "dynsys.analysis": "Analyses"}
+              "dynsys.integration": "Integration", "dynsys.analysis": "Analyses",
+              "dynsys.sweeps": "Sweeps"}
 
 
 def api_index_text() -> str:

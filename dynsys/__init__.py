@@ -18,32 +18,33 @@ from typing import TYPE_CHECKING
 
 from dynsys import _moved
 from dynsys._lazy import lazy_exports
-
-__version__ = "0.1.0"
+from dynsys.core.version import __version__ as __version__
 
 #: public name -> module that defines it (imported on first access)
 _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["CompiledModel", "compile_model"], "dynsys.core.compile"),
-    **dict.fromkeys(["ODE", "TIME", "Map", "Model", "ModelError", "Parameter", "State"],
-                    "dynsys.core.model"),
+    **dict.fromkeys(["ODE", "TIME", "Map", "Model", "Parameter", "State"], "dynsys.core.model"),
+    "ModelError": "dynsys.core.validate",
     **dict.fromkeys(["ModelFileError", "load_model"], "dynsys.core.modelfile"),
     "System": "dynsys.core.system",
     **dict.fromkeys(["lattice_ode", "lorenz96"], "dynsys.models.lattice"),
     "Trajectory": "dynsys.integration.trajectory",
     **dict.fromkeys(["integrate", "iterate"], "dynsys.integration.drivers"),
     **dict.fromkeys(["Hyperplane", "ObservableCrossing"], "dynsys.integration.events"),
-    **dict.fromkeys(["LyapunovResult", "kaplan_yorke", "largest_lyapunov_from_series",
-                     "lyapunov_spectrum", "tangent_system"], "dynsys.analysis.lyapunov.spectrum"),
+    **dict.fromkeys(["LyapunovResult", "kaplan_yorke", "lyapunov_spectrum", "tangent_system"],
+                    "dynsys.analysis.lyapunov.spectrum"),
+    "largest_lyapunov_from_series": "dynsys.analysis.lyapunov.series",
     **dict.fromkeys(["EquilibriaResult", "Equilibrium", "find_equilibria"],
                     "dynsys.analysis.orbits.equilibria"),
     **dict.fromkeys(["PeriodicOrbit", "find_periodic_orbit"], "dynsys.analysis.orbits.periodic"),
     **dict.fromkeys(["PoincareMap", "map_orbit"], "dynsys.analysis.orbits.poincare"),
     **dict.fromkeys(["Bifurcation", "OrbitDiagram", "orbit_diagram"],
                     "dynsys.analysis.attractors.orbit_diagram"),
-    "ArclengthOptions": "dynsys.analysis.continuation.arclength",
+    "ArclengthOptions": "dynsys.analysis.continuation.curve",
     **dict.fromkeys(["Branch", "SpecialPoint", "overlay"], "dynsys.analysis.continuation.branch"),
-    **dict.fromkeys(["continue_equilibrium", "find_branches", "first_lyapunov_coefficient",
-                     "switch_branch"], "dynsys.analysis.continuation.equilibria"),
+    "continue_equilibrium": "dynsys.analysis.continuation.equilibria",
+    "first_lyapunov_coefficient": "dynsys.analysis.continuation.normal_forms",
+    **dict.fromkeys(["find_branches", "switch_branch"], "dynsys.analysis.continuation.switching"),
     "continue_cycle": "dynsys.analysis.continuation.cycles",
     "continue_bifurcation": "dynsys.analysis.continuation.codim2",
     **dict.fromkeys(["FollowResult", "Hysteresis", "follow", "hysteresis"],
@@ -58,8 +59,8 @@ _EXPORTS: dict[str, str] = {
     "TileStore": "dynsys.sweeps.tiles",
 }
 #: subpackages available as attributes (``dynsys.models.lorenz()``)
-_SUBPACKAGES = ("analysis", "cli", "collective", "core", "integration", "models", "studies",
-                "sweeps")
+_SUBPACKAGES = ("analysis", "cli", "collective", "continuum", "core", "integration", "models",
+                "studies", "sweeps")
 
 __all__ = [
     "ArclengthOptions",
@@ -145,20 +146,17 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
     from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
     from dynsys.analysis.attractors.following import FollowResult, Hysteresis, follow, hysteresis
     from dynsys.analysis.attractors.orbit_diagram import Bifurcation, OrbitDiagram, orbit_diagram
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
     from dynsys.analysis.continuation.branch import Branch, SpecialPoint, overlay
     from dynsys.analysis.continuation.codim2 import continue_bifurcation
+    from dynsys.analysis.continuation.curve import ArclengthOptions
     from dynsys.analysis.continuation.cycles import continue_cycle
-    from dynsys.analysis.continuation.equilibria import (
-        continue_equilibrium,
-        find_branches,
-        first_lyapunov_coefficient,
-        switch_branch,
-    )
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
+    from dynsys.analysis.continuation.normal_forms import first_lyapunov_coefficient
+    from dynsys.analysis.continuation.switching import find_branches, switch_branch
+    from dynsys.analysis.lyapunov.series import largest_lyapunov_from_series
     from dynsys.analysis.lyapunov.spectrum import (
         LyapunovResult,
         kaplan_yorke,
-        largest_lyapunov_from_series,
         lyapunov_spectrum,
         tangent_system,
     )
@@ -166,9 +164,10 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
     from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
     from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit
     from dynsys.core.compile import CompiledModel, compile_model
-    from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State
+    from dynsys.core.model import ODE, TIME, Map, Model, Parameter, State
     from dynsys.core.modelfile import ModelFileError, load_model
     from dynsys.core.system import System
+    from dynsys.core.validate import ModelError
     from dynsys.integration.drivers import integrate, iterate
     from dynsys.integration.events import Hyperplane, ObservableCrossing
     from dynsys.integration.trajectory import Trajectory

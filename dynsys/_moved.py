@@ -7,20 +7,26 @@ dynsys 0.2 grouped the flat ``dynsys.analysis`` modules into subpackages
 study (state names, phase diagram) to :mod:`dynsys.studies.particle`.  Importing an old path
 gives the module at its new path (the same object, so ``monkeypatch`` and ``isinstance`` see
 one module) with a :class:`DeprecationWarning` naming the new path.  The table is
-:data:`MOVED`; the finder is installed by ``import dynsys``.
+:data:`MOVED`; the finder is installed by ``import dynsys``.  Names that left a module that
+stays (:data:`MOVED_NAMES`) are found through its ``__getattr__`` (:func:`forwarder`), with
+the same warning.  (``dynsys.models.particle.phase_diagram`` is that name, the function,
+not the module, which is :mod:`dynsys.studies.particle.diagram`.)
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.abc
 import importlib.machinery
 import importlib.util
 import sys
 import warnings
+from collections.abc import Callable
 from types import ModuleType
+from typing import Any
 
-__all__ = ["MOVED", "install"]
+__all__ = ["MOVED", "MOVED_NAMES", "forwarder", "install", "renamed"]
 
 _A = "dynsys.analysis"
 
@@ -41,8 +47,35 @@ MOVED: dict[str, str] = {
     f"{_A}.tiles": "dynsys.sweeps.tiles",
     "dynsys.integration.jit": "dynsys.core.jit",
     "dynsys.models.particle.naming": "dynsys.studies.particle.naming",
-    "dynsys.models.particle.phase_diagram": "dynsys.studies.particle.diagram",
 }
+
+
+_STUDY = "dynsys.studies.particle"
+
+#: module that stays -> {name that left it: module that defines it now}
+MOVED_NAMES: dict[str, dict[str, str]] = {
+    f"{_A}.orbits.poincare": dict.fromkeys(("OrbitDiagram", "orbit_diagram"),
+                                           f"{_A}.attractors.orbit_diagram"),
+    "dynsys.sweeps.tiles": {"read_tiles": "dynsys.sweeps.parameter_sweep"},
+    "dynsys.models.particle": dict.fromkeys(
+        ("STATE_NAMES", "boundary_lines", "classify_particle", "classify_point",
+         "particle_state", "phase_diagram", "plot_phase_diagram"), _STUDY),
+}
+
+
+def forwarder(module: str) -> Callable[[str], Any]:
+    """The module-level ``__getattr__`` of ``module``: the names of :data:`MOVED_NAMES` that
+    left it, found at their new module with a :class:`DeprecationWarning`."""
+    moved = MOVED_NAMES[module]
+
+    def __getattr__(name: str) -> Any:
+        if name not in moved:
+            raise AttributeError(f"module {module!r} has no attribute {name!r}")
+        warnings.warn(f"{module}.{name} has moved to {moved[name]}.{name}; the old name is "
+                      "kept for one release", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(moved[name]), name)
+
+    return __getattr__
 
 
 class _MovedFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
@@ -74,3 +107,27 @@ def install() -> None:
     """Put the finder on :data:`sys.meta_path` (once)."""
     if not any(isinstance(f, _MovedFinder) for f in sys.meta_path):
         sys.meta_path.append(_MovedFinder())
+
+
+def renamed(**old_to_new: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Decorator: keyword arguments renamed in dynsys 0.2, accepted under their old names
+    (``old=value`` is passed on as ``new=value``) with a :class:`DeprecationWarning`; giving
+    both is a :class:`TypeError`."""
+
+    def decorate(func: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(func)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            for old, new in old_to_new.items():
+                if old in kwargs:
+                    if new in kwargs:
+                        raise TypeError(f"{func.__name__}() got both {old!r} (the old name) "
+                                        f"and {new!r}")
+                    warnings.warn(f"{func.__name__}(): the argument {old!r} is now called "
+                                  f"{new!r}; the old name is kept for one release",
+                                  DeprecationWarning, stacklevel=2)
+                    kwargs[new] = kwargs.pop(old)
+            return func(*args, **kwargs)
+
+        return wrapper
+
+    return decorate

@@ -15,7 +15,8 @@ import pytest
 
 from dynsys.analysis.attractors.classification import classify
 from dynsys.analysis.attractors.detection import DetectOptions
-from dynsys.analysis.lyapunov.spectrum import gram_schmidt, lyapunov_spectrum
+from dynsys.analysis.lyapunov.kernels import gram_schmidt
+from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
 from dynsys.analysis.orbits.equilibria import find_equilibria, newton_batch
 from dynsys.analysis.orbits.periodic import find_periodic_orbit
 from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section

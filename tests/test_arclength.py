@@ -10,17 +10,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynsys.analysis.continuation.arclength import (
+from dynsys.analysis.continuation.arclength import _step_consistent, trace
+from dynsys.analysis.continuation.curve import (
     CLOSED_LOOP,
     MAX_POINTS,
     NEWTON_FAILED,
     REACHED_BOUND,
     STEP_UNDERFLOW,
     ArclengthOptions,
-    _step_consistent,
-    null_vector,
-    trace,
 )
+from dynsys.analysis.continuation.problem import null_vector
 from dynsys.core.limits import LimitError
 
 

@@ -15,7 +15,8 @@ import sympy as sp
 
 from dynsys.analysis.attractors.basins import basin_fractions, basins_of_attraction, set_distance
 from dynsys.analysis.attractors.classification import classify
-from dynsys.core.model import ODE, ModelError
+from dynsys.core.model import ODE
+from dynsys.core.validate import ModelError
 
 x, y, mu = sp.symbols("x y mu", real=True)
 R2 = x**2 + y**2

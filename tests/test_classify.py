@@ -9,15 +9,11 @@ import pytest
 import sympy as sp
 
 from dynsys.analysis.attractors.classification import classify
-from dynsys.analysis.attractors.detection import (
-    Attractor,
-    DetectOptions,
-    detect,
-    failed_trajectory,
-    repetition_period,
-)
+from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect, failed_trajectory
+from dynsys.analysis.attractors.periods import repetition_period
 from dynsys.analysis.orbits.equilibria import equilibrium_at
-from dynsys.core.model import ODE, Map, ModelError
+from dynsys.core.model import ODE, Map
+from dynsys.core.validate import ModelError
 from dynsys.integration.drivers import integrate
 from dynsys.integration.steps import DIVERGED, MAX_STEPS, SUCCESS
 from dynsys.models.classic import henon_map, logistic_map, van_der_pol

@@ -367,7 +367,8 @@ def test_mirror_signs_checks_the_symmetry_of_the_model(tmp_path):
     """The same branches are no mirror images for a model without the symmetry (a constant
     added to x' breaks it), nor is a branch a mirror image of itself or of another one."""
     from dynsys.analysis.continuation.branch import mirror_signs
-    from dynsys.analysis.continuation.equilibria import continue_equilibrium, switch_branch
+    from dynsys.analysis.continuation.equilibria import continue_equilibrium
+    from dynsys.analysis.continuation.switching import switch_branch
     from dynsys.core.modelfile import load_model
     from dynsys.models.classic import lorenz
 

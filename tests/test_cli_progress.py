@@ -15,7 +15,8 @@ from click.testing import CliRunner
 
 from dynsys.cli import main
 from dynsys.core import progress
-from dynsys.core.compile import UnsafeKernelError, load_generated_module
+from dynsys.core.compile import load_generated_module
+from dynsys.core.kernel_source import UnsafeKernelError
 from dynsys.core.progress import COMPILE_NOTICE
 
 

@@ -15,10 +15,13 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from dynsys.analysis.continuation.arclength import ArclengthOptions
 from dynsys.analysis.continuation.branch import Branch, SpecialPoint
-from dynsys.analysis.continuation.codim2 import _hopf_l1, continue_bifurcation
-from dynsys.analysis.continuation.equilibria import first_lyapunov_coefficient
+from dynsys.analysis.continuation.codim2 import continue_bifurcation
+from dynsys.analysis.continuation.curve import ArclengthOptions
+from dynsys.analysis.continuation.normal_forms import (
+    first_lyapunov_coefficient,
+    first_lyapunov_on_hopf_curve,
+)
 from dynsys.core.model import ODE, Map
 
 # Newton converges to ||H|| <= 1e-10 and events are located to 1e-11 in arclength, so
@@ -94,7 +97,8 @@ def test_bautin_normal_form(bautin):
         omega, l1 = first_lyapunov_coefficient(bautin, np.zeros(2), p, omega=1.0)
         assert omega == pytest.approx(1.0, abs=1e-12)
         assert l1 == pytest.approx(2 * b2, abs=1e-12)
-        assert _hopf_l1(bautin, np.zeros(2), p, 1.0) == pytest.approx(2 * b2, abs=1e-12)
+        assert first_lyapunov_on_hopf_curve(bautin, np.zeros(2), p, 1.0) == pytest.approx(
+            2 * b2, abs=1e-12)
     start = SpecialPoint("hopf", 0, 0.0, np.zeros(2), {"b1": 0.0, "b2": 1.0})
     hb = continue_bifurcation(bautin, start, "b2", -1.0, param="b1")
     assert hb.kind == "hopf" and np.max(np.abs(hb.param_values)) < 1e-12
@@ -119,8 +123,8 @@ def test_l1_of_a_hopf_curve_point_is_the_one_first_lyapunov_coefficient():
     omega = float(np.max(np.linalg.eigvals(jac).imag))
     w2, l1 = first_lyapunov_coefficient(m, x, p)
     assert l1 > 0 and w2 == pytest.approx(omega, rel=1e-10)
-    assert _hopf_l1(m, x, p, omega**2) == pytest.approx(l1, rel=1e-12)
-    assert math.isnan(_hopf_l1(m, x, p, -1.0))
+    assert first_lyapunov_on_hopf_curve(m, x, p, omega**2) == pytest.approx(l1, rel=1e-12)
+    assert math.isnan(first_lyapunov_on_hopf_curve(m, x, p, -1.0))
 
 
 # ---------------------------------------------------------------- extended Lorenz-84

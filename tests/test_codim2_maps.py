@@ -43,7 +43,6 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.continuation.arclength import ArclengthOptions
 from dynsys.analysis.continuation.branch import AUTO_LABELS, SpecialPoint
 from dynsys.analysis.continuation.codim2 import (
     MAP_FLIP_TESTS,
@@ -51,6 +50,7 @@ from dynsys.analysis.continuation.codim2 import (
     NS_TESTS,
     continue_bifurcation,
 )
+from dynsys.analysis.continuation.curve import ArclengthOptions
 from dynsys.analysis.continuation.equilibria import continue_equilibrium
 from dynsys.core.model import Map
 from dynsys.models.classic import CATALOGUE
@@ -255,7 +255,8 @@ def test_analytic_jacobians_match_differences(henon):
     differences of their residuals (step 1e-6: truncation ~1e-12, rounding ~1e-10), at a
     point near, not on, the curves of the Hénon map and a 3-d map whose J depends on both
     parameters."""
-    from dynsys.analysis.continuation.codim2 import _Fold, _NeimarkSacker, multilinear_forms
+    from dynsys.analysis.continuation.augmented import _Fold, _NeimarkSacker
+    from dynsys.analysis.continuation.normal_forms import multilinear_forms
 
     m3 = Map("m3", ["x", "y", "z"],
              ["a*x - x**2*y + z", "b*y + x*z", "0.5*z + a*b*x*y"], {"a": -0.8, "b": 0.6})

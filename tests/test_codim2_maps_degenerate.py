@@ -17,7 +17,6 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.continuation.arclength import ArclengthOptions
 from dynsys.analysis.continuation.branch import AUTO_LABELS, SpecialPoint
 from dynsys.analysis.continuation.codim2 import (
     MAP_FLIP_TESTS,
@@ -25,11 +24,9 @@ from dynsys.analysis.continuation.codim2 import (
     NS_TESTS,
     continue_bifurcation,
 )
-from dynsys.analysis.continuation.equilibria import (
-    continue_equilibrium,
-    flip_coefficient,
-    neimark_sacker_coefficient,
-)
+from dynsys.analysis.continuation.curve import ArclengthOptions
+from dynsys.analysis.continuation.equilibria import continue_equilibrium
+from dynsys.analysis.continuation.normal_forms import flip_coefficient, neimark_sacker_coefficient
 from dynsys.core.model import Map
 from dynsys.models.classic import CATALOGUE
 

@@ -38,7 +38,7 @@ import pytest
 from dynsys.analysis.continuation import codim2
 from dynsys.analysis.continuation.branch import AUTO_LABELS, SpecialPoint
 from dynsys.analysis.continuation.codim2 import NS_TESTS, continue_bifurcation
-from dynsys.analysis.continuation.equilibria import neimark_sacker_coefficient
+from dynsys.analysis.continuation.normal_forms import neimark_sacker_coefficient
 from dynsys.core.model import Map
 
 TOL = 1e-8

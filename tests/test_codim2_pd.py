@@ -42,15 +42,12 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.augmented import _pair_product
 from dynsys.analysis.continuation.branch import SpecialPoint
-from dynsys.analysis.continuation.codim2 import (
-    PD_TESTS,
-    _pair_product,
-    _pd_rest,
-    continue_bifurcation,
-)
+from dynsys.analysis.continuation.codim2 import PD_TESTS, continue_bifurcation
+from dynsys.analysis.continuation.curve import ArclengthOptions
 from dynsys.analysis.continuation.cycles import cycle_multipliers
+from dynsys.analysis.continuation.period_doubling import _pd_rest
 from dynsys.analysis.orbits.periodic import find_periodic_orbit
 from dynsys.core.model import ODE
 

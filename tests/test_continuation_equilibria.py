@@ -13,15 +13,14 @@ import numpy as np
 import pytest
 
 import dynsys
-from dynsys.analysis.continuation.arclength import REACHED_BOUND, ArclengthOptions
-from dynsys.analysis.continuation.equilibria import (
-    continue_equilibrium,
-    find_branches,
+from dynsys.analysis.continuation.curve import REACHED_BOUND, ArclengthOptions
+from dynsys.analysis.continuation.equilibria import continue_equilibrium
+from dynsys.analysis.continuation.normal_forms import (
     first_lyapunov_coefficient,
     flip_coefficient,
     neimark_sacker_coefficient,
-    switch_branch,
 )
+from dynsys.analysis.continuation.switching import find_branches, switch_branch
 from dynsys.core.model import Model
 
 # Location tolerance: the issue asks for ~1e-8 in the parameter; the tracer stops the

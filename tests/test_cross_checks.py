@@ -36,7 +36,7 @@ import numpy as np
 import pytest
 
 from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
-from dynsys.analysis.continuation.arclength import ArclengthOptions
+from dynsys.analysis.continuation.curve import ArclengthOptions
 from dynsys.analysis.continuation.cycles import continue_cycle
 from dynsys.analysis.continuation.equilibria import continue_equilibrium
 from dynsys.analysis.orbits.equilibria import newton_batch

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from dynsys.analysis.continuation.arclength import NEWTON_FAILED, ArclengthOptions
 from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.analysis.continuation.curve import NEWTON_FAILED, ArclengthOptions
 from dynsys.analysis.continuation.cycles import continue_cycle
 from dynsys.analysis.continuation.equilibria import continue_equilibrium
 from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit

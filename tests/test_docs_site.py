@@ -260,8 +260,8 @@ def test_api_pages_cover_every_public_module():
     assert modules[0] == "dynsys.analysis" and "dynsys.analysis.lyapunov.spectrum" in modules
     assert not any(part.startswith("_") for m in modules for part in m.split("."))
     assert set(conf.API_PAGES) == {f"dynsys.{p}" for p in
-                                   ("core", "integration", "analysis", "models", "collective",
-                                    "cli")}
+                                   ("core", "integration", "analysis", "sweeps", "models",
+                                    "studies", "collective", "continuum", "cli")}
 
 
 def test_loading_the_configuration_leaves_the_environment_alone():

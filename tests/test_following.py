@@ -18,7 +18,8 @@ import pytest
 import sympy as sp
 
 from dynsys.analysis.attractors.following import follow, hysteresis
-from dynsys.core.model import ODE, ModelError
+from dynsys.core.model import ODE
+from dynsys.core.validate import ModelError
 
 x, y, s, mu = sp.symbols("x y s mu", real=True)
 R2 = x**2 + y**2
@@ -46,7 +47,7 @@ def followed():
     # so it is present at s = -0.5, -0.4, absent at 0, and returns at 0.4, 0.5
     model = hopf(0.05 - s**2, {s: 0.0})
     values = [-0.5, -0.4, 0.0, 0.4, 0.5]
-    return follow(model, "s", values, ics=300, seed=3, sampler=disc, transient=200.0)
+    return follow(model, "s", values, n_ics=300, seed=3, sampler=disc, transient=200.0)
 
 
 def test_ids_persist_and_a_returning_attractor_keeps_its_id(followed) -> None:
@@ -125,8 +126,8 @@ def test_bad_input() -> None:
         follow(model, "nope", [0.0, 0.1])
     with pytest.raises(ValueError, match="finite"):
         follow(model, "mu", [0.0, np.nan])
-    with pytest.raises(ValueError, match="ics"):
-        follow(model, "mu", [0.0], ics=0)
+    with pytest.raises(ValueError, match="n_ics"):
+        follow(model, "mu", [0.0], n_ics=0)
     with pytest.raises(ValueError, match="followed parameter"):
         follow(model, "mu", [0.0], params={"mu": 1.0})
     with pytest.raises(ModelError, match="sampler"):

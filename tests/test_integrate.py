@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 import dynsys
-from dynsys.core.model import ModelError
+from dynsys.core.validate import ModelError
 from dynsys.integration.drivers import _integrate_batch, _integrate_core, integrate, iterate
 from dynsys.integration.events import Hyperplane, ObservableCrossing
 from dynsys.integration.steps import DIVERGED, LEFT_BOUND, MAX_STEPS, SUCCESS, TERMINAL_EVENT

@@ -3,7 +3,7 @@
 A cached module is read only as a regular file of bounded size, without blocking; a failed
 write leaves no temporary file; temporaries of dead processes are removed; the directory must
 be the user's own and not writable by others.  Each refusal is one
-:class:`~dynsys.core.compile.UnsafeKernelError` naming the file and the fix.
+:class:`~dynsys.core.kernel_source.UnsafeKernelError` naming the file and the fix.
 """
 
 from __future__ import annotations

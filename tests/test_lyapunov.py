@@ -16,13 +16,9 @@ import pytest
 import sympy as sp
 
 import dynsys
-from dynsys.analysis.lyapunov.spectrum import (
-    _lyapunov_batch,
-    kaplan_yorke,
-    largest_lyapunov_from_series,
-    lyapunov_spectrum,
-    tangent_system,
-)
+from dynsys.analysis.lyapunov.kernels import _lyapunov_batch
+from dynsys.analysis.lyapunov.series import largest_lyapunov_from_series
+from dynsys.analysis.lyapunov.spectrum import kaplan_yorke, lyapunov_spectrum, tangent_system
 from dynsys.integration.steps import MAX_STEPS
 from dynsys.models.classic import henon_map, logistic_map, lorenz, van_der_pol
 
@@ -310,7 +306,8 @@ def _forced() -> dynsys.Model:
 @pytest.mark.parametrize("case", ["lorenz", "forced", "blow_up tangent", "blow_up transient"])
 def test_fused_rk4_loop_equals_the_generic_kernel_bit_for_bit(case, monkeypatch):
     """An RK4 spectrum of one flow trajectory runs the generated modules' own loops
-    (``dynsys.core.compile._TEMPLATE``: each module's straight-line ``rk4_step`` inlined), which
+    (``dynsys.core.kernel_source._TEMPLATE``: each module's straight-line ``rk4_step`` inlined),
+    which
     takes the same steps with the same IEEE arithmetic as the generic ``_lyapunov_core``
     (``_nrt`` and inlining change no operation, no fastmath), so every output is identical to
     the last bit: no tolerance.  Cases: Lorenz with a transient; a forced (non-autonomous)

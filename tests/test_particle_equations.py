@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from dynsys.core.model import ModelError
+from dynsys.core.validate import ModelError
 from dynsys.models.particle import (
     PAPER_PARAMS,
     cartesian_equations,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from dynsys.core.model import ModelError
+from dynsys.core.validate import ModelError
 from dynsys.models.particle import (
     circular_state,
     plot_trajectory,

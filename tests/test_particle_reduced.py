@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from dynsys.core.model import ModelError
+from dynsys.core.validate import ModelError
 from dynsys.models.particle import (
     chart_equations,
     from_cartesian,

@@ -13,8 +13,8 @@ import xarray as xr
 from click.testing import CliRunner
 
 from dynsys.cli import main
-from dynsys.core.model import ModelError
 from dynsys.core.outputs import OutputLock
+from dynsys.core.validate import ModelError
 from dynsys.studies.particle import classify_particle, phase_diagram
 
 

@@ -498,7 +498,7 @@ def test_bratu_fold_on_the_sparse_path_is_the_continuum_fold_by_richardson():
     it, and the fold's eigenvector is a null vector of H_x there."""
     from scipy.optimize import brentq
 
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.curve import ArclengthOptions
     from dynsys.core import sparse_linear as sl
 
     q = brentq(lambda z: z - 1.0 / math.tanh(z), 0.5, 3.0)
@@ -528,7 +528,7 @@ def test_bratu_fold_on_the_sparse_path_is_the_continuum_fold_by_richardson():
 
 def test_bratu_fold_sparse_equals_dense():
     """31 interior points, both paths forced: the same fold to 1e-9."""
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.curve import ArclengthOptions
 
     m = _bratu(31)
     opts = ArclengthOptions(ds=0.05, ds_max=0.5, max_points=40)
@@ -569,7 +569,7 @@ def test_homogeneous_hopf_of_the_diffusive_brusselator_on_the_sparse_path():
     a_, b_ = sp.symbols("A B", real=True)
     two = dynsys.ODE("Brusselator", [u, v], [a_ - (b_ + 1) * u + u**2 * v, b_ * u - u**2 * v],
                      {"A": 2.0, "B": 5.0})
-    _, l1_two = dynsys.analysis.continuation.equilibria.first_lyapunov_coefficient(
+    _, l1_two = dynsys.analysis.continuation.normal_forms.first_lyapunov_coefficient(
         two, [2.0, 2.5], method="symbolic")
     assert l1_two == pytest.approx(-1 / 6, rel=1e-12)
     assert hopfs[0].data["criticality"] == "supercritical"
@@ -711,7 +711,7 @@ def test_lorenz96_40_travelling_wave_without_any_symbolic_tangent(monkeypatch):
     :math:`-n`) holds for the multipliers' product to 1e-7 relative in its logarithm; along
     the continued branch the same sum rule holds at every point."""
     import dynsys.analysis.orbits.shooting as shooting
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.curve import ArclengthOptions
 
     def refuse(*args, **kwargs):
         raise AssertionError("a symbolic variational system was built")
@@ -746,7 +746,7 @@ def test_continue_cycle_runtime_sensitivity_equals_the_generated_system(monkeypa
     periods, states, multipliers) to 1e-8, and both the closed forms r = √μ, T = 2π/ω and
     the multipliers 1, e^{-2μT}, e^{-c_i T} to 1e-8."""
     import dynsys.analysis.orbits.shooting as shooting
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.curve import ArclengthOptions
 
     m = _hopf_chain(6)
     T = 2 * np.pi / 1.3

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 import dynsys
 from dynsys import ODE, ModelError
-from dynsys.core import compile, limits
+from dynsys.core import codegen, compile, limits
 from dynsys.core.limits import LimitError
 from dynsys.core.modelfile import (
     ModelFileError,
@@ -130,7 +130,7 @@ def test_look_alike_parameter_cannot_rewire_an_expression():
 
 
 def test_printer_refuses_other_symbols_and_unsupported_constructs():
-    printer = compile._KernelPrinter({"strict": True})
+    printer = codegen._KernelPrinter({"strict": True})
     with pytest.raises(ModelError, match="cannot compile the symbol 'os'"):
         printer.doprint(sp.Symbol("os"))
     # The Jacobian of sign(x) contains DiracDelta, which has no kernel: a clear error

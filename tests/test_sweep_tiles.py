@@ -110,9 +110,9 @@ def test_a_store_of_another_sweep_is_refused(tmp_path, monkeypatch, change, what
     before = tile_folders(path)
     kwargs = {"func": simple, "grid": GRID, "seed": 11, "tile": 4, "fixed": None}
     if "version" in change:
-        import dynsys
+        from dynsys.core import version
 
-        monkeypatch.setattr(dynsys, "__version__", change["version"])
+        monkeypatch.setattr(version, "__version__", change["version"])
     else:
         kwargs.update(change)
     func = kwargs.pop("func")

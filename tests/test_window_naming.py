@@ -19,15 +19,15 @@ import pytest
 import sympy as sp
 
 from dynsys.analysis.attractors.classification import Classification, classify
-from dynsys.analysis.attractors.detection import (
+from dynsys.analysis.attractors.detection import detect
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
+from dynsys.analysis.attractors.periods import (
     LOOP_PROMINENCE,
-    detect,
     flip_parent,
     least_period,
     loop_count,
     period_label,
 )
-from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
 from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
 from dynsys.analysis.orbits.poincare import PoincareMap, principal_section
 from dynsys.core.model import ODE, Model

@@ -10,7 +10,7 @@ continued parameter, ``--param`` the fixed ones; the older ``--param NAME=START:
 * The equilibrium branches start at ``NAME = START`` — from the equilibrium Newton's method
   reaches from ``--from`` (the one nearest it), or from every equilibrium
   :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` finds there when ``--from`` is omitted
-  (:func:`~dynsys.analysis.continuation.equilibria.find_branches`) — and are followed by
+  (:func:`~dynsys.analysis.continuation.switching.find_branches`) — and are followed by
   pseudo-arclength continuation toward ``STOP`` (``START > STOP`` sweeps downward), through
   folds, until the range edge.  Special points: fold, Hopf (frequency, first Lyapunov
   coefficient, criticality), branch point, neutral saddle (never reported as Hopf); for
@@ -86,7 +86,7 @@ SEED_SCALES = (2.0, 20.0, 200.0)
 SEEDS_PER_SCALE = 64
 #: In the text output a number below ``ZERO_TOL`` times its scale prints as 0: it is far
 #: below what the continuation resolves (Newton's tolerance 1e-10 on the residual, location
-#: to 1e-11 in arclength: :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`), so its
+#: to 1e-11 in arclength: :class:`~dynsys.analysis.continuation.curve.ArclengthOptions`), so its
 #: digits (``4.7e-164`` for the origin of Lorenz) are rounding noise.  The JSON keeps them.
 ZERO_TOL = 1e-12
 
@@ -282,7 +282,7 @@ def continue_(model: str, sweep: Sweep, params: dict[str, float], from_: list[fl
 
     MODEL is a catalogue name (dynsys models) or a .toml/.yaml model file.
     """
-    from dynsys.analysis.continuation.arclength import ArclengthOptions
+    from dynsys.analysis.continuation.curve import ArclengthOptions
     from dynsys.cli.models import resolve_model
     from dynsys.core.progress import task
 
@@ -429,13 +429,13 @@ def switched_branches(m: Model, point: SpecialPoint, name: str, start: float, st
                       options: Any = None) -> list[Branch]:
     """The other branches through a branch point, toward both ends of the range.
 
-    :func:`dynsys.analysis.continuation.equilibria.switch_branch` toward ``stop`` and toward
+    :func:`dynsys.analysis.continuation.switching.switch_branch` toward ``stop`` and toward
     ``start``,
     each with both halves (``direction=±1``) where the new tangent has no parameter
     component (a pitchfork); a direction that finds no branch or leaves the range at once is
     skipped, and a branch found twice is kept once.
     """
-    from dynsys.analysis.continuation.equilibria import switch_branch
+    from dynsys.analysis.continuation.switching import switch_branch
 
     found: list[Branch] = []
     for end in (stop, start):

@@ -164,7 +164,7 @@ def follow(model: str, sweep: Sweep, params: dict[str, float], n_ics: int, seed:
     check_swept(m, sweep, params, "followed")
     values = sweep.values()
     with task(f"follow {sweep.name}", total=values.size, unit="value"):
-        result = run_follow(m, sweep.name, values, params=params, ics=n_ics, seed=seed,
+        result = run_follow(m, sweep.name, values, params=params, n_ics=n_ics, seed=seed,
                             ic_box=default_box(m), transient=transient, namer=_namer(model))
     write_outputs(out_path, fig_path, result, json_payload(result), as_json,
                   map(_text_line, result.tracked))

@@ -23,10 +23,8 @@ through the restricted parser :func:`dynsys.core.modelfile.parse_expression`, ne
 
 from __future__ import annotations
 
-import keyword
 import math
 import numbers
-import unicodedata
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -39,6 +37,7 @@ import sympy as sp
 
 from dynsys.core import limits
 from dynsys.core.limits import LimitError, check_limit
+from dynsys.core.validate import ModelError, _check_name, _check_text, _finite, check_box
 
 if TYPE_CHECKING:
     from dynsys.core.compile import CompiledModel
@@ -62,69 +61,6 @@ ALLOWED_FUNCTIONS: frozenset[type] = frozenset({
     sp.exp, sp.log, sp.Abs, sp.sign, sp.Min, sp.Max, sp.Heaviside,
 })
 _NOT_FINITE = (sp.I, sp.nan, sp.zoo, sp.oo, -sp.oo)
-
-
-class ModelError(ValueError):
-    """Raised for an ill-formed model or invalid parameter/state values."""
-
-
-def _check_name(name: Any, what: str) -> str:
-    """``name`` if it is a valid symbol name: a short identifier that is not a keyword."""
-    if not isinstance(name, str):
-        raise ModelError(f"{what} name must be a string, got {name!r:.80}")
-    check_limit(f"length of {what} name {name[:20]!r}...", len(name), "MAX_NAME_LENGTH")
-    if not name.isidentifier() or keyword.iskeyword(name):
-        raise ModelError(f"{what} name {name!r} is not a valid identifier")
-    normal = unicodedata.normalize("NFKC", name)
-    if normal != name:
-        # Python reads identifiers in NFKC form: "ａ" and "ﬁ" in an expression are "a" and
-        # "fi", so a name that is not already in that form could never be told apart
-        raise ModelError(f"{what} name {name!r} is not in Unicode NFKC form; Python reads it "
-                         f"as {normal!r}: use {normal!r}")
-    return name
-
-
-def _check_text(text: Any, what: str, limit: str = "MAX_TEXT_LENGTH") -> None:
-    """Free text (names of models, descriptions, LaTeX) must be a bounded string."""
-    if not isinstance(text, str):
-        raise ModelError(f"{what} must be a string, got {text!r:.80}")
-    check_limit(f"length of {what}", len(text), limit)
-
-
-def _finite(value: Any, what: str) -> float:
-    """``value`` as a finite float; booleans and non-numbers are refused."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ModelError(f"{what} must be a finite number, got {value!r:.80}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ModelError(f"{what} must be a finite number, got {x}")
-    return x
-
-
-def check_box(box: Any, dim: int, what: str = "ic_box") -> np.ndarray:
-    """``box`` as a ``(dim, 2)`` array of finite ``(low, high)`` pairs, ``low <= high``.
-
-    The width ``high - low`` must be finite too: ``[-1e308, 1e308]`` has finite ends but
-    an infinite width, and sampling it uniformly overflows.
-
-    Raises
-    ------
-    ModelError
-        For a box of another shape, non-numbers, non-finite ends or widths, or ``low > high``.
-    """
-    try:
-        b = np.array(box, dtype=float)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} must be {dim} (low, high) pairs of numbers, "
-                         f"got {box!r:.80}") from None
-    if b.shape != (dim, 2):
-        raise ModelError(f"{what} must have {dim} (low, high) pairs, got shape {b.shape}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        width = b[:, 1] - b[:, 0]
-    if not (np.isfinite(b).all() and np.isfinite(width).all() and (width >= 0).all()):
-        raise ModelError(f"{what} must be finite (low, high) pairs with low <= high and a "
-                         f"finite width high - low, got {b.tolist()}")
-    return b
 
 
 @dataclass(frozen=True)
@@ -563,6 +499,24 @@ class Model:
     def param_dict(self, p: np.ndarray | Mapping[str, float] | None = None) -> dict[str, float]:
         """Parameter values by name (inverse of :meth:`param_vector`)."""
         return dict(zip(self.param_names, self.param_vector(p).tolist()))
+
+    def wrap_angles(self, y: Any) -> np.ndarray:
+        """``y`` (``(..., dim)``) with every angle-like state (:attr:`State.period` :math:`P`)
+        reduced to :math:`[0, P)`."""
+        y = np.array(y, dtype=np.float64)
+        for i, st in enumerate(self.states):
+            if st.period:
+                y[..., i] = np.mod(y[..., i], st.period)
+        return y
+
+    def wrap_difference(self, d: Any) -> np.ndarray:
+        """A difference of states ``d`` (``(dim,)``) with every angle-like component reduced to
+        :math:`[-P/2, P/2)`, so that states one period apart are equal."""
+        d = np.array(d, dtype=np.float64)
+        for i, st in enumerate(self.states):
+            if st.period:
+                d[i] = (d[i] + st.period / 2) % st.period - st.period / 2
+        return d
 
     def state_vector(self, y: Mapping[str, float] | Sequence[float] | np.ndarray) -> np.ndarray:
         """A validated float64 state vector (from a vector or a ``name -> value`` mapping)."""

@@ -51,8 +51,9 @@ import sympy as sp
 
 from dynsys.core import limits
 from dynsys.core.limits import LimitError, check_limit
-from dynsys.core.model import ODE, TIME, Map, Model, ModelError, Parameter, State, check_box
+from dynsys.core.model import ODE, TIME, Map, Model, Parameter, State
 from dynsys.core.safe_read import read_regular_file
+from dynsys.core.validate import ModelError, check_box
 
 __all__ = [
     "FUNCTIONS", "ModelFileError", "load_model",

@@ -65,11 +65,11 @@ VERSIONED = ("dynsys", "numpy", "scipy", "numba", "sympy", "xarray")
 @functools.cache
 def _versions() -> tuple[tuple[str, str | None], ...]:
     """Installed versions of :data:`VERSIONED` (``None`` for a package not installed)."""
-    from dynsys import __version__
+    from dynsys.core import version as dynsys_version
 
     def version(name: str) -> str | None:
         if name == "dynsys":
-            return __version__
+            return dynsys_version.__version__
         try:
             return importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:

@@ -51,7 +51,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from dynsys.core.model import Kind, ModelError
+from dynsys.core.model import Kind
+from dynsys.core.validate import ModelError
 
 __all__ = ["Params", "System", "as_map", "exponent_unit"]
 

@@ -18,7 +18,7 @@ instruction, linear in the size of the expressions.  Registers are reused once t
 dead (linear scan over the last uses), so the register file stays small (tens of doubles for a
 lattice model of any size).
 
-Semantics follow the straight-line printer (:class:`dynsys.core.compile._KernelPrinter`):
+Semantics follow the straight-line printer (:class:`dynsys.core.codegen._KernelPrinter`):
 ``x**2 .. x**4`` are products, ``x**-1`` a division, ``x**(1/2)`` :func:`math.sqrt`; ``sign``,
 ``Heaviside`` (:math:`H(0)` its second argument, default 1/2), ``Min``/``Max`` as Python's
 ``min``/``max``.

@@ -474,7 +474,7 @@ def integrate(
     Raises
     ------
     ValueError, TypeError
-        For invalid input (:class:`~dynsys.core.model.ModelError`) or a span, step count or
+        For invalid input (:class:`~dynsys.core.validate.ModelError`) or a span, step count or
         output over the limits (:class:`~dynsys.core.limits.LimitError`), before any compiled
         code runs.
     """

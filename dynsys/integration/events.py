@@ -27,7 +27,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
+from dynsys.core.validate import ModelError
 
 __all__ = ["Event", "EventArrays", "Hyperplane", "ObservableCrossing", "event_arrays"]
 

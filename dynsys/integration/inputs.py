@@ -1,7 +1,7 @@
 """Checks of what Python callers pass to the integrators and the analyses built on them.
 
 Everything here runs before any compiled code, so bad input fails with a clear ``ValueError``,
-``TypeError``, :class:`~dynsys.core.model.ModelError` or
+``TypeError``, :class:`~dynsys.core.validate.ModelError` or
 :class:`~dynsys.core.limits.LimitError` instead of a crash or a silent overrun:
 
 * :func:`batch_inputs` validates initial conditions and parameters and broadcasts them to a
@@ -13,7 +13,7 @@ Everything here runs before any compiled code, so bad input fails with a clear `
   analyses: the compiled engine, or SciPy as its independent check;
 * :func:`check_array` checks a work array handed to a compiled kernel, and
   :func:`python_entry` builds the checked public face of a compiled kernel (the low-level API
-  of :mod:`dynsys.integration.steps` and :func:`dynsys.analysis.lyapunov.spectrum.gram_schmidt`).
+  of :mod:`dynsys.integration.steps` and :func:`dynsys.analysis.lyapunov.kernels.gram_schmidt`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ import numpy as np
 from numba.extending import overload
 
 from dynsys.core import limits
-from dynsys.core.model import Model, ModelError, check_box
+from dynsys.core.model import Model
+from dynsys.core.validate import ModelError, check_box
 
 __all__ = [
     "BACKENDS",

@@ -464,7 +464,7 @@ def _fixed_steps(step, f, data, t, t_end, y, p, dt, ctl,
 
     Inlined into its callers with their own ``step``: :func:`_advance_rk4_unchecked`
     (:func:`_kernel_step`, ``f`` a kernel pointer) and the fixed template of every generated
-    kernel module (:data:`dynsys.core.compile._TEMPLATE`: that module's straight-line
+    kernel module (:data:`dynsys.core.kernel_source._TEMPLATE`: that module's straight-line
     ``rk4_step``, the stages in registers, ``f`` and ``data`` unused).
     """
     steps = 0

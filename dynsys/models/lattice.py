@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import sympy as sp
 
 from dynsys.core import limits
-from dynsys.core.model import ODE, Model, ModelError, Parameter
+from dynsys.core.model import ODE, Model, Parameter
+from dynsys.core.validate import ModelError
 
 __all__ = ["Site", "brusselator_1d", "brusselator_turing_threshold", "lattice_ode", "lorenz96"]
 

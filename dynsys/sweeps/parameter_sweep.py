@@ -654,10 +654,10 @@ def _sweep_tiles(func: Callable[..., Mapping[str, Any]], axes: dict[str, np.ndar
                  seed: int | None, workers: int, client: Any, progress: bool | None,
                  tile: Any) -> xr.Dataset:
     """:func:`sweep` into a tile store: a task per unfinished tile, each written atomically."""
-    from dynsys import __version__
+    from dynsys.core import version
     shape = tuple(a.size for a in axes.values())
     tshape = _check_tile(tile, shape)
-    header = TileStore.make_header(axes, fixed, seed, function_identity(func), __version__,
+    header = TileStore.make_header(axes, fixed, seed, function_identity(func), version.__version__,
                                    tshape)
     if path.exists() and not path.is_dir():
         raise SweepError(f"tile store {str(path)!r} exists and is not a folder")

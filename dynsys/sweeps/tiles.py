@@ -55,6 +55,8 @@ from typing import Any
 
 import numpy as np
 
+from dynsys import _moved
+
 __all__ = ["FORMAT", "SweepError", "TileStore", "default_tile", "tile_blocks"]
 
 #: Format tag in the header of a tile store.
@@ -373,13 +375,4 @@ class TileStore:
                 yield from zip(block_indices(self.shape, block), self.read(key))
 
 
-def __getattr__(name: str) -> Any:
-    """``read_tiles``, which builds a sweep's dataset and lives in
-    :mod:`dynsys.sweeps.parameter_sweep`; importable from here for existing code (loaded on first
-    use,
-    so that this module, which sweeps build on, does not import them)."""
-    if name == "read_tiles":
-        from dynsys.sweeps import parameter_sweep as sweeps
-
-        return sweeps.read_tiles
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = _moved.forwarder(__name__)

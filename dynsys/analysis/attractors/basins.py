@@ -55,8 +55,9 @@ from scipy.spatial import cKDTree
 from dynsys.analysis.attractors.classification import model_inputs
 from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect, failed_trajectory
 from dynsys.core import limits
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
+from dynsys.core.validate import ModelError
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
 

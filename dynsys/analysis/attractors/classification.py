@@ -39,9 +39,10 @@ from scipy.spatial import cKDTree
 
 from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
 from dynsys.core.system import exponent_unit
+from dynsys.core.validate import ModelError
 from dynsys.integration.inputs import (
     check_backend,
     check_box,
@@ -333,7 +334,7 @@ def classify(
     ------
     ValueError, TypeError
         For invalid parameters, counts, seeds, spans or tolerances, or a badly shaped
-        ``ic_box``/``ics`` (:class:`~dynsys.core.model.ModelError` and
+        ``ic_box``/``ics`` (:class:`~dynsys.core.validate.ModelError` and
         :class:`~dynsys.core.limits.LimitError` are ``ValueError``\ s), before any work starts.
     """
     p, opts = model_inputs(model, params, options)

@@ -5,7 +5,7 @@ from value to value (global continuation in the sense of Attractors.jl's
 ``global_continuation`` with ``AttractorSeedContinueMatch`` / ``RecurrencesFindAndMatch``
 [1]_):
 
-1. **Seeds.** At :math:`p_i` the initial conditions are ``ics`` fresh states drawn with a
+1. **Seeds.** At :math:`p_i` the initial conditions are ``n_ics`` fresh states drawn with a
    seeded generator (``numpy.random.default_rng([seed, i])``) plus, as extra seeds, a point of
    every attractor found at :math:`p_{i-1}` (kicked by ``kick`` times its extent, so that an
    attractor that lost stability is left).  Basin fractions count the fresh states only.
@@ -42,13 +42,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dynsys import _moved
 from dynsys.analysis.attractors.basins import attractor_cloud, basin_fractions, set_distance
 from dynsys.analysis.attractors.classification import Namer, generic_name
 from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
 from dynsys.core import limits
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
 from dynsys.core.progress import advance
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
+from dynsys.core.validate import ModelError
 from dynsys.integration.inputs import (
     check_backend,
     check_box,
@@ -240,13 +242,14 @@ def _match(current: list[Attractor], tracks: dict[int, Attractor], previous: set
     return out
 
 
+@_moved.renamed(ics="n_ics")
 def follow(
     model: Model,
     param: str,
     values: Sequence[float] | np.ndarray,
     *,
     params: Mapping[str, float] | None = None,
-    ics: int = 100,
+    n_ics: int = 100,
     seed: int = 0,
     ic_box: Sequence[tuple[float, float]] | None = None,
     sampler: Sampler | None = None,
@@ -268,9 +271,9 @@ def follow(
         The parameter and its values, in the order followed.
     params
         The other parameters (overrides of the defaults).
-    ics, seed
+    n_ics, seed
         Fresh initial conditions per value, drawn with ``default_rng([seed, i])`` uniformly
-        from ``ic_box`` (default :math:`[-1, 1]^{\dim}`) or by ``sampler(rng, ics)``.
+        from ``ic_box`` (default :math:`[-1, 1]^{\dim}`) or by ``sampler(rng, n_ics)``.
     transient
         As for :func:`~dynsys.analysis.attractors.classification.classify`.
     threshold
@@ -292,7 +295,7 @@ def follow(
     FollowResult
     """
     vals, P = _param_values(model, param, values, params)
-    n = limits.check_count("initial conditions (ics)", ics, limits.MAX_ICS, minimum=1)
+    n = limits.check_count("initial conditions (n_ics)", n_ics, limits.MAX_ICS, minimum=1)
     seed = limits.check_count("seed", seed, 2**63 - 1)
     namer = namer or generic_name
     if not callable(namer):

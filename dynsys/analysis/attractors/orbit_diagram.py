@@ -10,7 +10,7 @@ in one batch, and keeps the iterates after a transient.  Alongside it measures, 
   return for a Poincaré map), by :func:`dynsys.analysis.lyapunov.spectrum.lyapunov_spectrum`;
 * the period :math:`k`: the smallest :math:`k` with
   :math:`\max_n\lVert x_{n+k}-x_n\rVert_\infty \le` ``period_tol`` :math:`(1 + \max|x|)`
-  (:func:`~dynsys.analysis.attractors.detection.repetition_period`), 0 when none up to
+  (:func:`~dynsys.analysis.attractors.periods.repetition_period`), 0 when none up to
   ``max_period``.
 
 From the scan it finds the bifurcations between neighbouring values and refines them:
@@ -28,9 +28,9 @@ From the scan it finds the bifurcations between neighbouring values and refines 
     chaos (:math:`k = 0`, :math:`\lambda_1 > 0`) at one value, a period-:math:`k` orbit at
     the next: a periodic window opens by a saddle-node of :math:`F^k`, located from
     :math:`F^k(x) = x,\ \det(DF^k - I) = 0`.  The window is named by its own period
-    :math:`k` (:func:`~dynsys.analysis.attractors.detection.least_period` of the orbit found there,
+    :math:`k` (:func:`~dynsys.analysis.attractors.periods.least_period` of the orbit found there,
     for a
-    flow's cycle its :func:`~dynsys.analysis.attractors.detection.period_label`: the rule by which
+    flow's cycle its :func:`~dynsys.analysis.attractors.periods.period_label`: the rule by which
     :func:`~dynsys.analysis.attractors.detection.detect` names orbits), not as a period doubling.
 ``chaos``
     a periodic orbit at one value, chaos at the next (the end of a cascade or of a window,
@@ -39,7 +39,7 @@ From the scan it finds the bifurcations between neighbouring values and refines 
 The periods a :class:`Bifurcation` records are the labels of the orbits either side, by the
 rule of :func:`~dynsys.analysis.attractors.detection.detect`: for a map the period; for the Poincaré
 map
-of a flow the :func:`~dynsys.analysis.attractors.detection.period_label` of the flow's cycle (its
+of a flow the :func:`~dynsys.analysis.attractors.periods.period_label` of the flow's cycle (its
 loops,
 never fewer than its returns to the section; the scan's ``period`` counts returns).
 
@@ -63,10 +63,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dynsys import _moved
+from dynsys.analysis.attractors.periods import least_period, period_label, repetition_period
+from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
+from dynsys.analysis.orbits.poincare import PoincareMap
 from dynsys.core import limits
-from dynsys.core.model import ModelError
+from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
 from dynsys.core.system import System, as_map, exponent_unit
+from dynsys.core.validate import ModelError
 from dynsys.integration.inputs import check_iterations
 
 if TYPE_CHECKING:
@@ -99,7 +104,7 @@ class Bifurcation:
     period_before, period_after
         Labels of the orbits either side (0: no period, chaos): the detected periods; for a
         flow's Poincaré map the loops of the cycles
-        (:func:`~dynsys.analysis.attractors.detection.period_label`); for a ``window``
+        (:func:`~dynsys.analysis.attractors.periods.period_label`); for a ``window``
         ``period_after``
         is the window's own period.
     method
@@ -233,7 +238,6 @@ def _run(system: System, y: np.ndarray, P: np.ndarray, n_transient: int, n_keep:
     orbit = system.iterate(y, n_keep - 1, P)[:, :n_keep]
     lam = np.full(k, np.nan)
     if lyap and n_keep >= 2:
-        from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
 
         ok = np.all(np.isfinite(y), axis=1)
         if np.any(ok):
@@ -245,7 +249,6 @@ def _run(system: System, y: np.ndarray, P: np.ndarray, n_transient: int, n_keep:
 
 
 def _periods(orbits: np.ndarray, tol: float, max_period: int) -> np.ndarray:
-    from dynsys.analysis.attractors.detection import repetition_period  # detection imports poincare
 
     out = np.zeros(orbits.shape[0], dtype=np.int64)
     for i, o in enumerate(orbits):
@@ -259,7 +262,6 @@ def _power(system: System, x: np.ndarray, P: np.ndarray, k: int) -> tuple[np.nda
                                                                          np.ndarray]:
     """:math:`F^k(x)` and :math:`DF^k(x)` for each row: for a map Model ``k`` steps of its
     tangent map from :math:`Q = I` in one compiled call; else ``k`` steps with the Jacobian."""
-    from dynsys.core.model import Model
 
     n = x.shape[1]
     if isinstance(system, Model):
@@ -306,9 +308,10 @@ def _locate(system: System, j: int, base: np.ndarray, x0: np.ndarray, r0: float,
     return None
 
 
+@_moved.renamed(system="model", parameter="param")
 def orbit_diagram(
-    system: Any,
-    parameter: str,
+    model: Any,
+    param: str,
     values: Sequence[float] | np.ndarray,
     y0: np.ndarray,
     *,
@@ -328,10 +331,10 @@ def orbit_diagram(
 
     Parameters
     ----------
-    system
+    model
         A map :class:`~dynsys.core.system.System` (a map Model or a
         :class:`~dynsys.analysis.orbits.poincare.PoincareMap`), or a flow Model with ``section``.
-    parameter, values
+    param, values
         The swept parameter and its values (increasing for the bifurcation search); all
         values run as one batch.
     y0
@@ -360,59 +363,57 @@ def orbit_diagram(
     -------
     OrbitDiagram
     """
-    from dynsys.core.model import Model
 
-    if isinstance(system, Model) and system.kind == "ode":
-        from dynsys.analysis.orbits.poincare import PoincareMap
+    if isinstance(model, Model) and model.kind == "ode":
 
         if section is None:
-            raise ValueError(f"{system.name!r} is a flow: give section= (a Hyperplane) for "
+            raise ValueError(f"{model.name!r} is a flow: give section= (a Hyperplane) for "
                              "its Poincaré map")
-        system = PoincareMap(system, section, max_return_time=max_return_time)
+        model = PoincareMap(model, section, max_return_time=max_return_time)
     elif section is not None:
         raise ValueError("section= applies to flows only")
-    system = as_map(system)
+    model = as_map(model)
     vals = np.asarray(values, dtype=float).ravel()
     if vals.size == 0 or not np.all(np.isfinite(vals)):
-        raise ValueError(f"values of {parameter!r} must be finite and not empty")
+        raise ValueError(f"values of {param!r} must be finite and not empty")
     limits.check_count("parameter values", vals.size, limits.MAX_GRID_POINTS)
     n_keep, n_transient = check_iterations(n_keep, n_transient)
     limits.check_work("orbit diagram", vals.size, n_transient + n_keep)
-    limits.check_limit("orbit diagram (bytes)", 8 * vals.size * n_keep * system.dim,
+    limits.check_limit("orbit diagram (bytes)", 8 * vals.size * n_keep * model.dim,
                        "MAX_RESULT_BYTES")
     max_period = limits.check_count("max_period", max_period, 10_000, minimum=1)
     n_bisect = limits.check_count("n_bisect", n_bisect, 60)
     if not (np.isfinite(period_tol) and period_tol > 0):
         raise ValueError(f"period_tol must be a positive finite number, got {period_tol}")
-    names = system.state_names
+    names = model.state_names
     if isinstance(coordinate, str):
         if coordinate not in names:
             raise ModelError(f"unknown state {coordinate!r}; states: {', '.join(names)}")
         jc = names.index(coordinate)
     else:
-        jc = limits.check_count("coordinate", coordinate, system.dim - 1)
-    P = _param_rows(system, parameter, vals, params)
-    y = np.array(np.broadcast_to(np.asarray(y0, dtype=float), (vals.size, system.dim)))
-    orbits, lam = _run(system, y, P, n_transient, n_keep, lyapunov)
+        jc = limits.check_count("coordinate", coordinate, model.dim - 1)
+    P = _param_rows(model, param, vals, params)
+    y = np.array(np.broadcast_to(np.asarray(y0, dtype=float), (vals.size, model.dim)))
+    orbits, lam = _run(model, y, P, n_transient, n_keep, lyapunov)
     per = _periods(orbits, period_tol, max_period)
     find = bifurcations if bifurcations is not None else (lyapunov and n_keep > 2 * max_period)
     found: list[Bifurcation] = []
     if find:
-        jp = list(system.param_names).index(parameter)
-        h = 1e-7 if getattr(system, "kind", "map") == "map" and not hasattr(system, "section") \
+        jp = list(model.param_names).index(param)
+        h = 1e-7 if getattr(model, "kind", "map") == "map" and not hasattr(model, "section") \
             else 1e-6
-        found = _bifurcations(system, vals, P, orbits, per, lam, jp, n_transient, n_keep,
+        found = _bifurcations(model, vals, P, orbits, per, lam, jp, n_transient, n_keep,
                               period_tol, max_period, n_bisect, h)
     return OrbitDiagram(
         meta=make_meta("orbit diagram; lambda_1 from the tangent map; bifurcations by "
                        "bisection on the period and Newton on the multiplier condition",
-                       dict(zip(system.param_names, P[0].tolist())),
-                       n_transient=n_transient, n_keep=n_keep, system=repr(system),
+                       dict(zip(model.param_names, P[0].tolist())),
+                       n_transient=n_transient, n_keep=n_keep, system=repr(model),
                        period_tol=period_tol, max_period=max_period, n_bisect=n_bisect),
-        parameter=parameter, values=vals, points=orbits[:, :, jc], coordinate=names[jc],
+        parameter=param, values=vals, points=orbits[:, :, jc], coordinate=names[jc],
         orbits=orbits, lyapunov=lam if lyapunov else None, period=per,
         bifurcations=tuple(found), state_names=tuple(names),
-        lyapunov_unit=exponent_unit(system),
+        lyapunov_unit=exponent_unit(model),
         message=f"{len(found)} bifurcation(s) found" if find else "no bifurcation search")
 
 
@@ -420,7 +421,6 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
                   per: np.ndarray, lam: np.ndarray, jp: int, n_transient: int, n_keep: int,
                   tol: float, max_period: int, n_bisect: int, h: float) -> list[Bifurcation]:
     """Scan neighbouring values for period changes; refine each bracket."""
-    from dynsys.analysis.attractors.detection import least_period
 
     def period_at(r: float, start: np.ndarray) -> int:
         p = P[0].copy()
@@ -487,10 +487,8 @@ def _bifurcations(system: System, vals: np.ndarray, P: np.ndarray, orbits: np.nd
 def _label(system: System, x: np.ndarray, p: np.ndarray, k: int) -> int:
     """The label of the period-``k`` orbit through ``x`` at the parameters ``p``: ``k`` for a
     map (0: none); for the Poincaré map of a flow the
-    :func:`~dynsys.analysis.attractors.detection.period_label` of the flow's cycle of ``k``
+    :func:`~dynsys.analysis.attractors.periods.period_label` of the flow's cycle of ``k``
     returns."""
-    from dynsys.analysis.attractors.detection import period_label
-    from dynsys.analysis.orbits.poincare import PoincareMap
 
     if k <= 0 or not isinstance(system, PoincareMap):
         return k

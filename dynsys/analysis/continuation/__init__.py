@@ -6,8 +6,12 @@
 :mod:`~dynsys.analysis.continuation.branch`
     The :class:`Branch` and :class:`SpecialPoint` results shared by every continuation.
 :mod:`~dynsys.analysis.continuation.equilibria`
-    Branches of equilibria and fixed points in one parameter: :func:`continue_equilibrium`,
-    :func:`find_branches`, :func:`switch_branch`, normal-form coefficients.
+    Branches of equilibria and fixed points in one parameter: :func:`continue_equilibrium`.
+:mod:`~dynsys.analysis.continuation.switching`
+    :func:`find_branches` (every branch through a range) and :func:`switch_branch`.
+:mod:`~dynsys.analysis.continuation.normal_forms`
+    :func:`first_lyapunov_coefficient`, :func:`flip_coefficient`,
+    :func:`neimark_sacker_coefficient` and the multilinear forms they use.
 :mod:`~dynsys.analysis.continuation.cycles`
     Branches of periodic orbits from Hopf points and cycles: :func:`continue_cycle`.
 :mod:`~dynsys.analysis.continuation.codim2`
@@ -21,19 +25,19 @@ from dynsys._lazy import lazy_exports
 
 #: public name -> module that defines it (imported on first access)
 _EXPORTS: dict[str, str] = {
-    "ArclengthOptions": "dynsys.analysis.continuation.arclength",
-    "Curve": "dynsys.analysis.continuation.arclength",
+    "ArclengthOptions": "dynsys.analysis.continuation.curve",
+    "Curve": "dynsys.analysis.continuation.curve",
     "trace": "dynsys.analysis.continuation.arclength",
     "Branch": "dynsys.analysis.continuation.branch",
     "SpecialPoint": "dynsys.analysis.continuation.branch",
     "overlay": "dynsys.analysis.continuation.branch",
     "EquilibriumProblem": "dynsys.analysis.continuation.equilibria",
     "continue_equilibrium": "dynsys.analysis.continuation.equilibria",
-    "find_branches": "dynsys.analysis.continuation.equilibria",
-    "first_lyapunov_coefficient": "dynsys.analysis.continuation.equilibria",
-    "flip_coefficient": "dynsys.analysis.continuation.equilibria",
-    "neimark_sacker_coefficient": "dynsys.analysis.continuation.equilibria",
-    "switch_branch": "dynsys.analysis.continuation.equilibria",
+    "find_branches": "dynsys.analysis.continuation.switching",
+    "first_lyapunov_coefficient": "dynsys.analysis.continuation.normal_forms",
+    "flip_coefficient": "dynsys.analysis.continuation.normal_forms",
+    "neimark_sacker_coefficient": "dynsys.analysis.continuation.normal_forms",
+    "switch_branch": "dynsys.analysis.continuation.switching",
     "continue_cycle": "dynsys.analysis.continuation.cycles",
     "cycle_multipliers": "dynsys.analysis.continuation.cycles",
     "continue_bifurcation": "dynsys.analysis.continuation.codim2",

@@ -70,11 +70,36 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dynsys.core.limits import check_count
+from dynsys.analysis.continuation.branch_points import (
+    _locate_branch_point,
+    _past_branch_point,
+    _segment_distance,
+)
+from dynsys.analysis.continuation.curve import (
+    _COS_MAX_TURN,
+    CLOSED_LOOP,
+    MAX_CONTINUATION_POINTS,
+    MAX_POINTS,
+    NEWTON_FAILED,
+    REACHED_BOUND,
+    STATUS_MESSAGES,
+    STEP_UNDERFLOW,
+    ArclengthOptions,
+    Curve,
+    Event,
+    _CorrectorFn,
+    _ResidualFn,
+    _TestFn,
+)
+from dynsys.analysis.continuation.problem import (
+    ContinuationProblem,
+    _correct_start,
+    _finite,
+    null_vector,
+)
 from dynsys.core.progress import advance
 
 __all__ = [
@@ -92,361 +117,8 @@ __all__ = [
     "trace",
 ]
 
-#: The run reached one of the ``bounds`` (last point placed on it).
-REACHED_BOUND = 0
-#: ``max_points`` points were computed.
-MAX_POINTS = 1
-#: The curve returned to its first point.
-CLOSED_LOOP = 2
-#: The corrector did not converge even with the smallest step ``ds_min``.
-NEWTON_FAILED = -1
-#: The step size fell below ``ds_min`` (steps rejected by the angle or distance checks).
-STEP_UNDERFLOW = -2
 
-STATUS_MESSAGES = {
-    REACHED_BOUND: "reached the bound",
-    MAX_POINTS: "reached max_points",
-    CLOSED_LOOP: "the curve closed on itself",
-    NEWTON_FAILED: "Newton's method did not converge with the smallest step",
-    STEP_UNDERFLOW: "step size underflow",
-}
-
-#: Upper limit of ``ArclengthOptions.max_points`` (a 1000-point equilibrium branch takes
-#: well under a second; 10^6 points of a 200-dimensional system would hold 1.6 GB of
-#: points and tangents).
-MAX_CONTINUATION_POINTS = 1_000_000
-
-_ResidualFn = Callable[[np.ndarray], np.ndarray]
-_TestFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-_CorrectorFn = Callable[[np.ndarray, np.ndarray, float, float, int],
-                        tuple[np.ndarray | None, int, np.ndarray | None, np.ndarray | None]]
-
-
-@dataclass(frozen=True)
-class ArclengthOptions:
-    """Settings of :func:`trace` (one immutable object with defaults).
-
-    Attributes
-    ----------
-    ds
-        Initial step (arclength).
-    ds_min
-        Smallest step; below it the run stops (:data:`NEWTON_FAILED`/:data:`STEP_UNDERFLOW`).
-    ds_max
-        Largest step.
-    max_points
-        Maximal number of accepted points (at most :data:`MAX_CONTINUATION_POINTS`).
-    newton_tol
-        Convergence test :math:`\\lVert H\\rVert_\\infty \\le` ``newton_tol``.
-    newton_max_iter
-        Newton iterations per corrector call.
-    theta
-        Weight of the parameter in the arclength norm.
-    locate_tol
-        Width of the arclength interval at which the location of a zero of a test
-        function stops (the parameter is then known to about this accuracy).
-    """
-
-    ds: float = 1e-2
-    ds_min: float = 1e-8
-    ds_max: float = 0.1
-    max_points: int = 2000
-    newton_tol: float = 1e-10
-    newton_max_iter: int = 10
-    theta: float = 1.0
-    locate_tol: float = 1e-11
-
-    def __post_init__(self) -> None:
-        for name in ("ds", "ds_min", "ds_max", "newton_tol", "theta", "locate_tol"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer):
-                raise TypeError(f"ArclengthOptions.{name} must be a number, got {v!r}")
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"ArclengthOptions.{name} must be finite and > 0, got {v!r}")
-        if not self.ds_min <= self.ds <= self.ds_max:
-            raise ValueError(f"ArclengthOptions: need ds_min <= ds <= ds_max, got "
-                             f"{self.ds_min!r}, {self.ds!r}, {self.ds_max!r}")
-        check_count("ArclengthOptions.max_points", self.max_points, MAX_CONTINUATION_POINTS,
-                    minimum=2)
-        check_count("ArclengthOptions.newton_max_iter", self.newton_max_iter, 1000, minimum=1)
-
-
-@dataclass(frozen=True, eq=False)
-class Event:
-    """A located zero of a test function.
-
-    Attributes
-    ----------
-    test
-        Index of the test function whose sign changed.
-    index
-        The event lies between points ``index`` and ``index + 1`` of :attr:`Curve.u`.
-    u
-        Located point (corrected onto :math:`H = 0`), where ``|test|`` is small.
-    tangent
-        Unit tangent there (oriented along the run).
-    converged
-        Whether the location converged (interval below ``locate_tol``).
-    """
-
-    test: int
-    index: int
-    u: np.ndarray
-    tangent: np.ndarray
-    converged: bool
-
-
-@dataclass(frozen=True, eq=False)
-class Curve:
-    """Raw output of :func:`trace`.
-
-    Attributes
-    ----------
-    u
-        ``(N, m+1)`` accepted points, in order.
-    tangent
-        ``(N, m+1)`` unit tangents, oriented along the run.
-    tests
-        ``(N, n_tests)`` test-function values at each point (``n_tests = 0`` without tests).
-    events
-        Located zeros of test functions, ordered along the curve.
-    status
-        :data:`REACHED_BOUND`, :data:`MAX_POINTS`, :data:`CLOSED_LOOP` (success, ``>= 0``),
-        :data:`NEWTON_FAILED`, :data:`STEP_UNDERFLOW` (failure).
-    message
-        What happened, in words.
-    """
-
-    u: np.ndarray
-    tangent: np.ndarray
-    tests: np.ndarray
-    events: tuple[Event, ...]
-    status: int
-    message: str
-
-
-def null_vector(jac: np.ndarray) -> np.ndarray:
-    """Unit null vector of an ``(m, m+1)`` matrix of rank ``m`` (last right singular vector;
-    for a :mod:`scipy.sparse` matrix :func:`dynsys.core.sparse_linear.null_vector`)."""
-    if _is_sparse(jac):
-        from dynsys.core import sparse_linear
-
-        t = sparse_linear.null_vector(jac)
-        if t is None:
-            raise ValueError("the Jacobian at the start has no one-dimensional null space")
-        return t
-    _, _, vt = np.linalg.svd(jac)
-    return vt[-1].copy()
-
-
-def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    try:
-        x = np.linalg.solve(a, b)
-    except np.linalg.LinAlgError:
-        return None
-    return x if np.all(np.isfinite(x)) else None
-
-
-def _takes_which(fn: Callable[..., object]) -> bool:
-    """Whether ``fn`` takes the keyword argument ``which``."""
-    import inspect
-
-    try:
-        return "which" in inspect.signature(fn).parameters
-    except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
-        return False
-
-
-def _is_sparse(j: object) -> bool:
-    """A :mod:`scipy.sparse` Jacobian (told without importing SciPy)."""
-    return not isinstance(j, np.ndarray) and hasattr(j, "tocsc")
-
-
-def _finite(j: np.ndarray) -> bool:
-    return bool(np.all(np.isfinite(j.data if _is_sparse(j) else j)))
-
-
-class _Problem:
-    """The residual, Jacobian and tests, with the optional ``theta`` scaling applied."""
-
-    def __init__(self, residual: _ResidualFn, jacobian: _ResidualFn, tests: _TestFn | None,
-                 m: int, theta: float, tol: float, max_iter: int) -> None:
-        self.m = m
-        self.tol = tol
-        self.max_iter = max_iter
-        self.theta = theta
-        self._res = residual
-        self._jac = jacobian
-        self._tests = tests
-        self._partial = tests is not None and _takes_which(tests)
-        self.nevals = 0
-        self._work: np.ndarray | None = None
-
-    def solve_bordered(self, j: np.ndarray, row: np.ndarray, b: np.ndarray
-                       ) -> np.ndarray | None:
-        r""":math:`\begin{pmatrix} H_u \\ r^{\mathsf T}\end{pmatrix}^{-1} b`: dense (one
-        work array of size :math:`(m+1)^2`, made on first use), or by a sparse LU
-        (:func:`dynsys.core.sparse_linear.solve_bordered`) when ``j`` is sparse."""
-        if _is_sparse(j):
-            from dynsys.core import sparse_linear
-
-            return sparse_linear.solve_bordered(j, row, b)
-        m = self.m
-        if self._work is None:
-            self._work = np.empty((m + 1, m + 1))
-        a = self._work
-        a[:m] = j
-        a[m] = row
-        return _solve(a, b)
-
-    # coordinates: v = D u with D = diag(1, ..., 1, theta)
-    def to_u(self, v: np.ndarray) -> np.ndarray:
-        if self.theta == 1.0:
-            return v
-        u = v.copy()
-        u[..., -1] /= self.theta
-        return u
-
-    def to_v(self, u: np.ndarray) -> np.ndarray:
-        if self.theta == 1.0:
-            return u
-        v = np.array(u, dtype=float)
-        v[..., -1] *= self.theta
-        return v
-
-    def tangent_u(self, tv: np.ndarray) -> np.ndarray:
-        if self.theta == 1.0:
-            return tv
-        t = self.to_u(tv)
-        return t / np.linalg.norm(t)
-
-    def residual(self, v: np.ndarray) -> np.ndarray:
-        self.nevals += 1
-        return np.asarray(self._res(self.to_u(v)), dtype=float)
-
-    def jacobian(self, v: np.ndarray) -> np.ndarray:
-        j = self._jac(self.to_u(v))
-        if _is_sparse(j):
-            return j if self.theta == 1.0 else j @ self._column_scale(1.0 / self.theta)
-        j = np.asarray(j, dtype=float)
-        if self.theta != 1.0:
-            j = j.copy()
-            j[:, -1] /= self.theta
-        return j
-
-    def _column_scale(self, c: float) -> object:
-        """The sparse diagonal matrix scaling the last (parameter) column by ``c``."""
-        from scipy import sparse
-
-        d = np.ones(self.m + 1)
-        d[-1] = c
-        return sparse.diags(d, format="csc")
-
-    def tests(self, v: np.ndarray, jv: np.ndarray, tv: np.ndarray, which: int | None = None
-              ) -> np.ndarray:
-        """The test functions at ``v``; ``which``: only that component is needed (passed on
-        to a ``tests`` that takes the keyword, :func:`trace`)."""
-        if self._tests is None:
-            return np.empty(0)
-        if which is not None and self._partial:
-            return np.asarray(self._tests(self.to_u(v), self._unscaled(jv), self.tangent_u(tv),
-                                          which=which), dtype=float).reshape(-1)
-        return np.asarray(self._tests(self.to_u(v), self._unscaled(jv), self.tangent_u(tv)),
-                          dtype=float).reshape(-1)
-
-    def _unscaled(self, jv: np.ndarray) -> np.ndarray:
-        """:math:`H_u` in the original coordinates from the scaled one."""
-        if self.theta == 1.0:
-            ju = jv
-        elif _is_sparse(jv):
-            ju = jv @ self._column_scale(self.theta)
-        else:
-            ju = jv.copy()
-            ju[:, -1] *= self.theta
-        return ju
-
-    def correct(self, v: np.ndarray, row: np.ndarray, target: float
-                ) -> tuple[np.ndarray | None, int]:
-        """Newton on ``H(v) = 0, row . v = target``; returns (point or None, iterations)."""
-        m = self.m
-        rhs = np.empty(m + 1)
-        v = v.copy()
-        for it in range(1, self.max_iter + 1):
-            h = self.residual(v)
-            if not np.all(np.isfinite(h)):
-                return None, it
-            rhs[:m] = h
-            rhs[m] = row @ v - target
-            if np.max(np.abs(h)) <= self.tol and abs(rhs[m]) <= self.tol:
-                return v, it - 1
-            dv = self.solve_bordered(self.jacobian(v), row, rhs)
-            if dv is None:
-                return None, it
-            v -= dv
-            if np.max(np.abs(dv)) <= 1e-14 * (1.0 + np.max(np.abs(v))):
-                h = self.residual(v)
-                ok = np.all(np.isfinite(h)) and np.max(np.abs(h)) <= max(self.tol, 1e-3 *
-                                                                        math.sqrt(self.tol))
-                return (v, it) if ok else (None, it)
-        h = self.residual(v)
-        if np.all(np.isfinite(h)) and np.max(np.abs(h)) <= self.tol:
-            return v, self.max_iter
-        return None, self.max_iter
-
-    def tangent(self, jv: np.ndarray, t_prev: np.ndarray) -> np.ndarray | None:
-        m = self.m
-        b = np.zeros(m + 1)
-        b[m] = 1.0
-        t = self.solve_bordered(jv, t_prev, b)
-        if t is None and _is_sparse(jv):
-            return None  # exactly singular: the step is retried shorter
-        if t is None:
-            # singular bordered matrix (exactly at a branch point): project the previous
-            # tangent onto the null space of H_u
-            if not _finite(jv):
-                return None
-            _, sv, vt = np.linalg.svd(jv)
-            small = np.concatenate([sv <= 1e-12 * max(sv[0], 1e-300),
-                                    np.ones(vt.shape[0] - sv.size, bool)])
-            basis = vt[small]
-            t = basis.T @ (basis @ t_prev)
-        n = np.linalg.norm(t)
-        return t / n if n > 0 else None
-
-
-def _correct_start(prob: _Problem, u0: np.ndarray) -> np.ndarray:
-    """Newton on H(x, p0) = 0 with the parameter fixed (least squares if H_x is singular)."""
-    m = prob.m
-    v = prob.to_v(u0.copy())
-    for _ in range(max(prob.max_iter, 30)):
-        h = prob.residual(v)
-        if not np.all(np.isfinite(h)):
-            break
-        if np.max(np.abs(h)) <= prob.tol:
-            return v
-        jx = prob.jacobian(v)[:, :m]
-        if _is_sparse(jx):
-            from dynsys.core import sparse_linear
-
-            dx = sparse_linear.solve(jx, h)
-            if dx is None:
-                break
-        else:
-            dx = _solve(jx, h)
-        if dx is None:
-            dx = np.linalg.lstsq(jx, h, rcond=None)[0]
-        if not np.all(np.isfinite(dx)):
-            break
-        v[:m] -= dx
-    h = prob.residual(v)
-    raise ValueError(
-        "the start does not converge: Newton's method with the parameter fixed ends with "
-        f"residual {np.max(np.abs(h)) if np.all(np.isfinite(h)) else float('nan'):.3g} "
-        f"(tolerance {prob.tol:g}); give a better initial guess"
-    )
-
-
-def _locate(prob: _Problem, k: int, vk: np.ndarray, tk: np.ndarray, sigma1: float,
+def _locate(prob: ContinuationProblem, k: int, vk: np.ndarray, tk: np.ndarray, sigma1: float,
             g0: float, g1: float, which: int, tol: float) -> tuple[np.ndarray, np.ndarray, bool]:
     """Zero of test ``which`` on the step from ``vk`` (sigma=0) to sigma1 (Illinois)."""
     a, b = 0.0, sigma1
@@ -497,20 +169,23 @@ def _locate(prob: _Problem, k: int, vk: np.ndarray, tk: np.ndarray, sigma1: floa
     return best[0], best[1], converged
 
 
-#: Largest turn of the tangent in one accepted step (30 degrees); a step that turns more is
-#: rejected and retried with half the step.
-_COS_MAX_TURN = math.cos(math.radians(30.0))
 #: Turn of the tangent per step aimed at: after a step that turned by theta more than this, the
 #: next step is scaled by ``_TARGET_TURN / theta`` (not below one half).
 _TARGET_TURN = math.radians(10.0)
 _COS_TARGET_TURN = math.cos(_TARGET_TURN)
+
+
 #: Allowance (relative to ``ds``, resp. in radians) of the distance and secant checks beyond the
 #: values of a circular arc with the same turn.
 _DIST_SLACK = 0.1
 _SECANT_SLACK = 0.1
+
+
 #: Below this step the distance and secant checks are skipped: the corrected points are then
 #: known only to about ``newton_tol / ds`` in direction.
 _CHECK_MIN_DS = 1e-6
+
+
 #: A drop of the branch-point test by this factor in one step that turned by more than
 #: 5 degrees triggers the branch-point locator even without a sign change.
 _BP_DROP = 0.25
@@ -575,181 +250,7 @@ def _next_step(ds: float, its: int, cos_turn: float, ds_min: float, ds_max: floa
     return min(max(ds * f, ds_min), ds_max), kappa
 
 
-def _branch_tangent(prob: _Problem, v: np.ndarray, phi: np.ndarray, chord: np.ndarray,
-                    h: float) -> tuple[np.ndarray, np.ndarray | None]:
-    r"""Tangent at a simple branch point ``v`` of the branch along ``chord``.
-
-    The null space of :math:`H_u` is spanned by :math:`e_1, e_2`; the branch directions
-    :math:`w = a e_1 + b e_2` solve the algebraic bifurcation equation
-    :math:`\phi^{\mathsf T} H_{uu}[w, w] = 0` ([2]_ sec. 10.3, [3]_ sec. 8.3) with the left null
-    vector :math:`\phi`; :math:`H_{uu}[a, b]` by central differences of :math:`H_u`.  The root
-    nearest the chord is returned (oriented along it); the chord projected onto the null space
-    when the equation has no real root pair.
-    """
-    _, _, vt = np.linalg.svd(prob.jacobian(v))
-    e1, e2 = vt[-2], vt[-1]
-
-    def bq(a: np.ndarray, b: np.ndarray) -> float:
-        return float(phi @ ((prob.jacobian(v + h * b) - prob.jacobian(v - h * b)) @ a)) / (2 * h)
-
-    q11, q22 = bq(e1, e1), bq(e2, e2)
-    q12 = 0.5 * (bq(e1, e2) + bq(e2, e1))
-    disc = q12 * q12 - q11 * q22
-    cands: list[np.ndarray] = []
-    if disc > 0.0 and math.isfinite(disc):
-        r = math.sqrt(disc)
-        if abs(q22) >= abs(q11) and q22 != 0.0:
-            cands = [e1 + ((-q12 + sg * r) / q22) * e2 for sg in (1.0, -1.0)]
-        elif q11 != 0.0:
-            cands = [((-q12 + sg * r) / q11) * e1 + e2 for sg in (1.0, -1.0)]
-    if not cands:
-        cands = [(e1 @ chord) * e1 + (e2 @ chord) * e2]
-    cands = [w / np.linalg.norm(w) for w in cands if np.linalg.norm(w) > 0]
-    if not cands:
-        return chord / np.linalg.norm(chord), None
-    cands.sort(key=lambda w: -abs(float(w @ chord)))
-    w = cands[0] if cands[0] @ chord >= 0 else -cands[0]
-    return w, (cands[1] if len(cands) > 1 else None)
-
-
-def _locate_branch_point(prob: _Problem, vk: np.ndarray, tk: np.ndarray, v1: np.ndarray,
-                         g0: float, g1: float
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool | None] | None:
-    r"""A simple branch point on the step from ``vk`` to ``v1`` by Newton's method.
-
-    Unknowns :math:`(u, \beta, \phi) \in R^{m+1}\times R\times R^m`, equations
-
-    .. math::
-
-        H(u) + \beta\phi = 0, \qquad H_u(u)^{\mathsf T}\phi = 0, \qquad
-        \phi_0^{\mathsf T}\phi = 1,
-
-    :math:`2m+2` equations, regular at a simple branch point, where :math:`\beta = 0`
-    ([3]_ sec. 8.3; the branch-point locator of MatCont, Dhooge et al. 2003).  The second
-    derivatives :math:`\partial_u(H_u^{\mathsf T}\phi)` are central differences of
-    :math:`H_u`.  Start: the linear interpolation of the determinant's zero on the chord,
-    :math:`\phi_0` its left singular vector of the smallest singular value.  Returns
-    ``None`` (the caller falls back to the secant) unless Newton converged to a point on
-    :math:`H = 0` (``newton_tol``) within one chord length of the step; otherwise
-    ``(point, tangent of the branch followed, tangent of the crossing branch or None,
-    whether v1 lies on the crossing branch or None if undecided)``: the branch followed is
-    the one ``vk`` lies on (:func:`_on_which`), else the root of :func:`_branch_tangent`
-    nearest the incoming tangent ``tk``.
-    """
-    m = prob.m
-    chord = v1 - vk
-    clen = float(np.linalg.norm(chord))
-    if not clen > 0.0:
-        return None
-    lam = min(max(g0 / (g0 - g1), 0.0), 1.0)
-    v = vk + lam * chord
-    j = prob.jacobian(v)
-    if not np.all(np.isfinite(j)):
-        return None
-    u_svd, _, _ = np.linalg.svd(j)
-    phi0 = u_svd[:, -1].copy()
-    phi = phi0.copy()
-    hres = prob.residual(v)
-    beta = -float(phi @ hres)
-    scale = 1.0 + float(np.max(np.abs(v)))
-    h = 6e-6 * scale
-    n2 = 2 * m + 2
-    a = np.zeros((n2, n2))
-    g = np.empty(n2)
-    eye = np.eye(m)
-    converged = False
-    for _ in range(max(prob.max_iter, 20)):
-        hres = prob.residual(v)
-        j = prob.jacobian(v)
-        g[:m] = hres + beta * phi
-        g[m:2 * m + 1] = j.T @ phi
-        g[-1] = phi0 @ phi - 1.0
-        if not np.all(np.isfinite(g)):
-            return None
-        a[:m, :m + 1] = j
-        a[:m, m + 1] = phi
-        a[:m, m + 2:] = beta * eye
-        for c in range(m + 1):
-            e = np.zeros(m + 1)
-            e[c] = h
-            a[m:2 * m + 1, c] = (prob.jacobian(v + e).T @ phi
-                                 - prob.jacobian(v - e).T @ phi) / (2 * h)
-        a[m:2 * m + 1, m + 1] = 0.0
-        a[m:2 * m + 1, m + 2:] = j.T
-        a[-1, :m + 2] = 0.0
-        a[-1, m + 2:] = phi0
-        d = _solve(a, g)
-        if d is None:
-            return None
-        v = v - d[:m + 1]
-        beta -= float(d[m + 1])
-        phi = phi - d[m + 2:]
-        if np.max(np.abs(d)) <= 1e-12 * (scale + float(np.max(np.abs(phi)))):
-            converged = True
-            break
-    if not converged:
-        return None
-    hres = prob.residual(v)
-    if not (np.all(np.isfinite(hres)) and np.max(np.abs(hres)) <= prob.tol):
-        return None
-    if _segment_distance(v, vk, v1) > clen:
-        return None
-    t, other = _branch_tangent(prob, v, phi / np.linalg.norm(phi), tk, h)
-    switched = None
-    if other is not None:
-        # which branch the two ends of the step lie on (the incoming tangent can point nearer
-        # the crossing branch when the approach to the branch point is under-resolved)
-        tol = 1e-6 * scale
-        start_on = _on_which(prob, v, t, other, vk, tol)
-        if start_on == 1:
-            t, other = other, t
-        if float(t @ (v - vk)) < 0.0 or (float(np.linalg.norm(v - vk)) <= tol and t @ tk < 0):
-            t = -t
-        end_on = _on_which(prob, v, t, other, v1, tol)
-        switched = None if end_on is None else end_on == 1
-    return v, t, other, switched
-
-
-def _on_which(prob: _Problem, vb: np.ndarray, w0: np.ndarray, w1: np.ndarray,
-              point: np.ndarray, tol: float) -> int | None:
-    r"""Whether ``point`` lies on the branch through the branch point ``vb`` with tangent
-    ``w0`` (0) or on the one with tangent ``w1`` (1): for each, the branch point in the
-    hyperplane :math:`w\cdot(v - v_b) = w\cdot(\text{point} - v_b)` (Newton from the linear
-    predictor); the nearer one to ``point`` wins.  ``None`` when ``point`` is within ``tol``
-    of ``vb`` or neither is nearer by a factor 10."""
-    if float(np.linalg.norm(point - vb)) <= tol:
-        return None
-    dist = []
-    for w in (w0, w1):
-        s = float(w @ (point - vb))
-        q, _ = prob.correct(vb + s * w, w, float(w @ vb) + s)
-        dist.append(math.inf if q is None else float(np.linalg.norm(q - point)))
-    if dist[0] <= 0.1 * dist[1] or (dist[0] <= tol and dist[1] > tol):
-        return 0
-    if dist[1] <= 0.1 * dist[0] or (dist[1] <= tol and dist[0] > tol):
-        return 1
-    return None
-
-
-def _past_branch_point(prob: _Problem, vb: np.ndarray, tb: np.ndarray, s: float
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The point at arclength ``s`` past the branch point ``vb`` on the branch with tangent
-    ``tb`` there: Newton on ``H = 0``, ``tb . (v - vb) = s`` from ``vb + s tb``; ``(v, t, H_u)``
-    or ``None`` when Newton fails or the tangent there turns away from ``tb`` by more than
-    the step control allows, also with ``s`` divided by 4, 16 and 64."""
-    s = max(s, 1e-8)
-    for _ in range(4):  # s, s/4, s/16, s/64: the first whose tangent stays within 30 degrees
-        v, _ = prob.correct(vb + s * tb, tb, float(tb @ vb) + s)
-        if v is not None:
-            jn = prob.jacobian(v)
-            t = prob.tangent(jn, tb) if _finite(jn) else None
-            if t is not None and t @ tb >= _COS_MAX_TURN:
-                return v, t, jn
-        s *= 0.25
-    return None
-
-
-def _on_bound(prob: _Problem, v0: np.ndarray, v1: np.ndarray, t0: np.ndarray, comp: int,
+def _on_bound(prob: ContinuationProblem, v0: np.ndarray, v1: np.ndarray, t0: np.ndarray, comp: int,
               value: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The curve point with ``v[comp] = value`` between v0 and v1."""
     d = v1[comp] - v0[comp]
@@ -764,13 +265,6 @@ def _on_bound(prob: _Problem, v0: np.ndarray, v1: np.ndarray, t0: np.ndarray, co
     v[comp] = value  # exact (the constraint is linear: Newton leaves at most an ulp)
     t = prob.tangent(prob.jacobian(v), t0)
     return (v, t0 if t is None else t)
-
-
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    d = b - a
-    dd = d @ d
-    lam = 0.0 if dd == 0 else min(max(((p - a) @ d) / dd, 0.0), 1.0)
-    return float(np.linalg.norm(a + lam * d - p))
 
 
 def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
@@ -873,8 +367,8 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
             raise ValueError(f"u0[{comp}] = {u0[comp]!r} lies outside its bounds [{lo}, {hi}]")
         checked_bounds.append((comp % n, lo, hi))
 
-    prob = _Problem(residual, jacobian, tests, m, float(opt.theta), float(opt.newton_tol),
-                    int(opt.newton_max_iter))
+    prob = ContinuationProblem(residual, jacobian, tests, m, float(opt.theta),
+                               float(opt.newton_tol), int(opt.newton_max_iter))
     h0 = prob.residual(prob.to_v(u0))
     if h0.shape != (m,):
         raise ValueError(f"residual must return {m} values for {n} unknowns, got {h0.shape}")
@@ -1087,6 +581,3 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
     return Curve(u_arr, t_arr, g_arr, tuple(events), int(status), message)
 
 
-def with_options(options: ArclengthOptions | None, **changes: float) -> ArclengthOptions:
-    """``options`` (default :class:`ArclengthOptions`) with some fields replaced."""
-    return replace(options if options is not None else ArclengthOptions(), **changes)

@@ -71,16 +71,12 @@ from typing import Any
 
 import numpy as np
 
-from dynsys.analysis.continuation.arclength import (
-    REACHED_BOUND,
-    ArclengthOptions,
-    Curve,
-    Event,
-    null_vector,
-    trace,
-)
+from dynsys import _moved
+from dynsys.analysis.continuation.arclength import trace
 from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.analysis.continuation.curve import REACHED_BOUND, ArclengthOptions, Curve, Event
 from dynsys.analysis.continuation.equilibria import _number
+from dynsys.analysis.continuation.problem import null_vector
 from dynsys.analysis.orbits.floquet import product_multipliers
 from dynsys.analysis.orbits.periodic import PeriodicOrbit
 from dynsys.analysis.orbits.shooting import MAX_SEGMENTS, MultipleShooting
@@ -378,8 +374,9 @@ def _special_point(sh: MultipleShooting, typ: str, index: int, u: np.ndarray,
 
 
 # ---------------------------------------------------------------- main entry
+@_moved.renamed(system="model")
 def continue_cycle(
-    system: Model,
+    model: Model,
     source: SpecialPoint | PeriodicOrbit,
     param: str,
     stop: float,
@@ -397,7 +394,7 @@ def continue_cycle(
 
     Parameters
     ----------
-    system
+    model
         A flow (:class:`~dynsys.core.model.Model` with ``kind == "ode"``), autonomous.
     source
         A ``"hopf"`` or ``"period_doubling"``
@@ -426,7 +423,7 @@ def continue_cycle(
         most 64, so that the segments keep their length).  At most
         :data:`~dynsys.analysis.orbits.shooting.MAX_SEGMENTS`.
     options
-        :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`; default ``ds = 0.01``,
+        :class:`~dynsys.analysis.continuation.curve.ArclengthOptions`; default ``ds = 0.01``,
         ``ds_max = 0.2``, ``newton_tol = 1e-9`` (the integration tolerances bound the
         attainable residual), ``max_points = 500``.
     tests
@@ -458,18 +455,18 @@ def continue_cycle(
         A map or non-autonomous model, an unknown parameter, a special point of another
         type, non-finite values, a start that does not converge.
     """
-    if not isinstance(system, Model):
-        raise TypeError(f"continue_cycle takes a dynsys Model, got {type(system).__name__}")
-    if system.kind != "ode":
-        raise ValueError(f"model {system.name!r} is a map: continue its period-k points with "
+    if not isinstance(model, Model):
+        raise TypeError(f"continue_cycle takes a dynsys Model, got {type(model).__name__}")
+    if model.kind != "ode":
+        raise ValueError(f"model {model.name!r} is a map: continue its period-k points with "
                          "continue_equilibrium on the iterated map instead")
-    if not system.is_autonomous:
-        raise ValueError(f"model {system.name!r} is not autonomous")
-    if not isinstance(param, str) or param not in system.param_names:
-        raise ValueError(f"unknown parameter {param!r} for model {system.name!r}; valid: "
-                         f"{', '.join(system.param_names) or '(none)'}")
-    used = set().union(*(e.free_symbols for e in system.equations))
-    cyclic = [s.name for s in system.states if s.period and s.symbol not in used]
+    if not model.is_autonomous:
+        raise ValueError(f"model {model.name!r} is not autonomous")
+    if not isinstance(param, str) or param not in model.param_names:
+        raise ValueError(f"unknown parameter {param!r} for model {model.name!r}; valid: "
+                         f"{', '.join(model.param_names) or '(none)'}")
+    used = set().union(*(e.free_symbols for e in model.equations))
+    cyclic = [s.name for s in model.states if s.period and s.symbol not in used]
     if cyclic:
         raise ValueError(f"the angle state(s) {', '.join(cyclic)} appear in no equation: every "
                          "shift of them is another cycle (a continuous symmetry), so the cycles "
@@ -495,7 +492,7 @@ def continue_cycle(
     elif not isinstance(options, ArclengthOptions):
         raise TypeError(f"options must be ArclengthOptions, got {type(options).__name__}")
     with _small_blas():
-        return _continue(system, source, param, stop_v, params, amplitude, segments, options,
+        return _continue(model, source, param, stop_v, params, amplitude, segments, options,
                          tests, {"rtol": rtol, "atol": atol}, max_period)
 
 

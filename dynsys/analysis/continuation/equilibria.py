@@ -67,15 +67,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numba
 import numpy as np
 from numba import types
 
-from dynsys.analysis.continuation.arclength import ArclengthOptions, Curve, trace
+from dynsys import _moved
+from dynsys.analysis.continuation.arclength import trace
 from dynsys.analysis.continuation.branch import Branch, SpecialPoint
+from dynsys.analysis.continuation.curve import ArclengthOptions, Curve
+from dynsys.analysis.continuation.normal_forms import (
+    _sparse_first_lyapunov,
+    first_lyapunov_coefficient,
+    flip_coefficient,
+    neimark_sacker_coefficient,
+)
 from dynsys.core import sparse_linear
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.jit import Address, fast_entry
@@ -83,9 +91,7 @@ from dynsys.core.linalg import _solve_inplace
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
 
-__all__ = ["EquilibriumProblem", "continue_equilibrium", "find_branches",
-           "first_lyapunov_coefficient", "flip_coefficient", "neimark_sacker_coefficient",
-           "switch_branch"]
+__all__ = ["EquilibriumProblem", "continue_equilibrium"]
 
 #: Relative size of the imaginary part below which an eigenvalue pair counts as real.
 _REAL_PAIR_TOL = 1e-7
@@ -153,7 +159,7 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
     """One predictor-corrector step of :func:`~dynsys.analysis.continuation.arclength.trace`,
     compiled.
 
-    The same iteration as ``arclength._Problem.correct`` followed by the bordered tangent
+    The same iteration as ``arclength.ContinuationProblem.correct`` followed by the bordered tangent
     solve: predictor ``vk + ds tk``, Newton on ``H = 0``, ``tk . (v - vk) = ds``; returns the
     Newton iterations (>= 0), -1 when Newton failed, -2 when the tangent solve is singular
     (``v`` and ``hu`` are then valid and the caller computes the tangent).
@@ -491,313 +497,6 @@ def _product(factors: np.ndarray) -> float:
     return float(np.exp(total.real / factors.size) * np.cos(total.imag))
 
 
-# ------------------------------------------------------------------ Lyapunov coefficient
-_DERIVATIVES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {}
-
-
-def _derivative_tensors(model: Model) -> tuple[Callable[..., Any], Callable[..., Any]]:
-    """Lambdified second and third derivative tensors ``(x, p) -> (n, n, n)``, ``(n,)*4``."""
-    import sympy as sp
-
-    key = model.compiled.key
-    if key not in _DERIVATIVES:
-        xs = list(model.state_symbols)
-        n = len(xs)
-        f = list(model.rhs)
-        second = [[[sp.S(0)] * n for _ in range(n)] for _ in range(n)]
-        third = [[[[sp.S(0)] * n for _ in range(n)] for _ in range(n)] for _ in range(n)]
-        for i in range(n):
-            for j in range(n):
-                dj = sp.diff(f[i], xs[j])
-                for k in range(j, n):
-                    djk = sp.diff(dj, xs[k])
-                    for a, b in ((j, k), (k, j)):
-                        second[i][a][b] = djk
-                    if djk == 0:
-                        continue
-                    for m in range(k, n):
-                        djkm = sp.diff(djk, xs[m])
-                        if djkm == 0:
-                            continue
-                        for a, b, c in {(j, k, m), (j, m, k), (k, j, m), (k, m, j), (m, j, k),
-                                        (m, k, j)}:
-                            third[i][a][b][c] = djkm
-        args = [model.time, xs, list(model.param_symbols)]
-        flat2 = [second[i][j][k] for i in range(n) for j in range(n) for k in range(n)]
-        flat3 = [third[i][j][k][m] for i in range(n) for j in range(n) for k in range(n)
-                 for m in range(n)]
-        f2 = sp.lambdify(args, flat2, modules="numpy", cse=True)
-        f3 = sp.lambdify(args, flat3, modules="numpy", cse=True)
-
-        def t2(x: np.ndarray, p: np.ndarray, f2: Any = f2, n: int = n) -> np.ndarray:
-            return np.array(f2(0.0, x, p), dtype=float).reshape(n, n, n)
-
-        def t3(x: np.ndarray, p: np.ndarray, f3: Any = f3, n: int = n) -> np.ndarray:
-            return np.array(f3(0.0, x, p), dtype=float).reshape(n, n, n, n)
-
-        _DERIVATIVES[key] = (t2, t3)
-    return _DERIVATIVES[key]
-
-
-#: Up to this dimension the derivative tensors of l1 are symbolic (n^4 third derivatives);
-#: above, directional finite differences of the compiled Jacobian.
-_SYMBOLIC_MAX_DIM = 10
-
-
-def _fd_forms(model: Model, x: np.ndarray, pv: np.ndarray, sparse: bool = False
-              ) -> tuple[Any, Any]:
-    """B(u, v) and C(u, v, w) by central differences of the compiled Jacobian (dense, or its
-    sparse non-zeros when ``sparse``).
-
-    :math:`B(u,v) = [J(x+hv) - J(x-hv)]u/(2h)`, :math:`C(u,v,w) = [J(x+h(v+w)) -
-    J(x+h(v-w)) - J(x-h(v-w)) + J(x-h(v+w))]u/(4h^2)`, complex arguments by
-    multilinearity.  Truncation error O(h^2), round-off O(eps/h^2) in C: with
-    :math:`h = 10^{-4}(1 + \\lVert x\\rVert_\\infty)` (about eps^(1/4)) both are near 1e-8
-    relative for O(1) derivatives.
-    """
-    jac = model.compiled.eval_jac_sparse if sparse else model.compiled.eval_jac
-    h = 1e-4 * (1.0 + float(np.max(np.abs(x))))
-
-    def b_real(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return (jac(0.0, x + h * v, pv) - jac(0.0, x - h * v, pv)) @ u / (2.0 * h)
-
-    def c_real(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return (jac(0.0, x + h * (v + w), pv) - jac(0.0, x + h * (v - w), pv)
-                - jac(0.0, x - h * (v - w), pv) + jac(0.0, x - h * (v + w), pv)) @ u / (
-                    4.0 * h * h)
-
-    def bform(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        v = np.asarray(v, dtype=complex)
-        return b_real(u, v.real) + 1j * b_real(u, v.imag)
-
-    def cform(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-        v = np.asarray(v, dtype=complex)
-        w = np.asarray(w, dtype=complex)
-        return (c_real(u, v.real, w.real) - c_real(u, v.imag, w.imag)
-                + 1j * (c_real(u, v.real, w.imag) + c_real(u, v.imag, w.real)))
-
-    return bform, cform
-
-
-def _forms(model: Model, x: np.ndarray, pv: np.ndarray, symbolic: bool) -> tuple[Any, Any]:
-    """B(u, v) and C(u, v, w) of f at ``x``: contractions of the SymPy tensors of
-    :func:`_derivative_tensors` when ``symbolic``, else :func:`_fd_forms`."""
-    if not symbolic:
-        return _fd_forms(model, x, pv)
-    t2, t3 = _derivative_tensors(model)
-    b_t, c_t = t2(x, pv), t3(x, pv)
-
-    def bform(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.einsum("ijk,j,k->i", b_t, u, v)
-
-    def cform(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return np.einsum("ijkl,j,k,l->i", c_t, u, v, w)
-
-    return bform, cform
-
-
-def _linearisation(model: Model, x: Any, params: Any
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(x, pv, A, eigenvalues, right eigenvectors)``: ``x`` as floats, the parameter
-    vector and the compiled Jacobian :math:`A = f_x(x)` with its eigen-decomposition."""
-    pv = model.param_vector(params)
-    x = np.asarray(x, dtype=float)
-    a = model.compiled.eval_jac(0.0, x, pv)
-    ev, vr = np.linalg.eig(a)
-    return x, pv, a, ev, vr
-
-
-def _complex_pair(ev: np.ndarray, key: Callable[[int], float], error: str) -> int:
-    """Index of the eigenvalue with positive imaginary part that minimises ``key``
-    (``ValueError(error)`` when there is none)."""
-    cand = [k for k in range(ev.size) if ev[k].imag > 0]
-    if not cand:
-        raise ValueError(error)
-    return min(cand, key=key)
-
-
-def _adjoint(a: np.ndarray, q: np.ndarray, target: complex) -> np.ndarray:
-    r"""The eigenvector :math:`p` of :math:`A^{\mathsf T}` whose eigenvalue is nearest
-    ``target``, scaled so that :math:`\langle p, q\rangle = \bar p^{\mathsf T} q = 1`."""
-    evl, vl = np.linalg.eig(a.T)
-    p = vl[:, int(np.argmin(np.abs(evl - target)))]
-    return p / np.conj(np.vdot(p, q))
-
-
-def first_lyapunov_coefficient(model: Model, x: np.ndarray,
-                               params: Mapping[str, float] | np.ndarray | None = None,
-                               *, method: str = "auto", omega: float | None = None
-                               ) -> tuple[float, float]:
-    r"""Frequency :math:`\omega` and first Lyapunov coefficient :math:`\ell_1` at a Hopf point.
-
-    Kuznetsov's invariant formula with MatCont's normalisation
-    :math:`\langle q,q\rangle = \langle p,q\rangle = 1` (see the module docstring); the
-    second and third derivatives come from SymPy (``method="symbolic"``, the default up to
-    :data:`_SYMBOLIC_MAX_DIM` states) or from central differences of the compiled Jacobian
-    (``method="finite_differences"``, the default above; :func:`_fd_forms`).  ``x`` must be
-    an equilibrium whose
-    Jacobian has a pair :math:`\pm i\omega`, :math:`\omega > 0`: the eigenvalue nearest
-    :math:`i\,`\ ``omega`` if ``omega`` is given (a point of a Hopf curve, whose critical pair
-    is known, e.g. near a double Hopf point), else the one closest to the imaginary axis
-    with positive imaginary part.
-
-    Returns
-    -------
-    (omega, l1)
-
-    Raises
-    ------
-    ValueError
-        For a map, or when the Jacobian has no complex pair.
-    """
-    if model.kind != "ode":
-        raise ValueError("the first Lyapunov coefficient is defined here for flows only")
-    x, pv, a, ev, vr = _linearisation(model, x, params)
-    if omega is None:
-        k = _complex_pair(ev, lambda k: abs(ev[k].real) / (1.0 + abs(ev[k])),
-                          "the Jacobian has no complex eigenvalue pair: not a Hopf point")
-    elif not omega > 0:
-        raise ValueError(f"omega must be > 0, got {omega!r}")
-    else:
-        k = int(np.argmin(np.abs(ev - 1j * omega)))
-    omega = float(ev[k].imag)
-    q = vr[:, k] / np.linalg.norm(vr[:, k])
-    p = _adjoint(a, q, -1j * omega)  # A^T p = -i w p
-    if method not in ("auto", "symbolic", "finite_differences"):
-        raise ValueError(f"method must be 'auto', 'symbolic' or 'finite_differences', "
-                         f"got {method!r}")
-    bform, cform = _forms(model, x, pv, method == "symbolic" or (
-        method == "auto" and x.size <= _SYMBOLIC_MAX_DIM))
-
-    n = x.size
-    return omega, _l1(p, q, omega, bform, cform, lambda b: np.linalg.solve(a, b),
-                      lambda b: np.linalg.solve(2j * omega * np.eye(n) - a, b))
-
-
-def _l1(p: np.ndarray, q: np.ndarray, omega: float, bform: Any, cform: Any,
-        solve_a: Callable[[np.ndarray], np.ndarray],
-        solve_2iw: Callable[[np.ndarray], np.ndarray]) -> float:
-    r"""Kuznetsov's invariant :math:`\ell_1` (module docstring) from the eigenvectors, the
-    multilinear forms and the solvers of :math:`A` and :math:`2i\omega I - A`."""
-    qb = np.conj(q)
-    h11 = solve_a(bform(q, qb))
-    h20 = solve_2iw(bform(q, q))
-    val = (np.vdot(p, cform(q, q, qb)) - 2.0 * np.vdot(p, bform(q, h11))
-           + np.vdot(p, bform(qb, h20)))
-    return float(val.real / (2.0 * omega))
-
-
-def _sparse_first_lyapunov(model: Model, x: np.ndarray, pv: np.ndarray, ev: np.ndarray
-                           ) -> tuple[float, float]:
-    r""":math:`(\omega, \ell_1)` at a Hopf point of a large sparse model: the formula of
-    :func:`first_lyapunov_coefficient` with the sparse Jacobian :math:`A`, its eigenvectors
-    :math:`q` (:math:`(A - i\omega I)q = 0`) and :math:`p` (:math:`(A^{\mathsf T} +
-    i\omega I)p = 0`) by inverse iteration with complex sparse LU factors
-    (:func:`~dynsys.core.sparse_linear.near_null_vector`), the forms by central
-    differences of the sparse Jacobian (:func:`_fd_forms`) and the two solves by sparse LU.
-    ``ev``: the rightmost eigenvalues at ``x``; the pair nearest the axis is used."""
-    from scipy import sparse
-
-    k = _complex_pair(ev, lambda k: abs(ev[k].real) / (1.0 + abs(ev[k])),
-                      "the Jacobian has no complex eigenvalue pair: not a Hopf point")
-    omega = float(ev[k].imag)
-    a = sparse.csc_matrix(model.compiled.eval_jac_sparse(0.0, x, pv))
-    eye = sparse.identity(x.size, format="csc")
-    q = sparse_linear.near_null_vector(a - 1j * omega * eye)
-    p = sparse_linear.near_null_vector(sparse.csc_matrix(a.T) + 1j * omega * eye)
-    p = p / np.conj(np.vdot(p, q))
-    bform, cform = _fd_forms(model, x, pv, sparse=True)
-
-    def solver(m: Any) -> Callable[[np.ndarray], np.ndarray]:
-        def solve(b: np.ndarray) -> np.ndarray:
-            out = sparse_linear.solve(m, b)
-            if out is None:
-                raise ValueError("singular matrix in the Lyapunov coefficient")
-            return out
-        return solve
-
-    return omega, _l1(p, q, omega, bform, cform, solver(a), solver(2j * omega * eye - a))
-
-
-def flip_coefficient(model: Model, x: np.ndarray,
-                     params: Mapping[str, float] | np.ndarray | None = None) -> float:
-    r"""Normal-form coefficient :math:`c` of a flip (period doubling) of a map's fixed point.
-
-    Kuznetsov (*Elements of Applied Bifurcation Theory*, 2004, sec. 5.4), with
-    :math:`Aq = -q`, :math:`A^{\mathsf T}p = -p`, :math:`\lVert q\rVert = 1`,
-    :math:`\langle p, q\rangle = 1`:
-
-    .. math::
-
-        c = \tfrac16\langle p, C(q,q,q)\rangle
-            - \tfrac12\langle p, B(q, (A - I)^{-1}B(q,q))\rangle,
-
-    the normal form being :math:`\xi \mapsto -(1+\beta)\xi + c\,\xi^3`: for
-    :math:`c > 0` a stable period-2 cycle is born (supercritical), for :math:`c < 0` an
-    unstable one (subcritical).  In one dimension, :math:`f = -\xi + a\xi^2 + b\xi^3`
-    gives :math:`c = a^2 + b` (the cubic coefficient of :math:`f\circ f` is
-    :math:`-2c`).
-    """
-    if model.kind != "map":
-        raise ValueError("flip_coefficient is for maps")
-    x, pv, a, ev, vr = _linearisation(model, x, params)
-    k = int(np.argmin(np.abs(ev + 1.0)))
-    q = vr[:, k].real
-    q /= np.linalg.norm(q)
-    evl, vl = np.linalg.eig(a.T)
-    pl = vl[:, int(np.argmin(np.abs(evl + 1.0)))].real
-    overlap = float(pl @ q)
-    if not abs(overlap) > 1e-12 * np.linalg.norm(pl):
-        # p ⟂ q: -1 is a double multiplier with one eigenvector (a 1:2 resonance), where the
-        # normal form above does not apply and c is not defined
-        return math.nan
-    pl /= overlap
-    bform, cform = _forms(model, x, pv, x.size <= _SYMBOLIC_MAX_DIM)
-    bqq = np.real(bform(q, q))
-    with np.errstate(divide="ignore", invalid="ignore"):  # A - I singular: c is not finite
-        val = (pl @ np.real(cform(q, q, q))) / 6.0 - 0.5 * (
-            pl @ np.real(bform(q, np.linalg.solve(a - np.eye(x.size), bqq))))
-    return float(val)
-
-
-def neimark_sacker_coefficient(model: Model, x: np.ndarray,
-                               params: Mapping[str, float] | np.ndarray | None = None
-                               ) -> tuple[float, float]:
-    r"""Angle :math:`\theta` and normal-form coefficient :math:`d` of a Neimark–Sacker point.
-
-    Kuznetsov (*Elements of Applied Bifurcation Theory*, 2004, sec. 5.4), with
-    :math:`Aq = e^{i\theta}q`, :math:`A^{\mathsf T}p = e^{-i\theta}p`,
-    :math:`\langle q,q\rangle = \langle p,q\rangle = 1`:
-
-    .. math::
-
-        d = \tfrac12\Re\Big\{e^{-i\theta}\Big[\langle p, C(q,q,\bar q)\rangle
-          + 2\langle p, B(q, (I - A)^{-1}B(q,\bar q))\rangle
-          + \langle p, B(\bar q, (e^{2i\theta}I - A)^{-1}B(q,q))\rangle\Big]\Big\};
-
-    :math:`d < 0`: a stable closed invariant curve is born (supercritical), :math:`d > 0`:
-    subcritical.  For :math:`z \mapsto e^{i\theta}z + c\,z|z|^2` in :math:`z = x + iy`
-    this normalisation gives :math:`d = 2\Re(e^{-i\theta}c)`.
-    """
-    if model.kind != "map":
-        raise ValueError("neimark_sacker_coefficient is for maps")
-    x, pv, a, ev, vr = _linearisation(model, x, params)
-    k = _complex_pair(ev, lambda k: abs(abs(ev[k]) - 1.0),
-                      "no complex multiplier pair: not a Neimark-Sacker point")
-    mu = ev[k]
-    theta = float(np.angle(mu))
-    q = vr[:, k] / np.linalg.norm(vr[:, k])
-    pl = _adjoint(a, q, np.conj(mu))
-    bform, cform = _forms(model, x, pv, x.size <= _SYMBOLIC_MAX_DIM)
-    qb = np.conj(q)
-    n = x.size
-    h11 = np.linalg.solve(np.eye(n) - a, bform(q, qb))
-    h20 = np.linalg.solve(mu * mu * np.eye(n) - a, bform(q, q))
-    val = np.vdot(pl, cform(q, q, qb)) + 2.0 * np.vdot(pl, bform(q, h11)) + np.vdot(
-        pl, bform(qb, h20))
-    return theta, float(0.5 * (np.conj(mu) / abs(mu) * val).real)
-
-
 # ---------------------------------------------------------------------------- checks
 def _number(value: Any, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
@@ -957,7 +656,8 @@ def _special_point(prob: EquilibriumProblem, name: str, ev_u: np.ndarray,
 
 
 # -------------------------------------------------------------------------- entry points
-def continue_equilibrium(system: Model, param: str, stop: float, *,
+@_moved.renamed(system="model")
+def continue_equilibrium(model: Model, param: str, stop: float, *,
                          start: float | None = None,
                          params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
                          x0: Sequence[float] | np.ndarray | Mapping[str, float] | None = None,
@@ -967,7 +667,7 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
 
     Parameters
     ----------
-    system
+    model
         An autonomous :class:`~dynsys.core.model.Model` (``dynsys.ODE`` or ``dynsys.Map``).
     param
         The parameter to continue.
@@ -984,7 +684,7 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
         equilibrium :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` returns (stable
         ones first).  :func:`find_branches` starts from all of them.
     options
-        :class:`~dynsys.analysis.continuation.arclength.ArclengthOptions`.
+        :class:`~dynsys.analysis.continuation.curve.ArclengthOptions`.
     tests
         Detect and locate special points (fold, Hopf, branch point, neutral saddle; for
         maps fold, flip, Neimark–Sacker).
@@ -1016,7 +716,7 @@ def continue_equilibrium(system: Model, param: str, stop: float, *,
     TypeError
         A system that is not a Model, a non-numeric value.
     """
-    model, param, p0, p1, pvec = _prepare(system, param, stop, start, params)
+    model, param, p0, p1, pvec = _prepare(model, param, stop, start, params)
     x_start = _start_state(model, pvec, x0)
     opt = options if options is not None else ArclengthOptions()
     if not isinstance(opt, ArclengthOptions):
@@ -1084,140 +784,3 @@ def _branch(prob: EquilibriumProblem, curve: Curve, param: str, pvec: np.ndarray
                   status=curve.status, message=curve.message, meta=meta)
 
 
-def find_branches(system: Model, param: str, stop: float, *, start: float | None = None,
-                  params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
-                  options: ArclengthOptions | None = None, tests: bool = True,
-                  n_seeds: int = 64, box: Sequence[tuple[float, float]] | None = None,
-                  seed: int = 0, linear_algebra: str = "auto") -> tuple[Branch, ...]:
-    """Continue every equilibrium :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` finds
-    at
-    ``start`` (seeds ``n_seeds``, ``box``, ``seed``), each toward ``stop``.
-
-    An equilibrium already reached as the far end of an earlier branch (a branch that
-    folded back to ``start``) is not continued twice.  Arguments as for
-    :func:`continue_equilibrium`; returns the branches in the order of the equilibria.
-    """
-    model, param, p0, p1, pvec = _prepare(system, param, stop, start, params)
-    from dynsys.analysis.orbits.equilibria import find_equilibria
-
-    res = find_equilibria(model, pvec, n_seeds=n_seeds, box=box, seed=seed)
-    if not res.equilibria:
-        raise ValueError(f"no equilibrium found at {param} = {p0:g} ({res.message})")
-    out: list[Branch] = []
-    pmap = model.param_dict(pvec)
-    for eq in res.equilibria:
-        x = np.asarray(eq.point, dtype=float)
-        seen = False
-        for b in out:
-            if abs(b.param_values[-1] - p0) <= 1e-9 * (1.0 + abs(p0)) and np.allclose(
-                    b.states[-1], x, rtol=1e-6, atol=1e-6):
-                seen = True
-        if not seen:
-            out.append(continue_equilibrium(model, param, p1, start=p0, params=pmap, x0=x,
-                                            options=options, tests=tests,
-                                            linear_algebra=linear_algebra))
-    return tuple(out)
-
-
-def switch_branch(system: Model, point: SpecialPoint, stop: float, *,
-                  param: str | None = None, direction: int = 1,
-                  options: ArclengthOptions | None = None, tests: bool = True) -> Branch:
-    r"""Continue the *other* branch through a branch point, from the point toward ``stop``.
-
-    At a simple branch point :math:`u^*` the Jacobian :math:`H_u` has a two-dimensional null
-    space, spanned by the tangent :math:`t_1` of the branch that found it
-    (``point.data["tangent"]``) and a second direction :math:`t_2 \perp t_1`.  The first
-    point of the new branch solves :math:`H(u) = 0`, :math:`t_2\cdot(u - u^*) = \Delta s`
-    (Newton on the bordered system, ``Δs = options.ds``), and :func:`continue_equilibrium`'s
-    tracer follows it from there with :math:`t_2` as the initial tangent (Kuznetsov 2004,
-    sec. 10.3; Allgower & Georg 2003, ch. 8).  This finds the crossing branch of a
-    transcritical or pitchfork bifurcation; the orthogonal direction is exact for a
-    pitchfork and a good predictor otherwise.
-
-    Parameters
-    ----------
-    system
-        The model the point was found on.
-    point
-        A ``"branch_point"`` :class:`~dynsys.analysis.continuation.branch.SpecialPoint` of
-        :func:`continue_equilibrium`.
-    stop
-        The other end of the range (the point's parameter value is the first end).
-    param
-        The continued parameter (default: recorded in ``point.meta["parameter"]``).
-    direction
-        ``+1``/``-1``: which half of the new branch, when :math:`t_2` has no parameter
-        component to point toward ``stop`` (a pitchfork): the sign of the largest state
-        component of :math:`t_2`.
-    options, tests
-        As for :func:`continue_equilibrium`.
-
-    Raises
-    ------
-    ValueError
-        Not a branch point, an unknown parameter, a bad ``stop``, or a new branch that
-        leaves the range at once (choose ``stop`` on the other side of the point).
-    """
-    if not isinstance(point, SpecialPoint) or point.type != "branch_point":
-        raise ValueError("switch_branch needs a 'branch_point' SpecialPoint, got "
-                         f"{getattr(point, 'type', type(point).__name__)!r}")
-    if direction not in (1, -1):
-        raise ValueError(f"direction must be +1 or -1, got {direction!r}")
-    name = param if param is not None else point.meta.get("parameter")
-    if name is None:
-        raise ValueError("the branch point does not record its parameter: pass param=")
-    model, name, p0, p1, pvec = _prepare(system, name, stop, float(point.param),
-                                         dict(point.params))
-    opt = options if options is not None else ArclengthOptions()
-    if not isinstance(opt, ArclengthOptions):
-        raise TypeError(f"options must be ArclengthOptions, got {type(opt).__name__}")
-    prob = EquilibriumProblem(model, name, pvec, "dense")  # the SVDs below are dense
-    n = model.dim
-    u_star = np.append(np.asarray(point.state, dtype=float), p0)
-    if u_star.shape != (n + 1,) or not np.all(np.isfinite(u_star)):
-        raise ValueError(f"the branch point's state must be {n} finite numbers")
-    hu = prob.jacobian(u_star)
-    _, _, vt = np.linalg.svd(hu)
-    basis = vt[-2:]                                 # (approximate) 2-D null space
-    t1 = np.asarray(point.data.get("tangent", basis[-1]), dtype=float)
-    t1 = basis.T @ (basis @ t1)
-    t1 /= np.linalg.norm(t1)
-    t2 = basis[0] - (basis[0] @ t1) * t1
-    t2 = basis[1] - (basis[1] @ t1) * t1 if np.linalg.norm(t2) < 0.5 else t2
-    t2 /= np.linalg.norm(t2)
-    if abs(t2[-1]) > 1e-6:
-        t2 *= np.sign(t2[-1]) * np.sign(p1 - p0)
-    else:
-        k = int(np.argmax(np.abs(t2[:-1])))
-        t2 *= np.sign(t2[k]) * direction
-    h = float(opt.ds)
-    u = u_star + h * t2
-    row = t2
-    a = np.empty((n + 1, n + 1))
-    rhs = np.empty(n + 1)
-    for _ in range(2 * opt.newton_max_iter):
-        hv = prob.residual(u)
-        rhs[:n] = hv
-        rhs[n] = row @ (u - u_star) - h
-        if np.max(np.abs(rhs)) <= opt.newton_tol:
-            break
-        a[:n] = prob.jacobian(u)
-        a[n] = row
-        try:
-            u = u - np.linalg.solve(a, rhs)
-        except np.linalg.LinAlgError:
-            break
-    else:
-        u = None  # type: ignore[assignment]
-    if u is None or not np.all(np.isfinite(u)) or np.max(np.abs(prob.residual(u))) > \
-            opt.newton_tol:
-        raise ValueError("switch_branch: no second branch found next to the branch point "
-                         f"({name} = {p0:g}); it may not be a simple branch point")
-    lo, hi = min(p0, p1), max(p0, p1)
-    if not lo <= u[-1] <= hi:
-        raise ValueError(f"switch_branch: the other branch leaves [{lo:g}, {hi:g}] toward "
-                         f"{name} = {u[-1]:.6g}; give stop on the other side of {p0:g}")
-    curve = trace(prob.residual, prob.jacobian, u, tangent=t2, bounds=[(n, lo, hi)],
-                  tests=prob.tests if tests else None, options=opt, corrector=prob.step,
-                  branch_test=_BP_TEST)
-    return _branch(prob, curve, name, pvec, opt)

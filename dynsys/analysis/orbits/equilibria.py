@@ -64,9 +64,10 @@ from dynsys.core import limits, sparse_linear
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.jit import lazy
 from dynsys.core.linalg import _solve_inplace
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import System
+from dynsys.core.validate import ModelError
 from dynsys.integration.inputs import check_backend, check_box, non_negative, positive
 from dynsys.integration.steps import SUCCESS
 
@@ -450,12 +451,9 @@ def linear_type(eigenvalues: np.ndarray, kind: str, tol: float = 1e-8) -> str:
 
 
 def wrap_angles(model: Model, y: np.ndarray) -> np.ndarray:
-    """``y`` with every angle-like state (:attr:`State.period`) reduced to ``[0, period)``."""
-    y = np.array(y, dtype=np.float64)
-    for i, st in enumerate(model.states):
-        if st.period:
-            y[..., i] = np.mod(y[..., i], st.period)
-    return y
+    """``y`` with every angle-like state reduced to ``[0, period)``
+    (:meth:`~dynsys.core.model.Model.wrap_angles`)."""
+    return model.wrap_angles(y)
 
 
 @dataclass(frozen=True)

@@ -51,11 +51,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dynsys.analysis.orbits.poincare import PoincareMap
-from dynsys.analysis.orbits.shooting import _segments
+from dynsys.analysis.orbits.shooting import INTEGRATION_FAILED, NOT_CONVERGED, _segments
 from dynsys.core import limits
 from dynsys.core.compile import RUNTIME_TANGENT_MIN_DIM
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
+from dynsys.core.validate import ModelError
 from dynsys.integration.drivers import _iterate_core, integrate, iterate
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import (
@@ -73,10 +74,6 @@ if TYPE_CHECKING:
 __all__ = ["INTEGRATION_FAILED", "NOT_CONVERGED", "PeriodicOrbit", "find_periodic_orbit",
            "floquet_stability"]
 
-#: :attr:`PeriodicOrbit.status` codes (``0`` converged): Newton did not converge (the numbers
-#: are the last iterate and must not be trusted), and the integration or iteration failed
-NOT_CONVERGED = -1
-INTEGRATION_FAILED = -2
 
 Params = Mapping[str, float] | Sequence[float] | np.ndarray | None
 
@@ -184,15 +181,6 @@ class PeriodicOrbit(Result):
         return ax
 
 
-def _wrap(model: Model, d: np.ndarray) -> np.ndarray:
-    """Differences of states with angle components reduced to ``[-P/2, P/2)``."""
-    d = d.copy()
-    for i, st in enumerate(model.states):
-        if st.period:
-            d[i] = (d[i] + st.period / 2) % st.period - st.period / 2
-    return d
-
-
 def _sort_multipliers(mu: np.ndarray) -> np.ndarray:
     return mu[np.lexsort((-mu.imag, -np.abs(mu)))]
 
@@ -252,7 +240,7 @@ def _flow_orbit(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: fl
             return x, T, phi, INTEGRATION_FAILED, f"integration failed: {message}", it, res
         yT = y_end[:n]
         phi = y_end[n:].reshape(n, n)
-        r = np.concatenate([_wrap(model, yT - x), [normal @ x - c]])
+        r = np.concatenate([model.wrap_difference(yT - x), [normal @ x - c]])
         res = float(np.max(np.abs(r)))
         if res <= tol:
             return x, T, phi, SUCCESS, "converged", it, res
@@ -282,7 +270,7 @@ def _map_orbit(model: Model, x: np.ndarray, k: int, p: np.ndarray, tol: float,
             return x, dfk, INTEGRATION_FAILED, f"iteration failed: {message}", it, res
         yk = y_end[:n]
         dfk = y_end[n:].reshape(n, n)
-        r = _wrap(model, yk - x)
+        r = model.wrap_difference(yk - x)
         res = float(np.max(np.abs(r)))
         if res <= tol:
             return x, dfk, SUCCESS, "converged", it, res

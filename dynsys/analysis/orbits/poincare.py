@@ -44,11 +44,13 @@ import numba
 import numpy as np
 from numba import prange, types
 
+from dynsys import _moved
 from dynsys.core.compile import RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.jit import A1, A2, I1, JIT, f8, i8, lazy
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
 from dynsys.core.system import Params, System, as_map
+from dynsys.core.validate import ModelError
 from dynsys.integration.drivers import Stepping, _integrate_core, integrate, stepping
 from dynsys.integration.events import Hyperplane
 from dynsys.integration.inputs import batch_inputs, check_iterations, check_span, positive
@@ -169,11 +171,12 @@ def _tangent_return_batch(f_base, f_tan, n, method, dt, rtol, atol, h0, hmax, ma
 
 
 # --------------------------------------------------------------- the map
-def map_orbit(system: System, y0: np.ndarray, n: int, params: Params = None, *,
+@_moved.renamed(system="model")
+def map_orbit(model: System, y0: np.ndarray, n: int, params: Params = None, *,
               transient: int = 0) -> np.ndarray:
     """Orbit ``(k, n + 1, dim)`` of any map :class:`~dynsys.core.system.System` (a map
     :class:`~dynsys.core.model.Model`, a :class:`PoincareMap`): its ``iterate``."""
-    return as_map(system).iterate(y0, n, params, transient=transient)
+    return as_map(model).iterate(y0, n, params, transient=transient)
 
 
 @dataclass(frozen=True)
@@ -275,6 +278,9 @@ class PoincareMap:
         self.state_names = model.state_names
         self.param_names = model.param_names
         self.name = f"Poincaré map of {model.name}"
+        # states live on the flow's space: its angle-like states wrap the same way
+        self.wrap_angles = model.wrap_angles
+        self.wrap_difference = model.wrap_difference
 
     def __repr__(self) -> str:
         return f"<PoincareMap of {self.model.name!r} on {self.section}>"
@@ -444,7 +450,7 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     at :math:`\gamma = 1`, :math:`b_3 = 0.856` has 3 maxima of every coordinate per period,
     but its small middle loop stays between :math:`-0.092` and :math:`-0.070` along
     :math:`n` from the plane (its mirror copy: between 0.073 and 0.094), and it gives 2
-    points.  :func:`~dynsys.analysis.attractors.detection.period_label` counts the loops.
+    points.  :func:`~dynsys.analysis.attractors.periods.period_label` counts the loops.
     """
     x = np.asarray(samples, dtype=float)
     if x.ndim != 2 or x.shape[0] < 2 or not np.all(np.isfinite(x)):
@@ -458,13 +464,4 @@ def principal_section(samples: np.ndarray, direction: int = 1) -> Hyperplane:
     return Hyperplane(tuple(normal), float(normal @ mean), direction=direction)
 
 
-def __getattr__(name: str) -> Any:
-    """``orbit_diagram`` and ``OrbitDiagram``, which live in
-    :mod:`dynsys.analysis.attractors.orbit_diagram`
-    (kept importable from here for existing code; loaded on first use, so that this module,
-    which the orbit diagram builds on, does not import it)."""
-    if name in ("OrbitDiagram", "orbit_diagram"):
-        import dynsys.analysis.attractors.orbit_diagram as module
-
-        return getattr(module, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = _moved.forwarder(__name__)

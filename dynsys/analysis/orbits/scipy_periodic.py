@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import root
 
-from dynsys.analysis.orbits.periodic import INTEGRATION_FAILED, NOT_CONVERGED, _wrap
+from dynsys.analysis.orbits.shooting import INTEGRATION_FAILED, NOT_CONVERGED
 from dynsys.core.model import Model
 from dynsys.integration.drivers import integrate
 from dynsys.integration.steps import SUCCESS
@@ -93,7 +93,7 @@ def shoot(model: Model, x: np.ndarray, T: float, normal: np.ndarray, c: float, p
         if tr.status[0] < 0:
             raise _Stop(INTEGRATION_FAILED, f"integration failed: {tr.message[0]}")
         yT, phi = tr.y_final[0, :n], tr.y_final[0, n:].reshape(n, n)
-        g = np.concatenate([_wrap(model, yT - xz), [normal @ xz - c]])
+        g = np.concatenate([model.wrap_difference(yT - xz), [normal @ xz - c]])
         dg = np.zeros((n + 1, n + 1))
         dg[:n, :n] = phi - eye
         dg[:n, n] = model.numpy_rhs(p)(Tz, yT)

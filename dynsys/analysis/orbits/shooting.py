@@ -69,8 +69,14 @@ from dynsys.core.model import Model, State
 from dynsys.integration.drivers import _integrate_core
 from dynsys.integration.steps import DOPRI5, STATUS_MESSAGES, SUCCESS
 
-__all__ = ["MAX_SEGMENTS", "SENSITIVITY_RUNTIME_MIN_DIM", "MultipleShooting", "Evaluation",
-           "sensitivity_model"]
+__all__ = ["INTEGRATION_FAILED", "MAX_SEGMENTS", "NOT_CONVERGED", "SENSITIVITY_RUNTIME_MIN_DIM",
+           "Evaluation", "MultipleShooting", "sensitivity_model"]
+
+#: :attr:`~dynsys.analysis.orbits.periodic.PeriodicOrbit.status` codes (``0`` converged): Newton
+#: did not converge (the numbers are the last iterate and must not be trusted), and the
+#: integration or iteration failed
+NOT_CONVERGED = -1
+INTEGRATION_FAILED = -2
 
 #: Upper limit of the number of shooting segments (the bordered systems are dense:
 #: ``(n m + 2)^2`` numbers).

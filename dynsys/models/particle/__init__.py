@@ -18,9 +18,7 @@ The paper's study of the model (its state names and phase diagram: ``classify_pa
 with a :class:`DeprecationWarning`, for one release.  See ``docs/particle.md``.
 """
 
-import importlib
-import warnings
-from typing import Any
+from dynsys import _moved
 
 from .equations import (
     CITATION,
@@ -88,16 +86,4 @@ __all__ = [
     "to_polar",
 ]
 
-
-#: names of the particle study, found here for one release (:mod:`dynsys.studies.particle`)
-_MOVED_TO_STUDY = ("STATE_NAMES", "boundary_lines", "classify_particle", "classify_point",
-                   "particle_state", "phase_diagram", "plot_phase_diagram")
-
-
-def __getattr__(name: str) -> Any:
-    if name in _MOVED_TO_STUDY:
-        warnings.warn(f"dynsys.models.particle.{name} has moved to dynsys.studies.particle."
-                      f"{name}; the old name is kept for one release", DeprecationWarning,
-                      stacklevel=2)
-        return getattr(importlib.import_module("dynsys.studies.particle"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = _moved.forwarder(__name__)

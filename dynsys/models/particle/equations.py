@@ -55,7 +55,8 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
-from dynsys.core.model import ODE, Model, ModelError, Parameter, State
+from dynsys.core.model import ODE, Model, Parameter, State
+from dynsys.core.validate import ModelError
 
 __all__ = [
     "CITATION",

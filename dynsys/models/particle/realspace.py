@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dynsys.core.model import Model, ModelError
+from dynsys.core.model import Model
+from dynsys.core.validate import ModelError
 
 from .reduced import to_polar
 

@@ -65,7 +65,8 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from dynsys.core.model import ODE, Model, ModelError, State
+from dynsys.core.model import ODE, Model, State
+from dynsys.core.validate import ModelError
 
 from .equations import (
     A1,

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from dynsys.core.model import ModelError
+from dynsys.core.validate import ModelError
 
 from .equations import (
     A1,

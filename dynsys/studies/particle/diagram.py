@@ -46,7 +46,7 @@ import xarray as xr
 
 from dynsys.analysis.attractors.classification import Classification, classify
 from dynsys.core import limits
-from dynsys.core.model import ModelError
+from dynsys.core.validate import ModelError
 from dynsys.models.particle.equations import PAPER_PARAMS
 from dynsys.models.particle.reduced import IC_BOX, reduced_particle
 from dynsys.studies.particle.naming import STATE_NAMES, particle_state

@@ -33,7 +33,7 @@ name                rule (reduced regular chart; tolerances in :data:`TOL`)
 ``period_doubled``  periodic with :math:`k \ge 2` loops and a flip parent of :math:`k/2`
                     loops and half the period, lying between the points it split into
                     (:attr:`Attractor.period_doubled`,
-                    :func:`~dynsys.analysis.attractors.detection.flip_parent`; the period is
+                    :func:`~dynsys.analysis.attractors.periods.flip_parent`; the period is
                     ``attractor.period_k`` and ``attractor.orbit.period``)
 ``periodic_k``      any other cycle of :math:`k \ge 2` loops, e.g. a periodic window's own
                     cycle: the generic name
@@ -48,7 +48,7 @@ frame rotates by :math:`\int_0^T\dot\phi\,dt` per period, incommensurate with
 system) keeps its generic type.
 
 :math:`k` is the period label ``attractor.period_k``: the loops of the cycle
-(:func:`~dynsys.analysis.attractors.detection.period_label`, the fewest maxima per period of any
+(:func:`~dynsys.analysis.attractors.periods.period_label`, the fewest maxima per period of any
 coordinate, never fewer than the returns to the detection's section).  The stable cycle of the
 periodic window at :math:`\gamma = 1`, :math:`b_3 = 0.856` (period 14.0454, three maxima of
 :math:`X, Y, v, \omega` per period; born in a fold of cycles at :math:`b_3 = 0.85326`, it flips
