@@ -16,8 +16,9 @@ def test_every_data_file_has_an_entry():
     files = {p.name.removesuffix(".toml")
              for p in (resources.files("dynsys.models") / "data").iterdir()
              if p.name.endswith(".toml")}
-    # the particle and the lattice models are built in code (their size is an argument)
-    assert set(CATALOGUE) == files | {"particle", "lorenz96", "brusselator_1d"}
+    # the particles and the lattice models are built in code (their size is an argument)
+    assert set(CATALOGUE) == files | {"particle", "particle3d", "particle3d_deformable",
+                                      "lorenz96", "brusselator_1d"}
 
 
 @pytest.mark.parametrize("key", sorted(CATALOGUE))

@@ -137,6 +137,21 @@ def _check_large_models(stdout: str, cwd: Path) -> None:
     assert d["trace_average"] == pytest.approx(-40.0, abs=1e-9)
 
 
+def _check_particle3d(stdout: str, cwd: Path) -> None:
+    """``dynsys classify particle3d`` at the documented helical point: the largest basin is
+    ``helical``, and every helical attractor's radius and pitch equal those of the stationary
+    helix, the equilibrium of the adapted (8-state) chart found by Newton's method,
+    R = 0.5516564, pitch 5.637797 (the comparison to 1e-6 is
+    tests/test_particle3d.py::test_cli_particle3d_spinning_helix_matches_the_adapted_equilibrium)."""
+    d = json.loads(stdout)
+    assert d["state"] == "helical"
+    helices = [a["helix"] for a in d["attractors"] if a["state"] == "helical"]
+    assert helices
+    for h in helices:
+        assert h["radius"] == pytest.approx(0.5516564, abs=2e-6)
+        assert h["pitch"] == pytest.approx(5.637797, abs=2e-5)
+
+
 CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
     # block id -> (check, slow)
     "README.md#0": (_check_readme_install, False),
@@ -145,6 +160,7 @@ CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
     "docs/collective.md#0": (_check_collective_paper_runs, True),
     "docs/continuation-two-parameter.md#0": (_check_two_parameter, False),
     "docs/large-models.md#0": (_check_large_models, False),
+    "docs/particle3d.md#0": (_check_particle3d, False),
 }
 
 

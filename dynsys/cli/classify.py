@@ -1,6 +1,6 @@
 """``dynsys classify [MODEL]``: the attractors of any model at a parameter point.
 
-Runs :func:`dynsys.analysis.classification.classify` on ``MODEL`` (a catalogue name, see
+Runs :func:`dynsys.analysis.attractors.classification.classify` on ``MODEL`` (a catalogue name, see
 ``dynsys models``, or a model file, as for ``dynsys lyapunov``) and prints a short report or,
 with ``--json``, one JSON object with ``params``, ``attractors`` (each with ``state``,
 ``basin_fraction``, ``lyapunov`` and the numbers of its type), ``state`` (the largest basin)
@@ -11,13 +11,17 @@ Ohta 2014) in the regular chart, and ``--gamma``/``--b3`` are shorthands for its
 ``dynsys classify --gamma 1 --b3 0.844`` is ``dynsys classify particle --param gamma=1
 --param b3=0.844`` (the same as :func:`dynsys.models.particle.classify_particle`). For the
 particle the attractors carry the paper's names (the naming hook
-:func:`dynsys.models.particle.naming.particle_state`); for any other model the generic type,
-``periodic_<k>`` for a cycle with ``k`` section points.
+:func:`dynsys.studies.particle.naming.particle_state`); for the 3D particle (``particle3d``,
+``particle3d_deformable``) the names of :func:`dynsys.models.particle3d.naming.particle3d_state`
+(``straight``, ``rotating``, ``helical``, ``spinning``, ...) and, with ``--json``, a ``helix``
+object (``radius``, ``pitch``, ``angular_velocity``, ``speed``, ``axial_speed``,
+``handedness``) on each attractor that moves on a helix or a circle; for any other model the
+generic type, ``periodic_<k>`` for a cycle with ``k`` section points.
 
 The initial conditions are drawn uniformly (``--seed``) from the box ``--box LO:HI,...``: one
 range per state, or one range for all states. By default the box is the model's reference
 box (``ic_box`` in its ``[reference]`` table; the particle's is
-:data:`~dynsys.models.particle.naming.IC_BOX`), else :data:`REFERENCE_HALF_WIDTH` times
+:data:`~dynsys.models.particle.reduced.IC_BOX`), else :data:`REFERENCE_HALF_WIDTH` times
 ``max(1, |y0|)`` either side of each component of its reference initial state ``y0``
 (``initial_state``), else :math:`[-1, 1]` for every state.
 
@@ -30,7 +34,7 @@ line, before any work starts. A trajectory that runs out of integration steps is
 ``unresolved``, never as ``divergent``.
 
 ``--backend scipy`` runs the same classification on SciPy (``solve_ivp`` with ``DOP853``,
-``scipy.optimize.root``; :func:`~dynsys.analysis.classification.classify` with
+``scipy.optimize.root``; :func:`~dynsys.analysis.attractors.classification.classify` with
 ``backend="scipy"``), the independent check of the compiled engine, recorded in
 ``meta["backend"]``; a map on it exits with status 2 (SciPy has no map integrator).
 
@@ -52,14 +56,18 @@ from dynsys.core.limits import MAX_ICS, MAX_SPAN
 from dynsys.core.outputs import dumps_json
 
 if TYPE_CHECKING:
-    from dynsys.analysis.classification import Namer
+    from dynsys.analysis.attractors.classification import Namer
     from dynsys.core.model import Model
 
-__all__ = ["PARTICLE", "REFERENCE_HALF_WIDTH", "classify", "default_box"]
+__all__ = ["PARTICLE", "PARTICLE3D", "REFERENCE_HALF_WIDTH", "classify", "default_box"]
 
 #: The catalogue model that ``dynsys classify`` runs without ``MODEL``; ``--gamma``/``--b3``
 #: are its parameters and its attractors get the paper's names.
 PARTICLE = "particle"
+#: The 3D particle's catalogue models (comoving chart): names from
+#: :func:`dynsys.models.particle3d.naming.particle3d_state`, and each helical or rotating
+#: attractor's ``helix`` (radius, pitch, ...) in the JSON.
+PARTICLE3D = ("particle3d", "particle3d_deformable")
 #: Half-width of the default box around a reference initial state, relative to
 #: ``max(1, |y0|)`` per component: small, so that models with a bounded basin (the logistic
 #: and Hénon maps) start inside it.
@@ -100,9 +108,9 @@ def default_box(model: Model) -> list[tuple[float, float]]:
 
     Raises
     ------
-    dynsys.core.model.ModelError
+    dynsys.core.validate.ModelError
         For a malformed reference initial state (a malformed ``ic_box`` is refused by
-        :func:`~dynsys.analysis.classification.classify`).
+        :func:`~dynsys.analysis.attractors.classification.classify`).
     """
     reference = model.metadata.get("reference", {})
     if "ic_box" in reference:
@@ -115,12 +123,30 @@ def default_box(model: Model) -> list[tuple[float, float]]:
 
 
 def _namer(name: str) -> Namer | None:
-    """The naming hook of model ``name``: the paper's names for the particle, else generic."""
+    """The naming hook of model ``name``: the paper's names for the particle (2D and 3D),
+    else generic."""
+    if name in PARTICLE3D:
+        from dynsys.models.particle3d.naming import particle3d_state
+
+        return particle3d_state
     if name != PARTICLE:
         return None
-    from dynsys.models.particle.naming import particle_state
+    from dynsys.studies.particle.naming import particle_state
 
     return particle_state
+
+
+def _helix_report(out: dict, result: object, model: Model) -> None:
+    """Add ``helix`` (radius, pitch, angular velocity, speeds, handedness) to each attractor
+    of the 3D particle that moves on a helix or a circle
+    (:func:`dynsys.models.particle3d.naming.particle3d_geometry`)."""
+    from dynsys.models.particle3d.naming import particle3d_geometry
+
+    p = model.param_vector(out["params"])
+    for report, entry in zip(result.attractors, out["attractors"], strict=True):  # type: ignore[attr-defined]
+        geometry = particle3d_geometry(report.attractor, model, p)
+        if geometry is not None:
+            entry["helix"] = geometry.to_dict()
 
 
 @click.command("classify")
@@ -157,7 +183,7 @@ def classify(model: str | None, gamma: float | None, b3: float | None, extra: di
 
     MODEL is a catalogue name (dynsys models) or a .toml/.yaml model file.
     """
-    from dynsys.analysis.classification import classify as run_classify
+    from dynsys.analysis.attractors.classification import classify as run_classify
     from dynsys.cli.models import require_iterations, resolve_model
     from dynsys.core.progress import stage
     from dynsys.integration.inputs import check_backend
@@ -184,6 +210,9 @@ def classify(model: str | None, gamma: float | None, b3: float | None, extra: di
     result = run_classify(m, params, n_ics=n_ics, seed=seed, ic_box=box, transient=transient,
                           namer=_namer(name), backend=backend)
     if as_json:
-        click.echo(dumps_json(result.to_dict()))
+        out = result.to_dict()
+        if name in PARTICLE3D:
+            _helix_report(out, result, m)
+        click.echo(dumps_json(out))
     else:
         click.echo(result.summary())

@@ -18,6 +18,8 @@ function           model
 :func:`logistic_map`   logistic map (May 1976), :math:`r=4`
 :func:`particle`       the spinning soft particle, rotation-reduced (Tarama, Itino, Menzel &
                        Ohta 2014), the paper's parameters; catalogue name ``particle``
+``particle3d``         the particle in 3D, comoving chart, with / without spin
+                       (``particle3d_deformable``; :mod:`dynsys.models.particle3d`)
 ``lorenz96``           Lorenz-96 on 40 sites, :math:`F = 8`
                        (:func:`dynsys.models.lattice.lorenz96`; any size from Python)
 ``brusselator_1d``     the Brusselator on 128 cells, zero flux, 256 states
@@ -132,9 +134,18 @@ CATALOGUE: dict[str, Callable[[], Model]] = {
     "henon_map": henon_map,
     "logistic_map": logistic_map,
     "particle": particle,
+    "particle3d": lambda: _particle3d(True),
+    "particle3d_deformable": lambda: _particle3d(False),
     "lorenz96": lambda: _lattice("lorenz96"),
     "brusselator_1d": lambda: _lattice("brusselator_1d"),
 }
+
+
+def _particle3d(spin: bool) -> Model:
+    """The 3D particle in the comoving chart (:func:`dynsys.models.particle3d.catalogue_model`)."""
+    from dynsys.models.particle3d import catalogue_model
+
+    return catalogue_model(spin)
 
 
 @cache
@@ -171,6 +182,12 @@ _SUMMARIES = {
     "particle": Summary("spinning particle (regular chart)", "ode", 4,
                         "M. Tarama, Y. Itino, A. M. Menzel, T. Ohta, Eur. Phys. J. Special "
                         "Topics 223(1) (2014), arXiv:1309.5438"),
+    "particle3d": Summary("spinning particle 3D (comoving chart)", "ode", 9,
+                          "M. Tarama, Y. Itino, A. M. Menzel, T. Ohta, Eur. Phys. J. Special "
+                          "Topics 223(1) (2014), arXiv:1309.5438"),
+    "particle3d_deformable": Summary("deformable particle 3D (comoving chart)", "ode", 6,
+                                     "T. Hiraiwa, D. Shitara, T. Ohta, Soft Matter 7, 3083 "
+                                     "(2011)"),
 }
 
 
