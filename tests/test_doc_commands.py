@@ -106,7 +106,8 @@ def _check_collective_paper_runs(stdout: str, cwd: Path) -> None:
 def _check_two_parameter(stdout: str, cwd: Path) -> None:
     """``dynsys continue`` on the extended Lorenz-84 model, with its fold curve.
 
-    References as in tests/test_codim2.py: BifurcationKit's intervals for the one-parameter
+    References as in tests/analysis/continuation/test_codim2.py: BifurcationKit's intervals for the
+    one-parameter
     points; the characteristic-polynomial solutions for BT (T = +-0.0209401697) and ZH
     (T = +-1.26540834e-4); the cusp on the symmetry plane T = 0.
     """
@@ -142,7 +143,7 @@ def _check_particle3d(stdout: str, cwd: Path) -> None:
     ``helical``, and every helical attractor's radius and pitch equal those of the stationary
     helix, the equilibrium of the adapted (8-state) chart found by Newton's method,
     R = 0.5516564, pitch 5.637797 (the comparison to 1e-6 is
-    tests/test_particle3d.py::test_cli_particle3d_spinning_helix_matches_the_adapted_equilibrium)."""
+    tests/models/test_particle3d.py::test_cli_particle3d_spinning_helix_matches_the_adapted_equilibrium)."""
     d = json.loads(stdout)
     assert d["state"] == "helical"
     helices = [a["helix"] for a in d["attractors"] if a["state"] == "helical"]
@@ -192,7 +193,8 @@ def test_readme_python_tour_runs_verbatim(tmp_path):
     the paper's coexistence at (gamma, b3) = (1, 0.9) (Tarama et al. 2014, Fig. 3); Lorenz's
     Hopf point at rho = 470/19 = sigma (sigma + beta + 3)/(sigma - beta - 1) (closed form),
     subcritical (Kuznetsov 2004, sec. 3.5 / example in ch. 10), with unstable cycles below it
-    whose period at rho = 20 is 0.87655 (checked in tests/test_cycles.py against the
+    whose period at rho = 20 is 0.87655 (checked in tests/analysis/continuation/test_cycles.py
+    against the
     Liouville sum rule along the branch).
     """
     (script,) = re.findall(r"^```python\n(.*?)^```", (ROOT / "README.md").read_text(),

@@ -175,7 +175,7 @@ class Summary:
 
 
 #: Summaries of the models that are slow to build (:func:`particle`), so that listing the
-#: catalogue does not build them; ``tests/test_catalogue.py`` checks them against the models.
+#: catalogue does not build them; ``tests/models/test_catalogue.py`` checks them against the models.
 _SUMMARIES = {
     "brusselator_1d": Summary("Brusselator 1D (n = 128)", "ode", 256,
                               "I. Prigogine and R. Lefever, J. Chem. Phys. 48, 1695 (1968)"),

@@ -4,7 +4,8 @@ maps: closed-form normal forms (Kuznetsov, *Elements of Applied Bifurcation Theo
 
 Tolerances: Newton stops at :math:`\lVert H\rVert_\infty \le 10^{-10}` and zeros of test
 functions are located to :math:`10^{-11}` in arclength, so the located points are checked
-to ``TOL = 1e-8`` (as in ``tests/test_codim2_maps.py``); the normal-form coefficients of
+to ``TOL = 1e-8`` (as in ``tests/analysis/continuation/test_codim2_maps.py``); the normal-form
+coefficients of
 :mod:`dynsys.analysis.continuation.equilibria` at exact fixed points are rounding-exact sums of a
 few
 terms, checked to 1e-12.

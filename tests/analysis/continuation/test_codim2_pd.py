@@ -255,7 +255,8 @@ def test_real_pair_not_flip_neimark_sacker(twist):
 
 def test_lure_resonance_1_2_at_zero_divergence():
     """BifurcationKit's Lur'e system (test/testLure.jl; the PD point alpha = 0.63030 at
-    beta = 1, see tests/test_codim2.py) x' = y, y' = z, z' = -alpha z - beta y - x + x^2:
+    beta = 1, see tests/analysis/continuation/test_codim2.py) x' = y, y' = z, z' = -alpha z - beta y
+    - x + x^2:
     div f = -alpha, so by Liouville's formula mu_1 mu_2 mu_3 = exp(-alpha T).  On the PD
     curve (mu_1 = 1, mu_2 = -1) the third multiplier is -exp(-alpha T): a second -1 exactly
     at alpha = 0, and nowhere else.  The curve toward beta = 3, allowed down to alpha = -0.5,

@@ -18,12 +18,13 @@ constants :math:`\cos 1 - 1` ...), LPNS/PDNS are
 :math:`|(1 + \beta)e^{2i} \mp 1|^2 > 0` (:math:`e^{2i} \ne \pm 1`), and the Chenciner
 coefficient is the constant :math:`d = 2\,\mathrm{Re}(e^{-i}\cdot(-1)) = -2\cos 1`
 (``neimark_sacker_coefficient``'s normalisation, see
-``tests/test_codim2_maps_degenerate.py``).
+``tests/analysis/continuation/test_codim2_maps_degenerate.py``).
 
 Tolerances: Newton stops at :math:`\lVert H\rVert_\infty \le 10^{-10}` and zeros of test
 functions are located to :math:`10^{-11}` in arclength; the curve is :math:`\alpha = 0`,
 :math:`x = 0` exactly (the equations are linear in the state at 0) and the test has slope
-2 in :math:`\beta`, so ``TOL = 1e-8`` (as in ``tests/test_codim2_maps.py``) leaves a
+2 in :math:`\beta`, so ``TOL = 1e-8`` (as in ``tests/analysis/continuation/test_codim2_maps.py``)
+leaves a
 factor 100 for conditioning; the multipliers at the located point are eigenvalues of a
 block-diagonal rotation matrix, exact to rounding.
 """

@@ -23,7 +23,7 @@ import sympy as sp
 from dynsys import ODE
 from dynsys.core import compile, limits
 
-DOCS = Path(__file__).parent.parent / "docs" / "security.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "security.md"
 x = sp.Symbol("x", real=True)
 POSIX = pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs POSIX files and modes")
 

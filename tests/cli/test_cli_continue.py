@@ -268,7 +268,7 @@ def test_map_two_param():
     flip at a = 3(1-b)^2/4 = 0.3675 and fold at a = -(1-b)^2/4 = -0.1225; --two-param
     follows both to b = -1.5 (inside a in [-1.5, 3.5]): the flip curve a = 3(1-b)^2/4 has
     its 1:2 resonance at (a, b) = (3, -1), the fold curve its 1:1 resonance at (-1, -1)
-    (closed forms derived in tests/test_codim2_maps.py)."""
+    (closed forms derived in tests/analysis/continuation/test_codim2_maps.py)."""
     res = run(["continue", "henon_map", "--sweep", "a=3.5:-1.5", "--two-param", "b=0.3:-1.5",
                "--max-points", "600", "--json"])
     assert res.exit_code == 0, res.output

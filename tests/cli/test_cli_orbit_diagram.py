@@ -40,7 +40,8 @@ def test_flow_through_a_section(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     d = json.loads(res.output)
     (b,) = d["bifurcations"]
-    # the flip of the period-1 cycle, c = 2.8324 (tests/test_orbit_diagram.py checks the
+    # the flip of the period-1 cycle, c = 2.8324 (tests/analysis/attractors/test_orbit_diagram.py
+    # checks the
     # multiplier -1 there by shooting)
     assert b["kind"] == "period_doubling" and b["value"] == pytest.approx(2.8324, abs=1e-3)
     assert json.loads((tmp_path / "r.json").read_text()) == d
