@@ -8,8 +8,7 @@ Nonlinear Sci. Numer. Simul. 17, 1264 (2012)).
 
 1000 initial conditions uniform in :math:`[-1.5, 1.5]^3` (seed 0) are mapped by
 :func:`dynsys.analysis.attractors.basins.basin_fractions` (each attractor detected once, the other
-ICs
-recognised by proximity).  The brute-force reference is today's
+ICs recognised by proximity).  The brute-force reference is today's
 :func:`dynsys.analysis.attractors.classification.classify` (full detection of every IC, including a
 Lyapunov spectrum for every chaotic one) on the first ``--subset`` ICs of the same set, in the
 same run; the fast mapper's labels on that subset are compared IC by IC.  Both use the same

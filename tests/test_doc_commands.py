@@ -107,8 +107,7 @@ def _check_two_parameter(stdout: str, cwd: Path) -> None:
     """``dynsys continue`` on the extended Lorenz-84 model, with its fold curve.
 
     References as in tests/analysis/continuation/test_codim2.py: BifurcationKit's intervals for the
-    one-parameter
-    points; the characteristic-polynomial solutions for BT (T = +-0.0209401697) and ZH
+    one-parameter points; the characteristic-polynomial solutions for BT (T = +-0.0209401697) and ZH
     (T = +-1.26540834e-4); the cusp on the symmetry plane T = 0.
     """
     (line,) = [ln for ln in stdout.splitlines() if ln.startswith("{")]
@@ -194,8 +193,7 @@ def test_readme_python_tour_runs_verbatim(tmp_path):
     Hopf point at rho = 470/19 = sigma (sigma + beta + 3)/(sigma - beta - 1) (closed form),
     subcritical (Kuznetsov 2004, sec. 3.5 / example in ch. 10), with unstable cycles below it
     whose period at rho = 20 is 0.87655 (checked in tests/analysis/continuation/test_cycles.py
-    against the
-    Liouville sum rule along the branch).
+    against the Liouville sum rule along the branch).
     """
     (script,) = re.findall(r"^```python\n(.*?)^```", (ROOT / "README.md").read_text(),
                            re.M | re.S)

@@ -1,8 +1,7 @@
 """``dynsys follow MODEL``: attractors and their basin fractions followed across a parameter.
 
 Runs :func:`dynsys.analysis.attractors.following.follow` on ``MODEL`` (a catalogue name,
-``particle``
-included, or a model file, resolved as by ``dynsys classify``) over ``--sweep
+``particle`` included, or a model file, resolved as by ``dynsys classify``) over ``--sweep
 NAME=START:STOP:N`` (``N`` values from ``START`` to ``STOP`` inclusive, as ``numpy.linspace``,
 followed in that order: ``START > STOP`` follows downward), the other parameters fixed by
 ``--param NAME=VALUE`` (the grammar of every command, :func:`dynsys.cli.main.sweep_options`;

@@ -1,8 +1,7 @@
 """``dynsys orbit-diagram MODEL``: orbit diagram, largest exponent and bifurcations.
 
 Runs :func:`dynsys.analysis.attractors.orbit_diagram.orbit_diagram` on ``MODEL`` (catalogue name or
-model
-file) over ``--sweep NAME=START:STOP:N`` (``START < STOP``), the other parameters fixed by
+model file) over ``--sweep NAME=START:STOP:N`` (``START < STOP``), the other parameters fixed by
 ``--param NAME=VALUE`` (the grammar of every command, :func:`dynsys.cli.main.sweep_options`;
 the older ``--param NAME=START:STOP:N`` and ``--fix NAME=VALUE`` still work, with a
 deprecation line on stderr).  A map is iterated directly; a flow through its Poincaré map on

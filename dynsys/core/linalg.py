@@ -2,8 +2,7 @@ r"""Dense linear algebra inside compiled kernels: Gaussian elimination and Gramâ
 
 One small solver for the Newton iterations of :mod:`dynsys.analysis.orbits.equilibria` and the
 compiled pseudo-arclength step of :mod:`dynsys.analysis.continuation.equilibria` (systems of a few
-to a
-few hundred unknowns, where calling LAPACK through NumPy would cost more than the solve).
+to a few hundred unknowns, where calling LAPACK through NumPy would cost more than the solve).
 The two differ only in when a pivot counts as zero, the argument ``rel_tol``.
 
 The Gramâ€“Schmidt renormalisation of tangent vectors is the QR step of Benettin's method

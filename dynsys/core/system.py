@@ -7,9 +7,8 @@ protocol both satisfy; derived systems are systems again:
 * :class:`~dynsys.core.model.Model` — flows and maps defined by SymPy expressions.  Its
   :meth:`~dynsys.core.model.Model.tangent` system is a ``Model`` too (of dimension
   :math:`n + n^2`).
-* :class:`~dynsys.analysis.orbits.poincare.PoincareMap` — the first-return map :math:`P` of a flow
-to a
-  hyperplane, a map of the flow's dimension.
+* :class:`~dynsys.analysis.orbits.poincare.PoincareMap` — the first-return map :math:`P` of a
+  flow to a hyperplane, a map of the flow's dimension.
 
 Which members do what:
 

@@ -443,8 +443,7 @@ def detect(
     The section crossings of all flow trajectories that neither failed nor collapsed to a point
     are one more batched integration, each trajectory on its own section
     (:meth:`~dynsys.analysis.orbits.poincare.PoincareMap.crossings` with ``sections``), and so are
-    the
-    continued crossings of every torus candidate; shooting and Newton run per trajectory.
+    the continued crossings of every torus candidate; shooting and Newton run per trajectory.
 
     Parameters
     ----------

@@ -29,8 +29,8 @@ From the scan it finds the bifurcations between neighbouring values and refines 
     the next: a periodic window opens by a saddle-node of :math:`F^k`, located from
     :math:`F^k(x) = x,\ \det(DF^k - I) = 0`.  The window is named by its own period
     :math:`k` (:func:`~dynsys.analysis.attractors.periods.least_period` of the orbit found there,
-    for a
-    flow's cycle its :func:`~dynsys.analysis.attractors.periods.period_label`: the rule by which
+    for a flow's cycle its :func:`~dynsys.analysis.attractors.periods.period_label`: the rule by
+    which
     :func:`~dynsys.analysis.attractors.detection.detect` names orbits), not as a period doubling.
 ``chaos``
     a periodic orbit at one value, chaos at the next (the end of a cascade or of a window,
@@ -38,10 +38,8 @@ From the scan it finds the bifurcations between neighbouring values and refines 
 
 The periods a :class:`Bifurcation` records are the labels of the orbits either side, by the
 rule of :func:`~dynsys.analysis.attractors.detection.detect`: for a map the period; for the Poincaré
-map
-of a flow the :func:`~dynsys.analysis.attractors.periods.period_label` of the flow's cycle (its
-loops,
-never fewer than its returns to the section; the scan's ``period`` counts returns).
+map of a flow the :func:`~dynsys.analysis.attractors.periods.period_label` of the flow's cycle (its
+loops, never fewer than its returns to the section; the scan's ``period`` counts returns).
 
 Each :class:`Bifurcation` records the method that gave its value (``"multiplier"`` when
 Newton converged inside the bracket, else ``"bisection"``).  For the logistic map the period

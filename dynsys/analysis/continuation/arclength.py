@@ -47,8 +47,7 @@ Method (Keller's pseudo-arclength continuation [1]_, [2]_ ch. 10):
    bifurcation equation nearest the incoming tangent, and a step whose corrector went onto the
    *crossing* branch (decided by which branch the step's ends lie on; also looked for when the
    determinant drops fourfold in a step that turned by more than 5 degrees without changing
-   sign) is
-   redone from the branch point along the branch followed (counted in the message).
+   sign) is redone from the branch point along the branch followed (counted in the message).
 7. *Closed loops*: when the curve returns to its first point (after at least three
    points), the run stops with :data:`CLOSED_LOOP`.
 
@@ -70,6 +69,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -267,6 +267,159 @@ def _on_bound(prob: ContinuationProblem, v0: np.ndarray, v1: np.ndarray, t0: np.
     return (v, t0 if t is None else t)
 
 
+def _checked_inputs(u0: np.ndarray, direction: int, branch_test: int | None,
+                    bounds: Sequence[tuple[int, float, float]]
+                    ) -> tuple[np.ndarray, list[tuple[int, float, float]]]:
+    """``u0`` as a finite float vector and ``bounds`` with their components made
+    non-negative, after the checks of :func:`trace` (``ValueError`` naming the input)."""
+    u0 = np.array(u0, dtype=float)
+    if u0.ndim != 1 or u0.size < 2:
+        raise ValueError(f"u0 must be a vector (unknowns..., parameter), got shape {u0.shape}")
+    if not np.all(np.isfinite(u0)):
+        raise ValueError("u0 must be finite")
+    if direction not in (1, -1):
+        raise ValueError(f"direction must be +1 or -1, got {direction!r}")
+    if branch_test is not None and (isinstance(branch_test, bool) or
+                                    not isinstance(branch_test, int | np.integer)
+                                    or branch_test < 0):
+        raise ValueError(f"branch_test must be None or a test index >= 0, got {branch_test!r}")
+    n = u0.size
+    checked_bounds: list[tuple[int, float, float]] = []
+    for b in bounds:
+        comp, lo, hi = b
+        comp = int(comp)
+        if not -n <= comp < n:
+            raise ValueError(f"bound component {comp} out of range for {n} unknowns")
+        lo, hi = float(lo), float(hi)
+        if math.isnan(lo) or math.isnan(hi) or lo > hi:
+            raise ValueError(f"bound ({comp}, {lo}, {hi}) needs lo <= hi")
+        if not lo <= u0[comp] <= hi:
+            raise ValueError(f"u0[{comp}] = {u0[comp]!r} lies outside its bounds [{lo}, {hi}]")
+        checked_bounds.append((comp % n, lo, hi))
+    return u0, checked_bounds
+
+
+def _start(prob: ContinuationProblem, u0: np.ndarray, tangent: np.ndarray | None,
+           direction: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The corrected start ``v`` (scaled coordinates), ``H_u`` there and the unit tangent:
+    ``tangent`` projected onto the null space of ``H_u``, or the null vector oriented by
+    ``direction``."""
+    n = u0.size
+    m = n - 1
+    h0 = prob.residual(prob.to_v(u0))
+    if h0.shape != (m,):
+        raise ValueError(f"residual must return {m} values for {n} unknowns, got {h0.shape}")
+    j0 = prob.jacobian(prob.to_v(u0))
+    if j0.shape != (m, n):
+        raise ValueError(f"jacobian must return an ({m}, {n}) matrix, got {j0.shape}")
+    v = _correct_start(prob, u0)
+    jv = prob.jacobian(v)
+    if tangent is not None:
+        t = prob.to_v(np.array(tangent, dtype=float).reshape(-1))
+        if t.shape != (n,) or not np.all(np.isfinite(t)) or not np.any(t):
+            raise ValueError(f"tangent must be a finite non-zero vector of length {n}")
+        t = t / np.linalg.norm(t)
+        # project onto the null space of H_u (keeps the given orientation)
+        t2 = prob.tangent(jv, t)
+        t = t if t2 is None else t2
+    else:
+        if not _finite(jv):
+            raise ValueError("the Jacobian at the start is not finite")
+        t = null_vector(jv)
+        ref = t[-1] if abs(t[-1]) > 1e-12 else t[int(np.argmax(np.abs(t)))]
+        if ref * direction < 0:
+            t = -t
+    return v, jv, t
+
+
+def _corrector_step(prob: ContinuationProblem, fast: _CorrectorFn | None, vk: np.ndarray,
+                    tk: np.ndarray, ds: float) -> tuple[bool, Any, int, Any, Any, float, str]:
+    """One pseudo-arclength step of length ``ds`` from ``(vk, tk)``: predictor, Newton
+    corrector (the compiled ``fast`` one when given), tangent and the consistency checks.
+
+    Returns ``(ok, v, iterations, H_u(v), t, cos(turn), cause)``; ``cause`` says why a step
+    was not ``ok`` (``"newton"`` when the corrector failed).
+    """
+    jn, cause = None, ""
+    base = tk @ vk
+    if fast is not None:
+        v_new, its, jn_fast, t_new = fast(vk, tk, ds, prob.tol, prob.max_iter)
+        ok = v_new is not None
+        if ok:
+            jn = jn_fast
+            if t_new is None:
+                t_new = prob.tangent(jn, tk) if _finite(jn) else None
+    else:
+        v_new, its = prob.correct(vk + ds * tk, tk, base + ds)
+        t_new = None
+        ok = v_new is not None
+        if ok:
+            jn = prob.jacobian(v_new)
+            t_new = prob.tangent(jn, tk) if _finite(jn) else None
+    cos_turn = 1.0
+    if ok:
+        if t_new is None:
+            ok, cause = False, "singular or non-finite Jacobian"
+        else:
+            cos_turn = float(t_new @ tk)
+            if not _step_consistent(vk, tk, v_new, t_new, ds, cos_turn):
+                ok, cause = False, ("rejected step (tangent turned, jump too long or "
+                                    "corrector far from the predictor)")
+    else:
+        cause = "newton"
+    return ok, v_new, its, jn, t_new, cos_turn, cause
+
+
+def _bound_hit(vbounds: list[tuple[int, float, float]], vk: np.ndarray, v_new: np.ndarray
+               ) -> tuple[float, int, float] | None:
+    """The first bound the step from ``vk`` to ``v_new`` reaches: ``(fraction of the step,
+    component, bound value)``, or ``None`` when it stays inside the box."""
+    hit = None
+    for c, lo, hi in vbounds:
+        if v_new[c] < lo or (v_new[c] == lo and vk[c] != lo):
+            bval = lo
+        elif v_new[c] > hi or (v_new[c] == hi and vk[c] != hi):
+            bval = hi
+        else:
+            continue
+        d = v_new[c] - vk[c]
+        lam = (bval - vk[c]) / d if d != 0 else 1.0
+        if hit is None or lam < hit[0]:
+            hit = (lam, c, bval)
+    return hit
+
+
+def _step_events(prob: ContinuationProblem, k: int, vk: np.ndarray, tk: np.ndarray,
+                 v_new: np.ndarray, t_new: np.ndarray, g_last: np.ndarray, g_new: np.ndarray,
+                 branch_test: int | None, bp_found: Any, locate: bool, locate_tol: float
+                 ) -> list[Event]:
+    """The events of the step ``k`` from ``vk`` to ``v_new``: every test whose sign changed,
+    located on the step by :func:`_locate` (a branch-point test by
+    :func:`~dynsys.analysis.continuation.branch_points._locate_branch_point`, or the point
+    ``bp_found`` already located), or the step's end when ``locate`` is false."""
+    found: list[Event] = []
+    sigma1 = float(tk @ (v_new - vk))
+    for i in range(g_new.size):
+        g0, g1 = g_last[i], g_new[i]
+        if i == branch_test and bp_found is not None:
+            found.append(Event(i, k, prob.to_u(bp_found[0]).copy(),
+                               prob.tangent_u(bp_found[1]).copy(), True))
+        elif math.isfinite(g0) and math.isfinite(g1) and g0 * g1 < 0:
+            if locate:
+                located = None
+                if i == branch_test:  # the step was shortened by a bound
+                    bp = _locate_branch_point(prob, vk, tk, v_new, g0, g1)
+                    located = None if bp is None else (bp[0], bp[1], True)
+                if located is None:
+                    located = _locate(prob, k, vk, tk, sigma1, g0, g1, i, locate_tol)
+                ue, te, conv = located
+            else:
+                ue, te, conv = v_new, t_new, False
+            found.append(Event(i, k, prob.to_u(ue).copy(), prob.tangent_u(te).copy(),
+                               bool(conv)))
+    return found
+
+
 def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
           direction: int = +1, tangent: np.ndarray | None = None,
           bounds: Sequence[tuple[int, float, float]] = (), tests: _TestFn | None = None,
@@ -341,57 +494,13 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
     opt = options if options is not None else ArclengthOptions()
     if not isinstance(opt, ArclengthOptions):
         raise TypeError(f"options must be ArclengthOptions, got {type(opt).__name__}")
-    u0 = np.array(u0, dtype=float)
-    if u0.ndim != 1 or u0.size < 2:
-        raise ValueError(f"u0 must be a vector (unknowns..., parameter), got shape {u0.shape}")
-    if not np.all(np.isfinite(u0)):
-        raise ValueError("u0 must be finite")
-    if direction not in (1, -1):
-        raise ValueError(f"direction must be +1 or -1, got {direction!r}")
-    if branch_test is not None and (isinstance(branch_test, bool) or
-                                    not isinstance(branch_test, int | np.integer)
-                                    or branch_test < 0):
-        raise ValueError(f"branch_test must be None or a test index >= 0, got {branch_test!r}")
+    u0, checked_bounds = _checked_inputs(u0, direction, branch_test, bounds)
     n = u0.size
     m = n - 1
-    checked_bounds: list[tuple[int, float, float]] = []
-    for b in bounds:
-        comp, lo, hi = b
-        comp = int(comp)
-        if not -n <= comp < n:
-            raise ValueError(f"bound component {comp} out of range for {n} unknowns")
-        lo, hi = float(lo), float(hi)
-        if math.isnan(lo) or math.isnan(hi) or lo > hi:
-            raise ValueError(f"bound ({comp}, {lo}, {hi}) needs lo <= hi")
-        if not lo <= u0[comp] <= hi:
-            raise ValueError(f"u0[{comp}] = {u0[comp]!r} lies outside its bounds [{lo}, {hi}]")
-        checked_bounds.append((comp % n, lo, hi))
 
     prob = ContinuationProblem(residual, jacobian, tests, m, float(opt.theta),
                                float(opt.newton_tol), int(opt.newton_max_iter))
-    h0 = prob.residual(prob.to_v(u0))
-    if h0.shape != (m,):
-        raise ValueError(f"residual must return {m} values for {n} unknowns, got {h0.shape}")
-    j0 = prob.jacobian(prob.to_v(u0))
-    if j0.shape != (m, n):
-        raise ValueError(f"jacobian must return an ({m}, {n}) matrix, got {j0.shape}")
-    v = _correct_start(prob, u0)
-    jv = prob.jacobian(v)
-    if tangent is not None:
-        t = prob.to_v(np.array(tangent, dtype=float).reshape(-1))
-        if t.shape != (n,) or not np.all(np.isfinite(t)) or not np.any(t):
-            raise ValueError(f"tangent must be a finite non-zero vector of length {n}")
-        t = t / np.linalg.norm(t)
-        # project onto the null space of H_u (keeps the given orientation)
-        t2 = prob.tangent(jv, t)
-        t = t if t2 is None else t2
-    else:
-        if not _finite(jv):
-            raise ValueError("the Jacobian at the start is not finite")
-        t = null_vector(jv)
-        ref = t[-1] if abs(t[-1]) > 1e-12 else t[int(np.argmax(np.abs(t)))]
-        if ref * direction < 0:
-            t = -t
+    v, jv, t = _start(prob, u0, tangent, direction)
     # scaled bounds
     vbounds = [(c, lo * (prob.theta if c == m else 1.0), hi * (prob.theta if c == m else 1.0))
                for c, lo, hi in checked_bounds]
@@ -414,32 +523,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
     check_bp = branch_test is not None and locate and branch_test < len(gs[0])
     while len(vs) < opt.max_points:
         vk, tk = vs[-1], ts[-1]
-        base = tk @ vk
-        if fast is not None:
-            v_new, its, jn_fast, t_new = fast(vk, tk, ds, prob.tol, prob.max_iter)
-            ok = v_new is not None
-            if ok:
-                jn = jn_fast
-                if t_new is None:
-                    t_new = prob.tangent(jn, tk) if _finite(jn) else None
-        else:
-            v_new, its = prob.correct(vk + ds * tk, tk, base + ds)
-            t_new = None
-            ok = v_new is not None
-            if ok:
-                jn = prob.jacobian(v_new)
-                t_new = prob.tangent(jn, tk) if _finite(jn) else None
-        cos_turn = 1.0
-        if ok:
-            if t_new is None:
-                ok, cause = False, "singular or non-finite Jacobian"
-            else:
-                cos_turn = float(t_new @ tk)
-                if not _step_consistent(vk, tk, v_new, t_new, ds, cos_turn):
-                    ok, cause = False, ("rejected step (tangent turned, jump too long or "
-                                        "corrector far from the predictor)")
-        else:
-            cause = "newton"
+        ok, v_new, its, jn, t_new, cos_turn, cause = _corrector_step(prob, fast, vk, tk, ds)
         if not ok:
             ds *= 0.5
             if ds < opt.ds_min:
@@ -492,18 +576,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
                 if near and not switched:
                     bp_found = None  # a branch point ahead, not crossed
         # bounds: leave the box -> place the last point on the bound
-        hit = None
-        for c, lo, hi in vbounds:
-            if v_new[c] < lo or (v_new[c] == lo and vk[c] != lo):
-                bval = lo
-            elif v_new[c] > hi or (v_new[c] == hi and vk[c] != hi):
-                bval = hi
-            else:
-                continue
-            d = v_new[c] - vk[c]
-            lam = (bval - vk[c]) / d if d != 0 else 1.0
-            if hit is None or lam < hit[0]:
-                hit = (lam, c, bval)
+        hit = _bound_hit(vbounds, vk, v_new)
         placed_ok = True
         if hit is not None:
             if hit[0] <= 0.0:  # the previous point is on the bound and the curve leaves the box
@@ -521,26 +594,8 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
             else:
                 placed_ok = False
         k = len(vs) - 1
-        sigma1 = float(tk @ (v_new - vk))
-        for i in range(g_new.size):
-            g0, g1 = gs[-1][i], g_new[i]
-            if i == branch_test and bp_found is not None:
-                events.append(Event(i, k, prob.to_u(bp_found[0]).copy(),
-                                    prob.tangent_u(bp_found[1]).copy(), True))
-            elif math.isfinite(g0) and math.isfinite(g1) and g0 * g1 < 0:
-                if locate:
-                    located = None
-                    if i == branch_test:  # the step was shortened by a bound
-                        bp = _locate_branch_point(prob, vk, tk, v_new, g0, g1)
-                        located = None if bp is None else (bp[0], bp[1], True)
-                    if located is None:
-                        located = _locate(prob, k, vk, tk, sigma1, g0, g1, i,
-                                          float(opt.locate_tol))
-                    ue, te, conv = located
-                else:
-                    ue, te, conv = v_new, t_new, False
-                events.append(Event(i, k, prob.to_u(ue).copy(), prob.tangent_u(te).copy(),
-                                    bool(conv)))
+        events += _step_events(prob, k, vk, tk, v_new, t_new, gs[-1], g_new, branch_test,
+                               bp_found, locate, float(opt.locate_tol))
         vs.append(v_new)
         ts.append(t_new)
         gs.append(g_new)

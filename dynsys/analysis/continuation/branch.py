@@ -180,8 +180,7 @@ class Branch(Result):
         The values of the other parameters.
     status, message, meta
         ``status`` is the :mod:`dynsys.analysis.continuation.arclength` code (``0`` reached the
-        bound,
-        ``1`` max points, ``2`` closed loop, ``-1`` Newton failed, ``-2`` step underflow).
+        bound, ``1`` max points, ``2`` closed loop, ``-1`` Newton failed, ``-2`` step underflow).
     """
 
     kind: str

@@ -149,8 +149,7 @@ on period-doubling curves of cycles (:data:`PD_TESTS`)
     BifurcationKit's R2, foldFlip and pdNS [4]_, the codimension-2 points of the flip of
     the Poincaré map (Kuznetsov [2]_ ch. 9), with the Floquet multipliers :math:`\mu_i` of
     :math:`M` (periodic QR, :func:`~dynsys.analysis.continuation.cycles.cycle_multipliers`) other
-    than
-    the trivial one (nearest 1) and the critical one (nearest :math:`-1`):
+    than the trivial one (nearest 1) and the critical one (nearest :math:`-1`):
 
     * fold-flip (``"fold_flip"``, multipliers :math:`\{1, 1, -1\}`):
       :math:`\psi_{LPPD} = \mathrm{Re}\prod_i(\mu_i - 1)`;
@@ -319,8 +318,8 @@ def continue_bifurcation(model: Model, point: SpecialPoint, param2: str, stop2: 
         :class:`~dynsys.analysis.continuation.branch.SpecialPoint` (:data:`CURVE_TYPES`; from
         :func:`~dynsys.analysis.continuation.equilibria.continue_equilibrium` or
         :func:`~dynsys.analysis.continuation.cycles.continue_cycle`, or built by hand: its
-        ``state``,
-        ``params`` and ``param`` need only be close; the start is corrected with ``param2``
+        ``state``, ``params`` and ``param`` need only be close; the start is corrected with
+        ``param2``
         fixed).  For a Hopf point ``data["frequency"]`` is used if present, else the
         eigenvalue pair nearest the imaginary axis.  A period doubling needs
         ``data["period"]`` (and optionally ``data["phase"]``, the index of the state whose

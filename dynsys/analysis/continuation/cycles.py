@@ -83,6 +83,7 @@ from dynsys.analysis.orbits.shooting import MAX_SEGMENTS, MultipleShooting
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
+from dynsys.core.system import Params
 
 __all__ = ["DEFAULT_SEGMENTS", "continue_cycle", "cycle_multipliers"]
 
@@ -91,7 +92,6 @@ DEFAULT_SEGMENTS = 4
 
 _TEST_TYPES = ("fold_of_cycles", "period_doubling", "neimark_sacker")
 
-Params = Mapping[str, float] | None
 
 
 # ------------------------------------------------------------------------ checks

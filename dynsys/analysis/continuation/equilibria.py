@@ -90,6 +90,7 @@ from dynsys.core.jit import Address, fast_entry
 from dynsys.core.linalg import _solve_inplace
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
+from dynsys.core.system import Params
 
 __all__ = ["EquilibriumProblem", "continue_equilibrium"]
 
@@ -364,8 +365,8 @@ class EquilibriumProblem:
              ) -> tuple[np.ndarray | None, int, np.ndarray | None, np.ndarray | None]:
         """One compiled predictor-corrector step (the ``corrector`` hook of
         :func:`~dynsys.analysis.continuation.arclength.trace`): ``(v, iterations, H_u(v),
-        tangent)``, or
-        ``(None, iterations, None, None)`` when Newton failed; the tangent is ``None`` when
+        tangent)``, or ``(None, iterations, None, None)`` when Newton failed; the tangent is
+        ``None`` when
         its bordered system is singular (trace then projects the previous one)."""
         n = self.n
         v, t = np.empty(n + 1), np.empty(n + 1)
@@ -659,7 +660,7 @@ def _special_point(prob: EquilibriumProblem, name: str, ev_u: np.ndarray,
 @_moved.renamed(system="model")
 def continue_equilibrium(model: Model, param: str, stop: float, *,
                          start: float | None = None,
-                         params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
+                         params: Params = None,
                          x0: Sequence[float] | np.ndarray | Mapping[str, float] | None = None,
                          options: ArclengthOptions | None = None,
                          tests: bool = True, linear_algebra: str = "auto") -> Branch:

@@ -19,8 +19,7 @@ The same renormalisation times, transient, bound and step limit apply, and the a
 are those of the compiled kernel, so the result (exponents, block error bars, running
 estimates, trace average, statuses) is built by the same code of
 :mod:`dynsys.analysis.lyapunov.spectrum`.  Flows only (maps have no ``solve_ivp``).  The layout of
-the
-SciPy backend is described in :mod:`dynsys.integration.scipy_drivers`.
+the SciPy backend is described in :mod:`dynsys.integration.scipy_drivers`.
 
 References
 ----------

@@ -678,8 +678,7 @@ def lyapunov_spectrum(
         interval (default :data:`~dynsys.core.limits.DEFAULT_MAX_STEPS`); a trajectory that
         reaches it (typically one heading for a finite-time blow-up) fails with status
         :data:`~dynsys.integration.steps.MAX_STEPS`.  RK4 steps are fixed by ``T``, ``transient``
-        and
-        ``dt``.
+        and ``dt``.
     backend
         ``"numba"`` (compiled) or, for flows, ``"scipy"``: the same renormalisation times on
         :func:`scipy.integrate.solve_ivp` (``DOP853`` at ``rtol``/``atol`` for either method;

@@ -66,7 +66,7 @@ from dynsys.core.jit import lazy
 from dynsys.core.linalg import _solve_inplace
 from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, make_meta, new_axis
-from dynsys.core.system import System
+from dynsys.core.system import Params, System
 from dynsys.core.validate import ModelError
 from dynsys.integration.inputs import check_backend, check_box, non_negative, positive
 from dynsys.integration.steps import SUCCESS
@@ -674,7 +674,7 @@ def _dedup(model: Model, roots: np.ndarray, tol: float) -> list[tuple[np.ndarray
 
 def find_equilibria(
     model: Model | PoincareMap,
-    params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
+    params: Params = None,
     *,
     seeds: np.ndarray | None = None,
     n_seeds: int = 64,
@@ -700,8 +700,7 @@ def find_equilibria(
         orbits of the flow that cross the section once per period, found by Newton on
         :math:`P(y) - y` with :math:`DP` from
         :meth:`~dynsys.analysis.orbits.poincare.PoincareMap.step_with_jacobian`; their eigenvalues
-        are
-        0 (off the section) and the non-trivial Floquet multipliers.  The seeds are projected
+        are 0 (off the section) and the non-trivial Floquet multipliers.  The seeds are projected
         onto the section.
     params
         Parameter overrides (mapping) or a full vector.

@@ -44,7 +44,6 @@ References
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -56,6 +55,7 @@ from dynsys.core import limits
 from dynsys.core.compile import RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
+from dynsys.core.system import Params
 from dynsys.core.validate import ModelError
 from dynsys.integration.drivers import _iterate_core, integrate, iterate
 from dynsys.integration.events import Hyperplane
@@ -75,7 +75,6 @@ __all__ = ["INTEGRATION_FAILED", "NOT_CONVERGED", "PeriodicOrbit", "find_periodi
            "floquet_stability"]
 
 
-Params = Mapping[str, float] | Sequence[float] | np.ndarray | None
 
 
 def floquet_stability(multipliers: np.ndarray, trivial: int | None, tol: float = 1e-6) -> str:

@@ -6,8 +6,7 @@ r"""The SciPy backend of equilibrium location: :func:`scipy.optimize.root` from 
 backend, calls :func:`root_batch` in place of the compiled damped Newton iteration.
 :func:`root_batch` has the same contract (roots, status codes of
 :data:`~dynsys.analysis.orbits.equilibria.NEWTON_MESSAGES`, iterations, residuals), so
-deduplication,
-linearisation and the result are shared.
+deduplication, linearisation and the result are shared.
 
 Each seed is solved by MINPACK's ``hybrj`` (Powell's hybrid method [Powell70]_, ``method="hybr"``
 of :func:`scipy.optimize.root`) on :math:`F = f` (flows) or :math:`F = f - \mathrm{id}`

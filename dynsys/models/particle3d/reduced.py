@@ -35,9 +35,10 @@ polynomial, so regular also at :math:`v = 0` (as the 2D :math:`\dot\phi`).  The 
     charged components :math:`(S'_{12}, S'_{13})`, :math:`(\omega'_2, \omega'_3)` (charge 1) and
     :math:`(S'_{22} - S'_{33}, 2S'_{23})` (charge 2) turn uniformly, with period
     :math:`2\pi/|w_1^{\rm adapted}|`.
-``"adapted"`` (:math:`\mathbf e_2` along the transverse part of :math:`\mathsf S\mathbf e_1`,
-:math:`S'_{13}\equiv 0`)
-    8 states ``v, S_11, S_22, S_12, S_23, omega_1, omega_2, omega_3`` — the full quotient by
+``"adapted"``
+    :math:`\mathbf e_2` along the transverse part of :math:`\mathsf S\mathbf e_1`, so that
+    :math:`S'_{13}\equiv 0`; 8 states ``v, S_11, S_22, S_12, S_23, omega_1, omega_2, omega_3`` — the
+    full quotient by
     :math:`SO(3)` (8 = 11 - 3).  :math:`\dot S'_{13} = 0` fixes the twist,
     :math:`w_1 = N/S'_{12}` (:func:`frame_rates`): the chart is singular at
     :math:`S'_{12} = 0`.  Rotation and helices are isolated equilibria; the frame then turns

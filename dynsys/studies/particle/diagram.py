@@ -5,8 +5,7 @@ The paper's Fig. 3 marks, on a grid of :math:`(\gamma, b_3)` at
 particle reaches. Here each grid point is classified by
 :func:`classify_particle` and the grid is run by the generic
 :func:`dynsys.sweeps.parameter_sweep.sweep`, so a long diagram checkpoints every point, resumes
-after
-an interruption and can run on several processes or a dask cluster; with a ``.zarr``
+after an interruption and can run on several processes or a dask cluster; with a ``.zarr``
 store it is computed and stored by tiles (:mod:`dynsys.sweeps.tiles`).
 
 :func:`plot_phase_diagram` draws it with one colour per state, cells where several
@@ -366,8 +365,7 @@ def plot_phase_diagram(
         Continued curves to draw on top, e.g. two-parameter fold and Hopf curves in
         (γ, b₃). Each item is either an object with a method ``overlay(ax, x=, y=)``, or
         something :func:`dynsys.analysis.continuation.branch.overlay` accepts (a ``Branch``); both
-        are
-        called with ``x="gamma", y="b3"``.
+        are called with ``x="gamma", y="b3"``.
     params
         Parameters for the lines (default: those recorded in ``ds.attrs["fixed"]``, else
         the paper's).

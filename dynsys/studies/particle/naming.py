@@ -1,8 +1,7 @@
 r"""The paper's names for the states of the spinning particle: a naming hook for :func:`classify`.
 
 The general classifier (:mod:`dynsys.analysis.attractors.classification`) reports generic attractor
-types
-of the rotation-reduced particle in the regular chart
+types of the rotation-reduced particle in the regular chart
 (:func:`~dynsys.models.particle.reduced_particle`, states ``X, Y, v, omega`` with
 :math:`X + iY = s e^{2i\psi}`).  :func:`particle_state` turns them into the names
 of Tarama, Itino, Menzel & Ohta (2014), section "Numerical Results of Spinning
@@ -53,8 +52,8 @@ coordinate, never fewer than the returns to the detection's section).  The stabl
 periodic window at :math:`\gamma = 1`, :math:`b_3 = 0.856` (period 14.0454, three maxima of
 :math:`X, Y, v, \omega` per period; born in a fold of cycles at :math:`b_3 = 0.85326`, it flips
 at 0.85940, by :func:`~dynsys.analysis.continuation.cycles.continue_cycle`) is ``periodic_3``,
-although its
-small middle loop does not reach the section (through the mean of the attractor, normal to
+although its small middle loop does not reach the section (through the mean of the attractor, normal
+to
 its principal axis: 2 returns, ``attractor.n_returns``).  It is not ``period_doubled``: the
 flipped cycles that coexist with it (of period 10.03 at 0.856, 5.05 at 0.854) have periods far
 from half its own.  Its doubling at 0.86 (6 loops, 4 returns) is ``period_doubled``.

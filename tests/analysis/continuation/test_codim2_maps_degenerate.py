@@ -7,8 +7,7 @@ functions are located to :math:`10^{-11}` in arclength, so the located points ar
 to ``TOL = 1e-8`` (as in ``tests/analysis/continuation/test_codim2_maps.py``); the normal-form
 coefficients of
 :mod:`dynsys.analysis.continuation.equilibria` at exact fixed points are rounding-exact sums of a
-few
-terms, checked to 1e-12.
+few terms, checked to 1e-12.
 """
 
 from __future__ import annotations

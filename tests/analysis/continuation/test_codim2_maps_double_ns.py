@@ -24,8 +24,7 @@ Tolerances: Newton stops at :math:`\lVert H\rVert_\infty \le 10^{-10}` and zeros
 functions are located to :math:`10^{-11}` in arclength; the curve is :math:`\alpha = 0`,
 :math:`x = 0` exactly (the equations are linear in the state at 0) and the test has slope
 2 in :math:`\beta`, so ``TOL = 1e-8`` (as in ``tests/analysis/continuation/test_codim2_maps.py``)
-leaves a
-factor 100 for conditioning; the multipliers at the located point are eigenvalues of a
+leaves a factor 100 for conditioning; the multipliers at the located point are eigenvalues of a
 block-diagonal rotation matrix, exact to rounding.
 """
 

@@ -307,8 +307,7 @@ def _forced() -> dynsys.Model:
 def test_fused_rk4_loop_equals_the_generic_kernel_bit_for_bit(case, monkeypatch):
     """An RK4 spectrum of one flow trajectory runs the generated modules' own loops
     (``dynsys.core.kernel_source._TEMPLATE``: each module's straight-line ``rk4_step`` inlined),
-    which
-    takes the same steps with the same IEEE arithmetic as the generic ``_lyapunov_core``
+    which takes the same steps with the same IEEE arithmetic as the generic ``_lyapunov_core``
     (``_nrt`` and inlining change no operation, no fastmath), so every output is identical to
     the last bit: no tolerance.  Cases: Lorenz with a transient; a forced (non-autonomous)
     oscillator with a parameter, t0 != 0 and an interval that is not a multiple of dt (short
