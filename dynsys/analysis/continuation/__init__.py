@@ -1,8 +1,11 @@
 """Continuation of equilibria, fixed points, periodic orbits and bifurcation curves.
 
 :mod:`~dynsys.analysis.continuation.arclength`
-    The pseudo-arclength tracer: predictor-corrector with step control, event location and
-    branch-point detection, for any residual and Jacobian.
+    The pseudo-arclength tracer :func:`trace`: predictor-corrector with step control, event
+    location and branch-point detection, for any :class:`ContinuationProblem`
+    (:mod:`~dynsys.analysis.continuation.problem`); its options and result
+    (:mod:`~dynsys.analysis.continuation.curve`) and branch points
+    (:mod:`~dynsys.analysis.continuation.branch_points`).
 :mod:`~dynsys.analysis.continuation.branch`
     The :class:`Branch` and :class:`SpecialPoint` results shared by every continuation.
 :mod:`~dynsys.analysis.continuation.equilibria`
@@ -16,7 +19,9 @@
     Branches of periodic orbits from Hopf points and cycles: :func:`continue_cycle`.
 :mod:`~dynsys.analysis.continuation.codim2`
     Fold, Hopf, Neimark–Sacker and period-doubling curves in two parameters with their
-    codimension-2 points: :func:`continue_bifurcation`.
+    codimension-2 points: :func:`continue_bifurcation`, on the defining systems of
+    :mod:`~dynsys.analysis.continuation.augmented` and
+    :mod:`~dynsys.analysis.continuation.period_doubling`.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ _EXPORTS: dict[str, str] = {
     "ArclengthOptions": "dynsys.analysis.continuation.curve",
     "Curve": "dynsys.analysis.continuation.curve",
     "trace": "dynsys.analysis.continuation.arclength",
+    "ContinuationProblem": "dynsys.analysis.continuation.problem",
     "Branch": "dynsys.analysis.continuation.branch",
     "SpecialPoint": "dynsys.analysis.continuation.branch",
     "overlay": "dynsys.analysis.continuation.branch",
@@ -46,6 +52,7 @@ _EXPORTS: dict[str, str] = {
 __all__ = [
     "ArclengthOptions",
     "Branch",
+    "ContinuationProblem",
     "Curve",
     "EquilibriumProblem",
     "SpecialPoint",

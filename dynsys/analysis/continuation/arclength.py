@@ -96,6 +96,7 @@ from dynsys.analysis.continuation.curve import (
 )
 from dynsys.analysis.continuation.problem import (
     ContinuationProblem,
+    ScaledProblem,
     _correct_start,
     _finite,
     null_vector,
@@ -118,7 +119,7 @@ __all__ = [
 ]
 
 
-def _locate(prob: ContinuationProblem, k: int, vk: np.ndarray, tk: np.ndarray, sigma1: float,
+def _locate(prob: ScaledProblem, k: int, vk: np.ndarray, tk: np.ndarray, sigma1: float,
             g0: float, g1: float, which: int, tol: float) -> tuple[np.ndarray, np.ndarray, bool]:
     """Zero of test ``which`` on the step from ``vk`` (sigma=0) to sigma1 (Illinois)."""
     a, b = 0.0, sigma1
@@ -250,7 +251,7 @@ def _next_step(ds: float, its: int, cos_turn: float, ds_min: float, ds_max: floa
     return min(max(ds * f, ds_min), ds_max), kappa
 
 
-def _on_bound(prob: ContinuationProblem, v0: np.ndarray, v1: np.ndarray, t0: np.ndarray, comp: int,
+def _on_bound(prob: ScaledProblem, v0: np.ndarray, v1: np.ndarray, t0: np.ndarray, comp: int,
               value: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The curve point with ``v[comp] = value`` between v0 and v1."""
     d = v1[comp] - v0[comp]
@@ -299,7 +300,7 @@ def _checked_inputs(u0: np.ndarray, direction: int, branch_test: int | None,
     return u0, checked_bounds
 
 
-def _start(prob: ContinuationProblem, u0: np.ndarray, tangent: np.ndarray | None,
+def _start(prob: ScaledProblem, u0: np.ndarray, tangent: np.ndarray | None,
            direction: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The corrected start ``v`` (scaled coordinates), ``H_u`` there and the unit tangent:
     ``tangent`` projected onto the null space of ``H_u``, or the null vector oriented by
@@ -332,7 +333,7 @@ def _start(prob: ContinuationProblem, u0: np.ndarray, tangent: np.ndarray | None
     return v, jv, t
 
 
-def _corrector_step(prob: ContinuationProblem, fast: _CorrectorFn | None, vk: np.ndarray,
+def _corrector_step(prob: ScaledProblem, fast: _CorrectorFn | None, vk: np.ndarray,
                     tk: np.ndarray, ds: float) -> tuple[bool, Any, int, Any, Any, float, str]:
     """One pseudo-arclength step of length ``ds`` from ``(vk, tk)``: predictor, Newton
     corrector (the compiled ``fast`` one when given), tangent and the consistency checks.
@@ -389,7 +390,7 @@ def _bound_hit(vbounds: list[tuple[int, float, float]], vk: np.ndarray, v_new: n
     return hit
 
 
-def _step_events(prob: ContinuationProblem, k: int, vk: np.ndarray, tk: np.ndarray,
+def _step_events(prob: ScaledProblem, k: int, vk: np.ndarray, tk: np.ndarray,
                  v_new: np.ndarray, t_new: np.ndarray, g_last: np.ndarray, g_new: np.ndarray,
                  branch_test: int | None, bp_found: Any, locate: bool, locate_tol: float
                  ) -> list[Event]:
@@ -420,7 +421,7 @@ def _step_events(prob: ContinuationProblem, k: int, vk: np.ndarray, tk: np.ndarr
     return found
 
 
-def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
+def trace(residual: _ResidualFn | ContinuationProblem, *args: Any,
           direction: int = +1, tangent: np.ndarray | None = None,
           bounds: Sequence[tuple[int, float, float]] = (), tests: _TestFn | None = None,
           locate: bool = True, options: ArclengthOptions | None = None,
@@ -428,10 +429,14 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
           counts: Callable[[], tuple[int, ...]] | None = None) -> Curve:
     r"""Follow the curve :math:`H(u) = 0` from ``u0`` by pseudo-arclength continuation.
 
+    Called as ``trace(problem, u0, ...)`` with a :class:`ContinuationProblem`, or as
+    ``trace(residual, jacobian, u0, ...)`` with its parts (``tests``, ``branch_test``,
+    ``counts`` and ``corrector`` then given as keywords).
+
     Parameters
     ----------
     residual
-        :math:`H(u)`, ``(m+1,) -> (m,)``.
+        :math:`H(u)`, ``(m+1,) -> (m,)``; or the whole :class:`ContinuationProblem`.
     jacobian
         :math:`H_u = [H_x \mid H_p]`, ``(m+1,) -> (m, m+1)``.
     u0
@@ -491,6 +496,22 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
         Non-finite or ill-shaped ``u0``/``tangent``/``bounds``, a Jacobian of the wrong
         shape, or a start that does not converge.
     """
+    if isinstance(residual, ContinuationProblem):
+        if len(args) != 1:
+            raise TypeError("trace(problem, u0, ...) takes the start u0 after the problem")
+        given = [k for k, v in (("tests", tests), ("corrector", corrector),
+                                ("branch_test", branch_test), ("counts", counts)) if v is not None]
+        if given:
+            raise TypeError(f"trace(problem, ...): {', '.join(given)} belong to the problem")
+        prob_in = residual
+        residual, jacobian, tests = prob_in.residual, prob_in.jacobian, prob_in.tests
+        corrector, branch_test, counts = (prob_in.corrector, prob_in.branch_test,
+                                          prob_in.counts)
+        (u0,) = args
+    elif len(args) == 2:
+        jacobian, u0 = args
+    else:
+        raise TypeError("trace takes (problem, u0) or (residual, jacobian, u0)")
     opt = options if options is not None else ArclengthOptions()
     if not isinstance(opt, ArclengthOptions):
         raise TypeError(f"options must be ArclengthOptions, got {type(opt).__name__}")
@@ -498,7 +519,7 @@ def trace(residual: _ResidualFn, jacobian: _ResidualFn, u0: np.ndarray, *,
     n = u0.size
     m = n - 1
 
-    prob = ContinuationProblem(residual, jacobian, tests, m, float(opt.theta),
+    prob = ScaledProblem(residual, jacobian, tests, m, float(opt.theta),
                                float(opt.newton_tol), int(opt.newton_max_iter))
     v, jv, t = _start(prob, u0, tangent, direction)
     # scaled bounds

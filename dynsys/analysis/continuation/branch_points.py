@@ -25,7 +25,7 @@ from dynsys.analysis.continuation.curve import (
     _COS_MAX_TURN,
 )
 from dynsys.analysis.continuation.problem import (
-    ContinuationProblem,
+    ScaledProblem,
     _finite,
     _solve,
 )
@@ -33,7 +33,7 @@ from dynsys.analysis.continuation.problem import (
 __all__: list[str] = []
 
 
-def _branch_tangent(prob: ContinuationProblem, v: np.ndarray, phi: np.ndarray, chord: np.ndarray,
+def _branch_tangent(prob: ScaledProblem, v: np.ndarray, phi: np.ndarray, chord: np.ndarray,
                     h: float) -> tuple[np.ndarray, np.ndarray | None]:
     r"""Tangent at a simple branch point ``v`` of the branch along ``chord``.
 
@@ -70,7 +70,7 @@ def _branch_tangent(prob: ContinuationProblem, v: np.ndarray, phi: np.ndarray, c
     return w, (cands[1] if len(cands) > 1 else None)
 
 
-def _locate_branch_point(prob: ContinuationProblem, vk: np.ndarray, tk: np.ndarray, v1: np.ndarray,
+def _locate_branch_point(prob: ScaledProblem, vk: np.ndarray, tk: np.ndarray, v1: np.ndarray,
                          g0: float, g1: float
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool | None] | None:
     r"""A simple branch point on the step from ``vk`` to ``v1`` by Newton's method.
@@ -168,7 +168,7 @@ def _locate_branch_point(prob: ContinuationProblem, vk: np.ndarray, tk: np.ndarr
     return v, t, other, switched
 
 
-def _on_which(prob: ContinuationProblem, vb: np.ndarray, w0: np.ndarray, w1: np.ndarray,
+def _on_which(prob: ScaledProblem, vb: np.ndarray, w0: np.ndarray, w1: np.ndarray,
               point: np.ndarray, tol: float) -> int | None:
     r"""Whether ``point`` lies on the branch through the branch point ``vb`` with tangent
     ``w0`` (0) or on the one with tangent ``w1`` (1): for each, the branch point in the
@@ -189,7 +189,7 @@ def _on_which(prob: ContinuationProblem, vb: np.ndarray, w0: np.ndarray, w1: np.
     return None
 
 
-def _past_branch_point(prob: ContinuationProblem, vb: np.ndarray, tb: np.ndarray, s: float
+def _past_branch_point(prob: ScaledProblem, vb: np.ndarray, tb: np.ndarray, s: float
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The point at arclength ``s`` past the branch point ``vb`` on the branch with tangent
     ``tb`` there: Newton on ``H = 0``, ``tb . (v - vb) = s`` from ``vb + s tb``; ``(v, t, H_u)``

@@ -384,6 +384,7 @@ def continue_bifurcation(model: Model, point: SpecialPoint, param2: str, stop2: 
     """
     from dynsys.analysis.continuation.arclength import trace
     from dynsys.analysis.continuation.curve import ArclengthOptions
+    from dynsys.analysis.continuation.problem import ContinuationProblem
 
     model, param2, stop2 = _check_inputs(model, point, param2, stop2)
     p1 = _param_name(model, point, param)
@@ -428,8 +429,9 @@ def continue_bifurcation(model: Model, point: SpecialPoint, param2: str, stop2: 
         bounds.append((n, lo, hi))
     if isinstance(aug, _Hopf):   # choose the entries of G at the start
         aug.choose_pair(x0, p, float(u0[n + 1]), aug.jac(x0, p))
-    curve = trace(aug.residual, aug.jacobian, u0, direction=1 if stop2 > b0 else -1,
-                  bounds=bounds, tests=aug.tests if tests else None, locate=tests,
+    problem = ContinuationProblem(aug.residual, aug.jacobian,
+                                  tests=aug.tests if tests else None)
+    curve = trace(problem, u0, direction=1 if stop2 > b0 else -1, bounds=bounds, locate=tests,
                   options=options)
     return _branch(model, aug, point.type, p1, param2, curve, options)
 

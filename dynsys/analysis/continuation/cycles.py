@@ -76,7 +76,7 @@ from dynsys.analysis.continuation.arclength import trace
 from dynsys.analysis.continuation.branch import Branch, SpecialPoint
 from dynsys.analysis.continuation.curve import REACHED_BOUND, ArclengthOptions, Curve, Event
 from dynsys.analysis.continuation.equilibria import _number
-from dynsys.analysis.continuation.problem import null_vector
+from dynsys.analysis.continuation.problem import ContinuationProblem, null_vector
 from dynsys.analysis.orbits.floquet import product_multipliers
 from dynsys.analysis.orbits.periodic import PeriodicOrbit
 from dynsys.analysis.orbits.shooting import MAX_SEGMENTS, MultipleShooting
@@ -587,9 +587,10 @@ def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, s
         t = t * scale
         return t / np.linalg.norm(t, axis=-1, keepdims=True)
 
-    curve_w: Curve = trace(res_w, jac_w, u0 / scale, direction=direction,
+    curve_w: Curve = trace(ContinuationProblem(res_w, jac_w, tests=test_fn), u0 / scale,
+                           direction=direction,
                            tangent=None if tangent is None else tangent / scale, bounds=bounds,
-                           tests=test_fn, locate=True, options=options)
+                           locate=True, options=options)
     curve = Curve(curve_w.u * scale, unit(curve_w.tangent), curve_w.tests,
                   tuple(Event(e.test, e.index, e.u * scale, unit(e.tangent), e.converged)
                         for e in curve_w.events), curve_w.status, curve_w.message)

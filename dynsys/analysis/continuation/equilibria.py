@@ -84,6 +84,7 @@ from dynsys.analysis.continuation.normal_forms import (
     flip_coefficient,
     neimark_sacker_coefficient,
 )
+from dynsys.analysis.continuation.problem import ContinuationProblem
 from dynsys.core import sparse_linear
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.jit import Address, fast_entry
@@ -160,7 +161,7 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
     """One predictor-corrector step of :func:`~dynsys.analysis.continuation.arclength.trace`,
     compiled.
 
-    The same iteration as ``arclength.ContinuationProblem.correct`` followed by the bordered tangent
+    The same iteration as ``arclength.ScaledProblem.correct`` followed by the bordered tangent
     solve: predictor ``vk + ds tk``, Newton on ``H = 0``, ``tk . (v - vk) = ds``; returns the
     Newton iterations (>= 0), -1 when Newton failed, -2 when the tangent solve is singular
     (``v`` and ``hu`` are then valid and the caller computes the tangent).
@@ -726,11 +727,13 @@ def continue_equilibrium(model: Model, param: str, stop: float, *,
     u0 = np.append(x_start, p0)
     lo, hi = min(p0, p1), max(p0, p1)
     try:
-        curve = trace(prob.residual, prob.jacobian, u0, direction=1 if p1 > p0 else -1,
-                      bounds=[(model.dim, lo, hi)], tests=prob.tests if tests else None,
-                      options=opt, corrector=None if prob.sparse else prob.step,
-                      branch_test=None if prob.sparse else _BP_TEST,
-                      counts=prob.unstable_counts if tests else None)
+        problem = ContinuationProblem(
+            prob.residual, prob.jacobian, tests=prob.tests if tests else None,
+            branch_test=None if prob.sparse else _BP_TEST,
+            counts=prob.unstable_counts if tests else None,
+            corrector=None if prob.sparse else prob.step)
+        curve = trace(problem, u0, direction=1 if p1 > p0 else -1,
+                      bounds=[(model.dim, lo, hi)], options=opt)
     except ValueError as exc:
         if "does not converge" in str(exc):
             raise ValueError(f"continue_equilibrium: {exc} (model {model.name!r}, "

@@ -170,6 +170,7 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
     from dynsys.analysis.continuation.arclength import trace
     from dynsys.analysis.continuation.branch import Branch, SpecialPoint
     from dynsys.analysis.continuation.cycles import cycle_multipliers
+    from dynsys.analysis.continuation.problem import ContinuationProblem
 
     n = model.dim
     data = dict(getattr(point, "data", {}) or {})
@@ -192,8 +193,9 @@ def _continue_period_doubling(model: Model, point: Any, p: np.ndarray, p1: str, 
                   else sorted(float(s) for s in stop))
         bounds.append((n + 1, lo, hi))
     # the tests run even without detection: they keep the borders on the null vectors
-    curve = trace(pd.residual, pd.jacobian, u0, direction=1 if stop2 > b0 else -1,
-                  bounds=bounds, tests=pd.tests, locate=tests, options=options)
+    curve = trace(ContinuationProblem(pd.residual, pd.jacobian, tests=pd.tests), u0,
+                  direction=1 if stop2 > b0 else -1, bounds=bounds, locate=tests,
+                  options=options)
     u = curve.u
     mults = np.empty((len(u), n), dtype=complex)
     stable = np.empty(len(u), dtype=bool)

@@ -1,26 +1,82 @@
 r"""The continuation problem: :math:`H(u) = 0`, its Jacobian and test functions, as one object.
 
-:class:`ContinuationProblem` holds the residual :math:`H: \mathbb R^{m+1} \to \mathbb R^m`, its
-Jacobian :math:`H_u` (dense, or :mod:`scipy.sparse`), the optional test functions, and the
-scaling :math:`\theta` of the parameter component, and provides what the tracer needs: the
-bordered solves :math:`\begin{pmatrix} H_u \\ r^{\mathsf T}\end{pmatrix}^{-1} b`, Newton's
+:class:`ContinuationProblem` is what :func:`~dynsys.analysis.continuation.arclength.trace`
+follows (as BifurcationKit's ``BifurcationProblem`` [1]_): the residual
+:math:`H: \mathbb R^{m+1} \to \mathbb R^m`, its Jacobian :math:`H_u` (dense, or
+:mod:`scipy.sparse`), and optionally the test functions whose zeros are events, which of them
+is the branch-point determinant, the counts that keep two crossings in separate steps, and a
+compiled corrector.  The continuations of equilibria, cycles and two-parameter curves build
+one.
+
+:class:`ScaledProblem` is the tracer's working form of it: with the scaling :math:`\theta` of
+the parameter component applied, it provides the bordered solves
+:math:`\begin{pmatrix} H_u \\ r^{\mathsf T}\end{pmatrix}^{-1} b`, Newton's
 corrector on the pseudo-arclength condition, the unit tangent :func:`null_vector`, and the
 correction of the start point with the parameter fixed.
+
+References
+----------
+.. [1] R. Veltz, "BifurcationKit.jl" (2020), https://hal.archives-ouvertes.fr/hal-02902346:
+   ``BifurcationProblem`` and ``continuation(prob, alg, options)``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from dynsys.analysis.continuation.curve import (
+    _CorrectorFn,
     _ResidualFn,
     _TestFn,
 )
 
-__all__ = ["ContinuationProblem", "null_vector"]
+__all__ = ["ContinuationProblem", "ScaledProblem", "null_vector"]
+
+
+@dataclass(frozen=True)
+class ContinuationProblem:
+    r"""The curve :math:`H(u) = 0`, :math:`u = (x, p) \in \mathbb R^{m+1}`, to be followed.
+
+    Attributes
+    ----------
+    residual : callable
+        :math:`H(u)`, ``(m+1,) -> (m,)``.
+    jacobian : callable
+        :math:`H_u = [H_x \mid H_p]`, ``(m+1,) -> (m, m+1)``: a NumPy array or a
+        :mod:`scipy.sparse` matrix.
+    tests : callable, optional
+        ``tests(u, H_u, t) -> (n_tests,)``: test functions whose sign changes are events
+        (taking a keyword ``which`` when one component can be computed alone).
+    branch_test : int, optional
+        The index of the test that is the branch-point determinant.
+    counts : callable, optional
+        ``counts() -> (c_1, ...)``, numbers that change by one at a single event.
+    corrector : callable, optional
+        A compiled predictor-corrector step (used when the parameter is not rescaled).
+
+    The meaning of each field, and how :func:`~dynsys.analysis.continuation.arclength.trace`
+    uses it, is that of the argument of the same name of ``trace``.
+    """
+
+    residual: _ResidualFn
+    jacobian: _ResidualFn
+    tests: _TestFn | None = None
+    branch_test: int | None = None
+    counts: Callable[[], tuple[int, ...]] | None = None
+    corrector: _CorrectorFn | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("residual", "jacobian"):
+            if not callable(getattr(self, name)):
+                raise TypeError(f"ContinuationProblem.{name} must be callable")
+        for name in ("tests", "counts", "corrector"):
+            value = getattr(self, name)
+            if value is not None and not callable(value):
+                raise TypeError(f"ContinuationProblem.{name} must be callable or None")
 
 
 def null_vector(jac: np.ndarray) -> np.ndarray:
@@ -64,7 +120,7 @@ def _finite(j: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(j.data if _is_sparse(j) else j)))
 
 
-class ContinuationProblem:
+class ScaledProblem:
     """The residual, Jacobian and tests, with the optional ``theta`` scaling applied."""
 
     def __init__(self, residual: _ResidualFn, jacobian: _ResidualFn, tests: _TestFn | None,
@@ -212,7 +268,7 @@ class ContinuationProblem:
         return t / n if n > 0 else None
 
 
-def _correct_start(prob: ContinuationProblem, u0: np.ndarray) -> np.ndarray:
+def _correct_start(prob: ScaledProblem, u0: np.ndarray) -> np.ndarray:
     """Newton on H(x, p0) = 0 with the parameter fixed (least squares if H_x is singular)."""
     m = prob.m
     v = prob.to_v(u0.copy())

@@ -283,3 +283,33 @@ def test_step_checks_accept_arcs_and_refuse_jumps() -> None:
     assert not _step_consistent(vk, tk, v_new, t_new, ds, float(t_new @ tk))
     with pytest.raises(ValueError, match="branch_test"):
         trace(circle, circle_jac, np.array([1.0, 0.0]), branch_test=-1)
+
+
+def test_a_continuation_problem_is_traced_as_its_parts():
+    """``trace(ContinuationProblem(...), u0)`` follows the same curve, with the same events, as
+    ``trace(residual, jacobian, u0, tests=...)``: the unit circle x² + p² = 1 from (0.6, -0.8)
+    with the test function x, whose zeros on the circle are p = ±1 exactly (located to the
+    tracer's 1e-11 in arclength, checked to 1e-9)."""
+    from dynsys.analysis.continuation.problem import ContinuationProblem
+
+    def res(u):
+        return np.array([u[0] ** 2 + u[1] ** 2 - 1.0])
+
+    def jac(u):
+        return np.array([[2.0 * u[0], 2.0 * u[1]]])
+
+    def tests(u, j, t):
+        return np.array([u[0]])
+
+    opts = ArclengthOptions(ds=0.05, ds_max=0.1, max_points=200)
+    u0 = np.array([0.6, -0.8])
+    a = trace(res, jac, u0, tests=tests, options=opts)
+    b = trace(ContinuationProblem(res, jac, tests=tests), u0, options=opts)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert [e.test for e in a.events] == [e.test for e in b.events]
+    zeros = sorted(abs(e.u[1]) for e in b.events)
+    assert zeros and all(z == pytest.approx(1.0, abs=1e-9) for z in zeros)
+    with pytest.raises(TypeError, match="belong to the problem"):
+        trace(ContinuationProblem(res, jac), u0, tests=tests)
+    with pytest.raises(TypeError, match="must be callable"):
+        ContinuationProblem(res, "not a function")
