@@ -51,8 +51,8 @@ _EXPORTS: dict[str, str] = {
                     "dynsys.analysis.attractors.following"),
     **dict.fromkeys(["BasinFractions", "Basins", "basin_fractions", "basins_of_attraction"],
                     "dynsys.analysis.attractors.basins"),
-    **dict.fromkeys(["Classification", "classify", "same_attractor"],
-                    "dynsys.analysis.attractors.classification"),
+    **dict.fromkeys(["Classification", "classify"], "dynsys.analysis.attractors.classification"),
+    **dict.fromkeys(["AttractorMapper", "same_attractor"], "dynsys.analysis.attractors.mappers"),
     **dict.fromkeys(["Attractor", "DetectOptions", "detect"],
                     "dynsys.analysis.attractors.detection"),
     **dict.fromkeys(["SweepError", "read_tiles", "sweep"], "dynsys.sweeps.parameter_sweep"),
@@ -65,6 +65,7 @@ _SUBPACKAGES = ("analysis", "cli", "collective", "continuum", "core", "integrati
 __all__ = [
     "ArclengthOptions",
     "Attractor",
+    "AttractorMapper",
     "BasinFractions",
     "Basins",
     "Bifurcation",
@@ -142,9 +143,10 @@ if TYPE_CHECKING:  # names for type checkers and IDEs; never executed
         basin_fractions,
         basins_of_attraction,
     )
-    from dynsys.analysis.attractors.classification import Classification, classify, same_attractor
+    from dynsys.analysis.attractors.classification import Classification, classify
     from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
     from dynsys.analysis.attractors.following import FollowResult, Hysteresis, follow, hysteresis
+    from dynsys.analysis.attractors.mappers import AttractorMapper, same_attractor
     from dynsys.analysis.attractors.orbit_diagram import Bifurcation, OrbitDiagram, orbit_diagram
     from dynsys.analysis.continuation.branch import Branch, SpecialPoint, overlay
     from dynsys.analysis.continuation.codim2 import continue_bifurcation

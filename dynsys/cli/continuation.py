@@ -72,13 +72,13 @@ if TYPE_CHECKING:
     from dynsys.core.model import Model
 
 __all__ = ["MAX_CYCLE_BRANCHES", "MAX_SWITCHED_BRANCHES", "SEEDS_PER_SCALE", "SEED_SCALES",
-           "ZERO_TOL", "branch_summary", "continue_", "switched_branches"]
+           "ZERO_TOL", "branch_summary", "continue_"]
 
 #: At most this many cycle branches are continued by ``--cycles`` (Hopf points and period
 #: doublings together), so that a cascade cannot run away.
 MAX_CYCLE_BRANCHES = 16
 #: At most this many equilibrium branches (found at START plus switched onto at branch
-#: points).
+#: points: ``max_branches`` of :func:`~dynsys.analysis.continuation.switching.find_branches`).
 MAX_SWITCHED_BRANCHES = 16
 #: Without ``--from``, Newton's method starts from ``SEEDS_PER_SCALE`` seeds in each cube
 #: ``[-s, s]^dim`` for ``s`` in ``SEED_SCALES``.
@@ -365,50 +365,29 @@ def continue_(model: str, sweep: Sweep, params: dict[str, float], from_: list[fl
 def _equilibrium_branches(m: Model, name: str, start: float, stop: float,
                           params: dict[str, float], from_: list[float] | None,
                           options: Any) -> list[Branch]:
-    """The branches from START, then those switched onto at their branch points."""
-    from dynsys.analysis.continuation.equilibria import continue_equilibrium
+    """The branches from START, then those switched onto at their branch points
+    (:func:`~dynsys.analysis.continuation.switching.find_branches` with ``switch=True``,
+    at most :data:`MAX_SWITCHED_BRANCHES`; Newton's seeds from :func:`_seeds`)."""
+    from dynsys.analysis.continuation.switching import find_branches
 
-    if from_ is not None:
-        branches = [continue_equilibrium(m, name, stop, start=start, params=params, x0=from_,
-                                         options=options)]
-    else:
-        branches = []
-        for x in _equilibria_at(m, {**params, name: start}):
-            if any(b.param_values[-1] == start and np.allclose(b.states[-1], x, rtol=1e-6,
-                                                                atol=1e-6) for b in branches):
-                continue   # reached already as the far end of a branch that folded back
-            branches.append(continue_equilibrium(m, name, stop, start=start, params=params,
-                                                 x0=x, options=options))
-    visited: list[Any] = []
-    k = 0
-    while k < len(branches) and len(branches) < MAX_SWITCHED_BRANCHES:
-        for sp in branches[k].special_points:
-            if sp.type != "branch_point" or sp.status < 0:
-                continue
-            u = np.append(np.asarray(sp.state, dtype=float), sp.param)
-            if any(np.allclose(u, v, rtol=1e-6, atol=1e-6) for v in visited):
-                continue
-            visited.append(u)
-            through = sum(any(q.type == "branch_point" and np.allclose(
-                np.append(q.state, q.param), u, rtol=1e-6, atol=1e-6)
-                for q in b.special_points) for b in branches)
-            if through >= 2:
-                continue   # both branches through this point are followed already
-            for b in switched_branches(m, sp, name, start, stop, options=options):
-                if len(branches) < MAX_SWITCHED_BRANCHES:
-                    branches.append(b)
-        k += 1
-    return branches
+    try:
+        branches = find_branches(m, name, stop, start=start, params=params, options=options,
+                                 seeds=None if from_ is not None else _seeds(m), x0=from_,
+                                 switch=True, max_branches=MAX_SWITCHED_BRANCHES)
+    except ValueError as exc:
+        if from_ is None and str(exc).startswith("no equilibrium found"):
+            raise ValueError(f"{exc}; give --from") from None
+        raise
+    return list(branches)
 
 
-def _equilibria_at(m: Model, params: dict[str, float]) -> list[np.ndarray]:
-    """Equilibria found by Newton from seeds on several scales (``SEED_SCALES``).
+def _seeds(m: Model) -> np.ndarray:
+    """Newton's seeds for the equilibria at START, on several scales (``SEED_SCALES``).
 
     The seeds fill the model's reference box (``ic_box``) if it has one, and the cubes
     :math:`[-s, s]^n` for each scale :math:`s` (equilibria of Lorenz at large rho lie
     far outside :math:`[-2, 2]^3`); seeded, so the run is reproducible.
     """
-    from dynsys.analysis.orbits.equilibria import find_equilibria
     from dynsys.integration.inputs import check_box
 
     rng = np.random.default_rng(0)
@@ -416,37 +395,5 @@ def _equilibria_at(m: Model, params: dict[str, float]) -> list[np.ndarray]:
     ref = m.metadata.get("reference", {}).get("ic_box")
     if ref is not None:
         boxes.insert(0, check_box(ref, m.dim, "the model's reference ic_box"))
-    seeds = np.vstack([rng.uniform(b[:, 0], b[:, 1], size=(SEEDS_PER_SCALE, m.dim))
-                       for b in boxes])
-    res = find_equilibria(m, params, seeds=seeds)
-    if not res.equilibria:
-        where = ", ".join(f"{k} = {v:g}" for k, v in params.items())
-        raise ValueError(f"no equilibrium found at {where} ({res.message}); give --from")
-    return [np.asarray(e.point, dtype=float) for e in res.equilibria]
-
-
-def switched_branches(m: Model, point: SpecialPoint, name: str, start: float, stop: float, *,
-                      options: Any = None) -> list[Branch]:
-    """The other branches through a branch point, toward both ends of the range.
-
-    :func:`dynsys.analysis.continuation.switching.switch_branch` toward ``stop`` and toward
-    ``start``,
-    each with both halves (``direction=±1``) where the new tangent has no parameter
-    component (a pitchfork); a direction that finds no branch or leaves the range at once is
-    skipped, and a branch found twice is kept once.
-    """
-    from dynsys.analysis.continuation.switching import switch_branch
-
-    found: list[Branch] = []
-    for end in (stop, start):
-        for direction in (1, -1):
-            try:
-                b = switch_branch(m, point, end, param=name, direction=direction,
-                                  options=options)
-            except ValueError:
-                continue
-            last = np.append(b.states[-1], b.param_values[-1])
-            if not any(np.allclose(last, np.append(o.states[-1], o.param_values[-1]),
-                                   rtol=1e-6, atol=1e-6) for o in found):
-                found.append(b)
-    return found
+    return np.vstack([rng.uniform(b[:, 0], b[:, 1], size=(SEEDS_PER_SCALE, m.dim))
+                      for b in boxes])

@@ -21,9 +21,18 @@ Modules, by role (each depends only on modules above it):
     the steps whose interpolants they search.
 :mod:`~dynsys.integration.trajectory`
     The :class:`~dynsys.integration.trajectory.Trajectory` result, its export and plots.
+:mod:`~dynsys.integration.cores`
+    The compiled, batched trajectory cores of flows and the settings they take
+    (:class:`~dynsys.integration.cores.Stepping`).
+:mod:`~dynsys.integration.scipy_drivers`
+    Trajectories on :func:`scipy.integrate.solve_ivp`, the independent check of the cores.
+:mod:`~dynsys.integration.backends`
+    The :class:`~dynsys.integration.backends.Backend` protocol, its two engines
+    (:data:`~dynsys.integration.backends.NUMBA`, :data:`~dynsys.integration.backends.SCIPY`)
+    and the arrays they fill (:class:`~dynsys.integration.backends.BatchArrays`).
 :mod:`~dynsys.integration.drivers`
-    :func:`~dynsys.integration.drivers.integrate` and
-    :func:`~dynsys.integration.drivers.iterate` with their compiled, batched cores.
+    :func:`~dynsys.integration.drivers.integrate` (on a backend) and
+    :func:`~dynsys.integration.drivers.iterate` with its compiled, batched cores.
 
 Names with a leading underscore that one module imports from another are internal to dynsys:
 compiled kernels without argument checks (``_accept_step``, ``_advance``, ``_locate_events``,

@@ -21,16 +21,18 @@ Requested work is bounded before it starts: a fixed-step run costs at most
 (:func:`~dynsys.integration.inputs.check_span`).  The compiled cores are private:
 :func:`integrate` and :func:`iterate` are their checked entry points.
 
-``integrate(..., backend="scipy")`` runs the same validated batch on
-:func:`scipy.integrate.solve_ivp` instead (:mod:`dynsys.integration.scipy_drivers`), the
-independent check of the compiled engine, and returns the same :class:`Trajectory`.
+:func:`integrate` checks its input, then hands the batch to a backend
+(:mod:`dynsys.integration.backends`): the compiled cores of :mod:`dynsys.integration.cores`
+(``backend="numba"``), or :func:`scipy.integrate.solve_ivp` (``backend="scipy"``,
+:mod:`dynsys.integration.scipy_drivers`), the independent check of the compiled engine; both
+fill the same arrays and give the same :class:`Trajectory`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import Any
 
 import numba
 import numpy as np
@@ -38,9 +40,17 @@ from numba import prange, types
 
 from dynsys.core import limits
 from dynsys.core.compile import RHS_TYPE
-from dynsys.core.jit import A1, A2, A3, A4, I1, I2, JIT, PARALLEL, f8, i8, lazy
+from dynsys.core.jit import A1, A2, A3, I1, I2, JIT, PARALLEL, f8, i8, lazy
 from dynsys.core.model import Model
 from dynsys.core.results import make_meta
+from dynsys.integration.backends import Backend, BatchArrays, BatchRun, get_backend
+from dynsys.integration.cores import (  # noqa: F401  (the cores, by their old module too)
+    Stepping,
+    _integrate_batch,
+    _integrate_batch_events,
+    _integrate_core,
+    _run,
+)
 from dynsys.integration.events import (
     Event,
     EventArrays,
@@ -50,25 +60,18 @@ from dynsys.integration.events import (
 )
 from dynsys.integration.inputs import (
     batch_inputs,
-    check_backend,
     check_iterations,
     check_span,
     non_negative,
     positive,
 )
-from dynsys.integration.location import _event_value, _locate_events
 from dynsys.integration.steps import (
     _EPS,
     DOPRI5,
-    MAX_STEPS,
     RK4,
     STATUS_MESSAGES,
     SUCCESS,
-    TERMINAL_EVENT,
-    _accept_step,
     _advance_map,
-    _initial_step,
-    _interpolate,
     check_state,
 )
 from dynsys.integration.trajectory import Trajectory
@@ -79,159 +82,6 @@ _METHODS = {"rk4": RK4, "dopri5": DOPRI5}
 
 
 # ------------------------------------------------------------ compiled cores
-_CORE_SIG = types.void(
-    RHS_TYPE, RHS_TYPE, i8, i8, f8, f8, A1, A1, A1, f8, f8, f8, f8, f8, i8, f8,
-    A2, I1, A1, I1, I1, i8, A2, A2, A3, I1, A1, I1, A1,
-)
-
-
-@numba.njit(_CORE_SIG, **JIT)
-def _integrate_core(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0, hmax,
-                    max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y, ev_t, ev_y,
-                    ev_cnt, y_end, info_i, info_f):  # pragma: no cover - compiled
-    """Integrate one trajectory from ``t0`` to ``t1`` (or to a terminal event).
-
-    Parameters
-    ----------
-    f, obs, n_obs
-        Right-hand side and observable kernels of the model, number of observables.
-    method, dt, rtol, atol, hmax
-        As for :func:`~dynsys.integration.steps.accept_step`.  For
-        :data:`~dynsys.integration.steps.RK4` the steps land on the grid
-        ``t0 + i*dt`` (no accumulation of round-off in ``t``).
-    h0
-        DOPRI5 first step (``<= 0``: :func:`~dynsys.integration.steps.initial_step`).
-    max_steps, bound
-        Maximum number of accepted steps, bound on ``max|y_i|`` (``inf``: none).
-    ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub
-        Event description (see :func:`dynsys.integration.events.event_arrays`) and the
-        number of sub-intervals sampled per step
-        (:func:`~dynsys.integration.location._locate_events`).
-    out_y
-        ``(len(t_eval), n)``, pre-filled with NaN by the caller; rows whose time
-        is reached are written, the others (after a failure or a terminal
-        event) stay NaN.  ``t_eval`` must be non-decreasing within ``[t0, t1]``.
-    ev_t, ev_y, ev_cnt
-        Event storage ``(m, cap)`` (pre-filled NaN), ``(m, cap, n)``, counts ``(m,)`` (zeros).
-    y_end, info_i, info_f
-        Final (last good) state; ``info_i = [status, nfev, n_accepted, n_rejected]``;
-        ``info_f = [t_final, last step size]``.
-    """
-    n = y0.size
-    m = ev_c.size
-    nt = t_eval.size
-    y = y0.copy()
-    y_out = np.empty(n)
-    y_err = np.empty(n)
-    y_work = np.empty(n)
-    k = np.empty((7, n))
-    obs_buf = np.empty(max(1, n_obs))
-    g_prev = np.empty(m)
-    g_work = np.empty((n_sub + 1, m))
-    roots = np.empty(m * n_sub)
-    which = np.empty(m * n_sub, dtype=np.int64)
-    ctl = np.zeros(6)
-    ctl[1] = 1e-4
-    f(t0, y, p, k[0])
-    ctl[2] = 1.0
-    last_row = 6 if method == DOPRI5 else 4
-    if method == DOPRI5:
-        if h0 > 0.0:
-            ctl[0] = min(h0, hmax)
-        else:
-            ctl[0] = _initial_step(f, t0, y, k[0], p, rtol, atol, hmax, y_out, y_err)
-            ctl[2] += 1.0
-    for e in range(m):
-        g_prev[e] = _event_value(obs, e, t0, y, p, ev_n, ev_obs, ev_c, obs_buf)
-    ie = 0
-    while ie < nt and t_eval[ie] <= t0:
-        out_y[ie, :] = y
-        ie += 1
-    t = t0
-    status = SUCCESS
-    steps = 0
-    while t < t1:
-        if steps >= max_steps:
-            status = MAX_STEPS
-            break
-        t_target = t1
-        if method == RK4:
-            t_target = min(t1, t0 + (steps + 1) * dt)
-            if t1 - t_target <= 1e-9 * dt:
-                t_target = t1
-        status = _accept_step(f, method, t, t_target, y, p, k, y_out, y_err, dt, rtol, atol, hmax,
-                              ctl)
-        if status == SUCCESS:
-            status = check_state(y_out, bound)
-        if status != SUCCESS:
-            break
-        steps += 1
-        t_new = ctl[4]
-        h = ctl[5]
-        theta_stop = 2.0
-        if m > 0:
-            theta_stop = _locate_events(obs, method, t, h, y, y_out, k, p, ev_n, ev_obs, ev_c,
-                                        ev_dir, ev_term, n_sub, g_prev, ev_t, ev_y, ev_cnt,
-                                        g_work, y_work, obs_buf, roots, which)
-        t_stop = t_new if theta_stop > 1.0 else t + theta_stop * h
-        while ie < nt and t_eval[ie] <= t_stop:
-            if t_eval[ie] >= t_new:
-                out_y[ie, :] = y_out
-            else:
-                _interpolate(method, (t_eval[ie] - t) / h, h, y, y_out, k, out_y[ie])
-            ie += 1
-        if theta_stop <= 1.0:
-            _interpolate(method, theta_stop, h, y, y_out, k, y_work)
-            y[:] = y_work
-            t = t_stop
-            status = TERMINAL_EVENT
-            break
-        t = t_new
-        y[:] = y_out
-        k[0, :] = k[last_row]
-    y_end[:] = y
-    info_i[0] = status
-    info_i[1] = int(ctl[2])
-    info_i[2] = steps
-    info_i[3] = int(ctl[3])
-    info_f[0] = t
-    info_f[1] = ctl[5]
-
-
-@lazy(types.void(
-    RHS_TYPE, RHS_TYPE, i8, i8, f8, f8, A2, A2, A1, f8, f8, f8, f8, f8, i8, f8,
-    A2, I1, A1, I1, I1, i8, A3, A3, A4, I2, A2, I2, A2,
-), **PARALLEL)
-def _integrate_batch(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0, hmax,
-                     max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub, out_y, ev_t,
-                     ev_y, ev_cnt, y_end, info_i, info_f):  # pragma: no cover - compiled
-    """:func:`_integrate_core` for each row of ``y0`` and ``p`` (both ``(k, ·)``), in parallel.
-
-    Output arrays gain a leading batch axis of length ``k``.
-    """
-    for i in prange(y0.shape[0]):
-        _integrate_core(f, obs, n_obs, method, t0, t1, y0[i], p[i], t_eval, dt, rtol, atol, h0,
-                        hmax, max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub,
-                        out_y[i], ev_t[i], ev_y[i], ev_cnt[i], y_end[i], info_i[i], info_f[i])
-
-
-@numba.njit(**PARALLEL)  # compiled on first use (then cached): few callers need it
-def _integrate_batch_events(f, obs, n_obs, method, t0, t1, y0, p, t_eval, dt, rtol, atol, h0,
-                            hmax, max_steps, bound, ev_n, ev_obs, ev_c, ev_dir, ev_term, n_sub,
-                            out_y, ev_t, ev_y, ev_cnt, y_end, info_i,
-                            info_f):  # pragma: no cover - compiled
-    """:func:`_integrate_batch` with one set of ``m`` events per trajectory: the event arrays
-    gain a leading batch axis too (``ev_n (k, m, n)``, ``ev_obs``, ``ev_c``, ``ev_dir``,
-    ``ev_term (k, m)``), e.g. a Poincaré section chosen per initial condition.  Unlike the
-    other cores it has no eager signature: a ``prange`` function costs seconds to compile, and
-    every fresh cache would pay them at import."""
-    for i in prange(y0.shape[0]):
-        _integrate_core(f, obs, n_obs, method, t0, t1, y0[i], p[i], t_eval, dt, rtol, atol, h0,
-                        hmax, max_steps, bound, ev_n[i], ev_obs[i], ev_c[i], ev_dir[i],
-                        ev_term[i], n_sub, out_y[i], ev_t[i], ev_y[i], ev_cnt[i], y_end[i],
-                        info_i[i], info_f[i])
-
-
 @numba.njit(types.void(RHS_TYPE, i8, i8, i8, A1, A1, f8, A2, A1, I1), **JIT)
 def _iterate_core(f, n_iter, transient, every, y0, p, bound, out, y_end,
                   info_i):  # pragma: no cover - compiled
@@ -273,18 +123,6 @@ def _iterate_batch(f, n_iter, transient, every, y0, p, bound, out, y_end,
 
 
 # -------------------------------------------------------------- Python API
-def _run(batch: Any, core: Any, args: tuple, batched: tuple[int, ...]) -> None:
-    """Call the parallel ``batch`` function, or ``core`` on row 0 for a batch of one.
-
-    A parallel region costs a thread wake-up (milliseconds on a loaded machine), which is
-    pointless for a single trajectory.  ``batched`` lists the positions of per-trajectory arrays.
-    """
-    if args[batched[0]].shape[0] == 1:
-        core(*(a[0] if i in batched else a for i, a in enumerate(args)))
-    else:
-        batch(*args)
-
-
 def _messages(status: np.ndarray, where: np.ndarray, at: str = "at t = {:.10g}"
               ) -> tuple[str, ...]:
     """The status message of each trajectory; a failed one says where, by the format ``at``
@@ -307,20 +145,6 @@ def _check_output(what: str, *shape: int) -> None:
     if math.prod(shape) > _MAX_OUTPUT:
         raise limits.LimitError(f"{what} of {'x'.join(map(str, shape))} values exceed the "
                                 f"limit of {_MAX_OUTPUT} (2 GiB)")
-
-
-class Stepping(NamedTuple):
-    """Checked settings of the compiled trajectory core :func:`_integrate_core`."""
-
-    code: int  #: :data:`~dynsys.integration.steps.RK4` or :data:`~dynsys.integration.steps.DOPRI5`
-    dt: float  #: RK4 step (0 for DOPRI5)
-    rtol: float
-    atol: float
-    h0: float  #: DOPRI5 first step (0: automatic)
-    hmax: float
-    max_steps: int
-    n_sub: int  #: interior samples per step for event location
-    bound: float  #: bound on ``max|y_i|`` (``inf``: none)
 
 
 def stepping(
@@ -408,7 +232,7 @@ def integrate(
     bound: float | None = None,
     first_step: float | None = None,
     max_step: float = math.inf,
-    backend: str = "numba",
+    backend: str | Backend = "numba",
     batch_events: Sequence[Event | Sequence[Event]] | None = None,
 ) -> Trajectory:
     r"""Integrate a flow, batched over initial conditions and parameter points.
@@ -457,7 +281,10 @@ def integrate(
     backend
         ``"numba"`` (the compiled engine) or ``"scipy"``: :func:`scipy.integrate.solve_ivp` with
         ``DOP853`` at ``rtol``/``atol`` for either ``method``, one trajectory after the other
-        (:mod:`dynsys.integration.scipy_drivers`; ``event_subdivisions`` does not apply).
+        (:mod:`dynsys.integration.scipy_drivers`; ``event_subdivisions`` does not apply); or a
+        :class:`~dynsys.integration.backends.Backend` (:data:`~dynsys.integration.backends.NUMBA`,
+        :data:`~dynsys.integration.backends.SCIPY`, or any object with that protocol), which
+        fills the arrays of :class:`~dynsys.integration.backends.BatchArrays`.
     batch_events
         Instead of ``events``: one set of events per trajectory of the (broadcast) batch, all
         sets of the same length and kinds in the same order, e.g. a Poincaré section chosen
@@ -482,16 +309,16 @@ def integrate(
         raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
     if model.kind != "ode":
         raise ValueError(f"model {model.name!r} is a map; use dynsys.iterate")
-    scipy = check_backend(backend) == "scipy"
+    engine = get_backend(backend, model)
     try:
         t0, t1 = (float(v) for v in t_span)
     except (TypeError, ValueError):
         raise ValueError(f"t_span must be a pair (t0, t1) of numbers, got {t_span!r}") from None
     if not (math.isfinite(t0) and math.isfinite(t1)) or t1 <= t0:
         raise ValueError(f"t_span must be finite with t1 > t0, got {t_span!r}")
-    code, dt, rtol, atol, h0, hmax, max_steps, n_sub, bnd = stepping(
-        method, dt, rtol, atol, first_step=first_step, max_step=max_step, max_steps=max_steps,
-        event_subdivisions=event_subdivisions, bound=bound)
+    run = stepping(method, dt, rtol, atol, first_step=first_step, max_step=max_step,
+                   max_steps=max_steps, event_subdivisions=event_subdivisions, bound=bound)
+    code, dt, rtol, atol = run.code, run.dt, run.rtol, run.atol
     check_span(t1 - t0, dt if code == RK4 else None, "integrate")
     Y0, P, _ = batch_inputs(model, y0, params)
     if t_eval is None:
@@ -518,31 +345,12 @@ def integrate(
     k, n, m = Y0.shape[0], model.dim, ev.c.size
     _check_output("output samples (pass a coarser t_eval)", k, te.size, n)
     _check_output("stored events (lower max_events)", k, m, max_events, n + 1)
-    out = np.full((k, te.size, n), np.nan)
-    ev_t = np.full((k, m, max_events), np.nan)
-    ev_y = np.full((k, m, max_events, n), np.nan)
-    ev_cnt = np.zeros((k, m), dtype=np.int64)
-    y_end = np.empty((k, n))
-    info_i = np.zeros((k, 4), dtype=np.int64)
-    info_f = np.zeros((k, 2))
-    if scipy:
-        from dynsys.integration.scipy_drivers import SOLVER, integrate_batch
-
-        integrate_batch(model, (t0, t1), Y0, P, te, ev if per_row is None else per_row, out,
-                        ev_t, ev_y, ev_cnt, y_end, info_i, info_f, rtol=rtol, atol=float(atol),
-                        first_step=h0 or None, max_step=hmax, max_steps=max_steps, bound=bnd)
-    else:
-        cm = model.compiled
-        ev_args: tuple = (ev.normal, ev.obs, ev.c, ev.direction, ev.terminal)
-        batch, batched = _integrate_batch, (6, 7, 22, 23, 24, 25, 26, 27, 28)
-        if per_row is not None:
-            ev_args = tuple(np.stack([getattr(e, name) for e in per_row])
-                            for name in ("normal", "obs", "c", "direction", "terminal"))
-            batch, batched = _integrate_batch_events, (6, 7, 16, 17, 18, 19, 20, *batched[2:])
-        args = (cm.rhs, cm.obs, cm.n_obs, code, t0, t1, Y0, P, te, float(dt), rtol, float(atol),
-                h0, hmax, max_steps, bnd, *ev_args, n_sub, out, ev_t, ev_y, ev_cnt, y_end,
-                info_i, info_f)
-        _run(batch, _integrate_core, args, batched=batched)
+    arrays = BatchArrays.allocate(k, te.size, n, m, max_events)
+    engine.integrate_batch(BatchRun(model, (t0, t1), Y0, P, te,
+                                    ev if per_row is None else tuple(per_row), run), arrays)
+    out, ev_t, ev_y, ev_cnt, y_end, info_i, info_f = (
+        arrays.y, arrays.t_events, arrays.y_events, arrays.n_events, arrays.y_final,
+        arrays.info_i, arrays.info_f)
     status = info_i[:, 0].copy()
     return Trajectory(
         t=te, y=out, status=status, message=_messages(status, info_f[:, 0]),
@@ -551,14 +359,15 @@ def integrate(
         t_events=ev_t, y_events=ev_y, n_events=ev_cnt,
         meta=make_meta(
             method, model=model.name, kind="ode", t_span=(t0, t1),
-            dt=dt if code == RK4 and not scipy else None,
-            rtol=rtol if code == DOPRI5 or scipy else None,
-            atol=float(atol) if code == DOPRI5 or scipy else None, bound=bound,
+            dt=dt if code == RK4 and engine.solver is None else None,
+            rtol=rtol if code == DOPRI5 or engine.solver is not None else None,
+            atol=float(atol) if code == DOPRI5 or engine.solver is not None else None,
+            bound=bound,
             events=(tuple(repr(e) for e in ev.events) if per_row is None
                     else [[repr(e) for e in row.events] for row in per_row]),
             n_accepted=info_i[:, 2].tolist(),
-            n_rejected=None if scipy else info_i[:, 3].tolist(), backend=backend,
-            **({"solver": SOLVER} if scipy else {}),
+            n_rejected=info_i[:, 3].tolist() if engine.counts_rejected else None,
+            backend=engine.name, **({"solver": engine.solver} if engine.solver else {}),
         ),
     )
 

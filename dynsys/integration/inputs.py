@@ -145,11 +145,17 @@ BACKENDS = ("numba", "scipy")
 
 
 def check_backend(backend: Any, model: Model | None = None) -> str:
-    """``backend`` if it is one of :data:`BACKENDS`, else ``ValueError`` listing them.
+    """The name of the backend ``backend``: one of :data:`BACKENDS`, given by name or as the
+    backend object (:data:`~dynsys.integration.backends.NUMBA`,
+    :data:`~dynsys.integration.backends.SCIPY`), else ``ValueError`` listing them.
 
     With ``model`` given, the run needs a flow on the SciPy backend (it integrates with
     :func:`scipy.integrate.solve_ivp`; maps iterate on the compiled engine only).
     """
+    # NUMBA and SCIPY are known by their class's module: this layer sits below
+    # dynsys.integration.backends (whose numba engine runs the steps checked here)
+    if type(backend).__module__ == "dynsys.integration.backends":
+        backend = getattr(backend, "name", backend)
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if backend == "scipy" and model is not None and model.kind != "ode":

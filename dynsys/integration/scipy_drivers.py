@@ -1,8 +1,10 @@
 r"""The SciPy backend of :func:`~dynsys.integration.drivers.integrate`: trajectories on solve_ivp.
 
 ``integrate(..., backend="scipy")`` validates its input exactly as on the compiled engine and
-then hands the batch to :func:`integrate_batch`, which fills the same output arrays as the
-compiled trajectory core, one trajectory after the other, with
+then hands the batch to :func:`integrate_batch` (the backend
+:data:`~dynsys.integration.backends.SCIPY`), which fills the same output arrays as the
+compiled trajectory core (:class:`~dynsys.integration.backends.BatchArrays`), one trajectory
+after the other, with
 :func:`scipy.integrate.solve_ivp` on the model's NumPy callables
 (:meth:`~dynsys.core.model.Model.numpy_rhs`, lambdified from the SymPy expressions, not the
 numba kernels).  The result is the same :class:`~dynsys.integration.trajectory.Trajectory`,
@@ -64,7 +66,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.integrate import DOP853, solve_ivp
@@ -79,6 +81,9 @@ from dynsys.integration.steps import (
     SUCCESS,
     TERMINAL_EVENT,
 )
+
+if TYPE_CHECKING:
+    from dynsys.integration.backends import BatchArrays, BatchRun
 
 __all__ = ["SOLVER", "Outcome", "event_functions", "integrate_batch", "solve"]
 
@@ -221,40 +226,42 @@ def event_functions(model: Model, ev: EventArrays, p: np.ndarray) -> list[Callab
     return fns
 
 
-def integrate_batch(model: Model, t_span: tuple[float, float], Y0: np.ndarray, P: np.ndarray,
-                    t_eval: np.ndarray, ev: EventArrays | Sequence[EventArrays],
-                    out: np.ndarray, ev_t: np.ndarray,
-                    ev_y: np.ndarray, ev_cnt: np.ndarray, y_end: np.ndarray,
-                    info_i: np.ndarray, info_f: np.ndarray, **options: Any) -> None:
-    """Integrate every row of ``Y0``, ``P`` with :func:`solve`, filling the compiled core's arrays.
+def integrate_batch(run: BatchRun, out: BatchArrays) -> None:
+    """Integrate every row of a checked batch with :func:`solve`, filling its arrays.
+
+    The body of :data:`~dynsys.integration.backends.SCIPY`.
 
     Parameters
     ----------
-    model, t_span, Y0, P, t_eval, ev
+    run
         The validated run of :func:`~dynsys.integration.drivers.integrate`: model, span,
         batch ``(k, dim)``, ``(k, n_params)``, non-decreasing output times, events (one
-        :class:`~dynsys.integration.events.EventArrays`, or one per row: ``batch_events``).
-    out, ev_t, ev_y, ev_cnt, y_end, info_i, info_f
-        The output arrays of the compiled batch (pre-filled with NaN / zeros), written as it
-        writes them; ``info_i[:, 3]`` (rejected steps) is not known and stays 0, and
+        :class:`~dynsys.integration.events.EventArrays`, or one per row: ``batch_events``)
+        and its settings, of which ``rtol``, ``atol``, ``h0`` (``first_step``, 0: automatic),
+        ``hmax``, ``max_steps`` and ``bound`` apply (:func:`solve`).
+    out
+        The arrays of :class:`~dynsys.integration.backends.BatchArrays`, pre-filled, written
+        as its contract says; ``info_i[:, 3]`` (rejected steps) is not known and stays 0, and
         ``info_f[:, 1]`` (last step size) is not written.
-    **options
-        ``rtol, atol, first_step, max_step, max_steps, bound`` of :func:`solve`.
     """
+    s = run.stepping
+    options = {"rtol": s.rtol, "atol": float(s.atol), "first_step": s.h0 or None,
+               "max_step": s.hmax, "max_steps": s.max_steps, "bound": s.bound}
+    model, t_span, t_eval, ev = run.model, run.t_span, run.t_eval, run.events
     times, rows = np.unique(t_eval, return_inverse=True)  # solve_ivp wants increasing times
-    cap = ev_t.shape[2]
-    for i, (y0, p) in enumerate(zip(Y0, P)):
+    cap = out.t_events.shape[2]
+    for i, (y0, p) in enumerate(zip(run.y0, run.params)):
         res = solve(model.numpy_rhs(p), t_span, y0, t_eval=times,
                     events=event_functions(model, ev if isinstance(ev, EventArrays) else ev[i],
                                            p), **options)
         reached = rows < res.t_eval.size
-        out[i, reached] = res.y_eval[rows[reached]]
-        out[i, t_eval <= t_span[0]] = y0
+        out.y[i, reached] = res.y_eval[rows[reached]]
+        out.y[i, t_eval <= t_span[0]] = y0
         for e, (te, ye) in enumerate(zip(res.t_events, res.y_events)):
             c = min(te.size, cap)
-            ev_cnt[i, e] = te.size
+            out.n_events[i, e] = te.size
             if c:  # (solve_ivp's states of an event that never occurred have shape (0,))
-                ev_t[i, e, :c], ev_y[i, e, :c] = te[:c], ye[:c]
-        y_end[i] = res.y
-        info_i[i, :3] = res.status, res.nfev, res.steps
-        info_f[i, 0] = res.t
+                out.t_events[i, e, :c], out.y_events[i, e, :c] = te[:c], ye[:c]
+        out.y_final[i] = res.y
+        out.info_i[i, :3] = res.status, res.nfev, res.steps
+        out.info_f[i, 0] = res.t

@@ -2,6 +2,8 @@
 
 :mod:`~dynsys.analysis.attractors.detection`
     What one trajectory settles on: equilibrium, cycle, torus, chaos or divergence.
+:mod:`~dynsys.analysis.attractors.mappers`
+    Initial conditions mapped to attractors: each detected once, the rest recognised.
 :mod:`~dynsys.analysis.attractors.classification`
     Every attractor of a system at one point, from a box of initial conditions.
 :mod:`~dynsys.analysis.attractors.basins`
@@ -23,7 +25,9 @@ _EXPORTS: dict[str, str] = {
     "detect": "dynsys.analysis.attractors.detection",
     "Classification": "dynsys.analysis.attractors.classification",
     "classify": "dynsys.analysis.attractors.classification",
-    "same_attractor": "dynsys.analysis.attractors.classification",
+    "AttractorMapper": "dynsys.analysis.attractors.mappers",
+    "MappedICs": "dynsys.analysis.attractors.mappers",
+    "same_attractor": "dynsys.analysis.attractors.mappers",
     "BasinFractions": "dynsys.analysis.attractors.basins",
     "Basins": "dynsys.analysis.attractors.basins",
     "basin_fractions": "dynsys.analysis.attractors.basins",
@@ -38,6 +42,7 @@ _EXPORTS: dict[str, str] = {
 
 __all__ = [
     "Attractor",
+    "AttractorMapper",
     "BasinFractions",
     "Basins",
     "Bifurcation",
@@ -45,6 +50,7 @@ __all__ = [
     "DetectOptions",
     "FollowResult",
     "Hysteresis",
+    "MappedICs",
     "OrbitDiagram",
     "basin_fractions",
     "basins_of_attraction",

@@ -1,10 +1,12 @@
 r"""Attractor classification: which attractors exist at a parameter point, and their basins.
 
-:func:`classify` hands ``n_ics`` seeded initial conditions to
-:func:`dynsys.analysis.attractors.detection.detect`, which runs them through the transient and the
-sampled window (one batched compiled integration) and decides what each trajectory settled
-on, merges trajectories that reached the same attractor, and returns a :class:`Classification`
-whose attractors carry
+:func:`classify` maps ``n_ics`` seeded initial conditions with an
+:class:`~dynsys.analysis.attractors.mappers.AttractorMapper` that detects every one of them
+(``proximity=False``): :func:`dynsys.analysis.attractors.detection.detect` runs them through the
+transient and the sampled window (one batched compiled integration) and decides what each
+trajectory settled on, and the mapper merges trajectories that reached the same attractor
+(:func:`~dynsys.analysis.attractors.mappers.same_attractor`).  It returns a
+:class:`Classification` whose attractors carry
 
 * a generic type (:data:`dynsys.analysis.attractors.detection.ATTRACTOR_KINDS`) and its numbers:
   equilibrium values and eigenvalues, period and Floquet multipliers, the
@@ -35,9 +37,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
+from dynsys.analysis.attractors.detection import Attractor, DetectOptions
+from dynsys.analysis.attractors.mappers import AttractorMapper, model_inputs, same_attractor
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
@@ -234,48 +236,6 @@ def _same_copy(a: AttractorReport, b: AttractorReport) -> bool:
     return bool(lb.shape == lam.shape and np.all(np.abs(lb - lam) <= np.maximum(3 * err, 1e-3)))
 
 
-def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05) -> bool:
-    """Did two trajectories reach the same attractor?
-
-    Same type and period; equilibria within ``1e-5 (1 + |y|)``; otherwise the mean distance
-    from each sample of one to the nearest sample of the other, relative to the extent of
-    ``a``, is below ``tol`` both ways (the merging rule of :func:`classify`).
-    """
-    if a.kind != b.kind or a.period_k != b.period_k:
-        return False
-    if a.kind in ("divergent", "unresolved"):
-        return True
-    if a.kind == "equilibrium":
-        assert a.equilibrium is not None and b.equilibrium is not None
-        d = np.abs(a.equilibrium.point - b.equilibrium.point)
-        return bool(np.all(d <= 1e-5 * (1 + np.abs(a.equilibrium.point))))
-    sa, sb = a.samples, b.samples
-    extent = max(float(np.max(np.ptp(sa, axis=0))), 1e-12)
-    da = cKDTree(sb).query(sa)[0].mean()
-    db = cKDTree(sa).query(sb)[0].mean()
-    return max(da, db) <= tol * extent
-
-
-def model_inputs(model: Any, params: Any, options: Any) -> tuple[np.ndarray, DetectOptions]:
-    """The checked ``(parameter vector, options)`` of a detection run on ``model``.
-
-    Raises
-    ------
-    TypeError
-        ``model`` is not a :class:`~dynsys.core.model.Model`, ``options`` neither ``None``
-        nor :class:`~dynsys.analysis.attractors.detection.DetectOptions`.
-    ValueError
-        Unknown or invalid parameters (``model.param_vector``).
-    """
-    if not isinstance(model, Model):
-        raise TypeError(f"expected a dynsys Model, got {type(model).__name__}")
-    p = model.param_vector(params)
-    opts = DetectOptions() if options is None else options
-    if not isinstance(opts, DetectOptions):
-        raise TypeError(f"options must be DetectOptions, got {type(opts).__name__}")
-    return p, opts
-
-
 def classify(
     model: Model,
     params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
@@ -358,16 +318,13 @@ def classify(
         raise ModelError(f"ics must have shape (k, {model.dim}), got {ics.shape}")
     limits.check_count("initial conditions (ics)", ics.shape[0], limits.MAX_ICS, minimum=1)
     limits.check_work("classify", ics.shape[0], transient)
-    reached = detect(model, ics, p, transient=transient, options=opts, spectrum=spectrum,
-                     backend=backend)  # per initial condition
-    groups: list[tuple[Attractor, list[int]]] = []
-    for i, a in enumerate(reached):
-        for rep, members in groups:
-            if same_attractor(rep, a, same_tol):
-                members.append(i)
-                break
-        else:
-            groups.append((a, [i]))
+    mapper = AttractorMapper(model, p, transient=transient, proximity=False, options=opts,
+                             same_tol=same_tol, spectrum=spectrum, backend=backend)
+    mapped = mapper.map(ics)
+    reached = [a if a is not None else mapper.attractors[j]
+               for a, j in zip(mapped.detected, mapped.labels)]  # per initial condition
+    groups = [(a, np.flatnonzero(mapped.labels == j).tolist())
+              for j, a in enumerate(mapper.attractors)]
     n = len(ics)
     reports = []
     for a, members in groups:

@@ -33,7 +33,26 @@ from dynsys.analysis.continuation.equilibria import (
 )
 from dynsys.core.model import Model
 
-__all__ = ["find_branches", "switch_branch"]
+__all__ = ["MAX_BRANCHES", "SAME_POINT", "find_branches", "switch_branch"]
+
+
+#: :func:`find_branches` with ``switch=True`` follows at most this many branches (those found
+#: at ``start`` and those switched onto), so that a cascade of branch points cannot run away.
+MAX_BRANCHES = 16
+#: Two points of a continuation are the same when all their coordinates (states and
+#: parameter) agree to this relative and absolute tolerance: far above the tracer's accuracy
+#: (Newton to 1e-10, location to 1e-11 in arclength), far below any distance between
+#: distinct equilibria that the seeds can resolve.
+SAME_POINT = 1e-6
+
+
+def _same(u: np.ndarray, v: np.ndarray) -> bool:
+    return bool(np.allclose(u, v, rtol=SAME_POINT, atol=SAME_POINT))
+
+
+def _end(branch: Branch) -> np.ndarray:
+    """The last point of ``branch`` as ``(state, parameter)``."""
+    return np.append(branch.states[-1], branch.param_values[-1])
 
 
 @_moved.renamed(system="model")
@@ -41,35 +60,127 @@ def find_branches(model: Model, param: str, stop: float, *, start: float | None 
                   params: Mapping[str, float] | Sequence[float] | np.ndarray | None = None,
                   options: ArclengthOptions | None = None, tests: bool = True,
                   n_seeds: int = 64, box: Sequence[tuple[float, float]] | None = None,
-                  seed: int = 0, linear_algebra: str = "auto") -> tuple[Branch, ...]:
-    """Continue every equilibrium :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` finds
-    at
-    ``start`` (seeds ``n_seeds``, ``box``, ``seed``), each toward ``stop``.
+                  seed: int = 0, seeds: np.ndarray | None = None,
+                  x0: Sequence[float] | np.ndarray | Mapping[str, float] | None = None,
+                  switch: bool = False, max_branches: int = MAX_BRANCHES,
+                  linear_algebra: str = "auto") -> tuple[Branch, ...]:
+    r"""Every branch of equilibria (flows) or fixed points (maps) through a parameter range.
 
-    An equilibrium already reached as the far end of an earlier branch (a branch that
-    folded back to ``start``) is not continued twice.  Arguments as for
-    :func:`continue_equilibrium`; returns the branches in the order of the equilibria.
+    Method: :func:`~dynsys.analysis.orbits.equilibria.find_equilibria` finds the equilibria
+    at ``start`` by Newton's method from many seeds; each is continued toward ``stop`` by
+    :func:`~dynsys.analysis.continuation.equilibria.continue_equilibrium` (pseudo-arclength,
+    Keller [1]_).  An equilibrium already reached as the far end of an earlier branch (a
+    branch that folded back to ``start``) is not continued twice.  With ``switch=True`` every
+    branch point met is then followed onto the other branches through it by
+    :func:`switch_branch`: toward ``stop`` and toward ``start``, each with both halves
+    (``direction=±1``) where the new tangent has no parameter component (a pitchfork), in
+    breadth-first order, so that branches switched onto are searched for branch points
+    too.
+
+    Parameters
+    ----------
+    model, param, stop, start, params, options, tests, linear_algebra
+        As for :func:`~dynsys.analysis.continuation.equilibria.continue_equilibrium`.
+    n_seeds, box, seed, seeds
+        The seeds of :func:`~dynsys.analysis.orbits.equilibria.find_equilibria`: ``seeds``
+        an array ``(k, dim)``, or else ``n_seeds`` points drawn (``seed``) from ``box``.
+    x0
+        A guess of one equilibrium at ``start``: continue the branch through the equilibrium
+        Newton's method reaches from it (and, with ``switch``, the branches switched onto
+        from there) instead of every equilibrium found.
+    switch
+        Also follow the branches crossing at every branch point met (pitchfork,
+        transcritical).  A branch point already passed by two of the branches, or visited
+        before, is not switched at again; a direction that finds no branch, or whose branch
+        leaves the range at once, is skipped; of the branches switched onto at one point,
+        one ending where another ends (states and parameter within :data:`SAME_POINT`) is
+        kept once.
+    max_branches
+        With ``switch``, at most this many branches in all (the first found are kept).
+
+    Returns
+    -------
+    tuple of Branch
+        The branches from ``start`` in the order of the equilibria found, then those
+        switched onto, in the order they were met.
+
+    Raises
+    ------
+    ValueError
+        No equilibrium found at ``start``, or any input error of
+        :func:`~dynsys.analysis.continuation.equilibria.continue_equilibrium`.
+
+    Examples
+    --------
+    The pitchfork :math:`x' = \mu x - x^3` from :math:`\mu = -1` to 1: the trivial branch
+    and the two halves :math:`x = \pm\sqrt{\mu}` of the parabola, switched onto at the
+    branch point :math:`\mu = 0`.
+
+    >>> import dynsys
+    >>> m = dynsys.ODE("pitchfork", ["x"], ["mu*x - x**3"], {"mu": -1.0})
+    >>> bs = find_branches(m, "mu", 1.0, switch=True)
+    >>> [round(float(b.states[-1, 0]), 6) for b in bs]
+    [0.0, 1.0, -1.0]
     """
     model, param, p0, p1, pvec = _prepare(model, param, stop, start, params)
-    from dynsys.analysis.orbits.equilibria import find_equilibria
-
-    res = find_equilibria(model, pvec, n_seeds=n_seeds, box=box, seed=seed)
-    if not res.equilibria:
-        raise ValueError(f"no equilibrium found at {param} = {p0:g} ({res.message})")
-    out: list[Branch] = []
+    if isinstance(max_branches, bool) or not isinstance(max_branches, int | np.integer) \
+            or max_branches < 1:
+        raise ValueError(f"max_branches must be a positive integer, got {max_branches!r}")
     pmap = model.param_dict(pvec)
-    for eq in res.equilibria:
-        x = np.asarray(eq.point, dtype=float)
-        seen = False
-        for b in out:
-            if abs(b.param_values[-1] - p0) <= 1e-9 * (1.0 + abs(p0)) and np.allclose(
-                    b.states[-1], x, rtol=1e-6, atol=1e-6):
-                seen = True
-        if not seen:
-            out.append(continue_equilibrium(model, param, p1, start=p0, params=pmap, x0=x,
-                                            options=options, tests=tests,
-                                            linear_algebra=linear_algebra))
+
+    def cont(x: object) -> Branch:
+        return continue_equilibrium(model, param, p1, start=p0, params=pmap, x0=x,
+                                    options=options, tests=tests, linear_algebra=linear_algebra)
+
+    if x0 is not None:
+        out = [cont(x0)]
+    else:
+        from dynsys.analysis.orbits.equilibria import find_equilibria
+
+        res = find_equilibria(model, pvec, seeds=seeds, n_seeds=n_seeds, box=box, seed=seed)
+        if not res.equilibria:
+            raise ValueError(f"no equilibrium found at {param} = {p0:g} ({res.message})")
+        out = []
+        for eq in res.equilibria:
+            x = np.asarray(eq.point, dtype=float)
+            if not any(abs(b.param_values[-1] - p0) <= 1e-9 * (1.0 + abs(p0))
+                       and _same(b.states[-1], x) for b in out):
+                out.append(cont(x))
+    if switch:
+        _switch_all(model, out, param, p0, p1, options, tests, max_branches)
     return tuple(out)
+
+
+def _switch_all(model: Model, branches: list[Branch], param: str, p0: float, p1: float,
+                options: ArclengthOptions | None, tests: bool, max_branches: int) -> None:
+    """Append to ``branches`` the branches switched onto at their branch points (breadth
+    first, at most ``max_branches`` in all; :func:`find_branches`)."""
+    visited: list[np.ndarray] = []
+    k = 0
+    while k < len(branches) and len(branches) < max_branches:
+        for sp in branches[k].special_points:
+            if sp.type != "branch_point" or sp.status < 0:
+                continue
+            u = np.append(np.asarray(sp.state, dtype=float), sp.param)
+            if any(_same(u, v) for v in visited):
+                continue
+            visited.append(u)
+            through = sum(any(q.type == "branch_point" and _same(np.append(q.state, q.param), u)
+                              for q in b.special_points) for b in branches)
+            if through >= 2:
+                continue   # both branches through this point are followed already
+            found: list[Branch] = []
+            for end in (p1, p0):
+                for direction in (1, -1):
+                    try:
+                        b = switch_branch(model, sp, end, param=param, direction=direction,
+                                          options=options, tests=tests)
+                    except ValueError:
+                        continue   # no branch this way, or one leaving the range at once
+                    if not any(_same(_end(b), _end(o)) for o in found):
+                        found.append(b)
+            branches.extend(found[:max(0, max_branches - len(branches))])
+        k += 1
 
 
 @_moved.renamed(system="model")
