@@ -25,8 +25,8 @@ checks:
 :func:`~dynsys.analysis.attractors.classification.classify`
 take ``backend`` too and pass it to every integration and refinement they run.
 
-Method
-------
+Notes
+-----
 Every run uses ``DOP853``, the explicit Dormand–Prince 8(5,3) pair of [HNW]_ (section II.10),
 at the run's ``rtol``/``atol``, whatever the compiled ``method``: ``solve_ivp`` has no
 fixed-step RK4, and its ``RK45`` is the very Dormand–Prince 5(4) pair of ``"dopri5"``; a

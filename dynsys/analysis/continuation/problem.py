@@ -58,6 +58,8 @@ class ContinuationProblem:
     corrector : callable, optional
         A compiled predictor-corrector step (used when the parameter is not rescaled).
 
+    Notes
+    -----
     The meaning of each field, and how :func:`~dynsys.analysis.continuation.arclength.trace`
     uses it, is that of the argument of the same name of ``trace``.
     """
