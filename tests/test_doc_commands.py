@@ -152,6 +152,40 @@ def _check_particle3d(stdout: str, cwd: Path) -> None:
         assert h["pitch"] == pytest.approx(5.637797, abs=2e-5)
 
 
+def _check_continuum_band(stdout: str, cwd: Path) -> None:
+    """``dynsys continuum toner-tu --dim 1``: the band of docs/continuum.md. References: the
+    travelling-wave orbit of the same spacing and mean density (speed 1.5519399, computed by
+    dynsys.continuum.find_band independently of the simulation); the simulated speed within
+    1e-5 of it (the issue asks 1 %); the paper's steep front (front < rear); the widths and
+    peak of the final profile in band.nc."""
+    from dynsys.continuum import band_widths
+
+    d = json.loads(stdout)
+    band = d["band"]
+    assert band["speed_orbit"] == pytest.approx(1.5519399, abs=1e-6)
+    assert band["speed"] == pytest.approx(band["speed_orbit"], rel=1e-5)
+    assert band["front_width"] < band["rear_width"]
+    rho = xr.open_dataset(cwd / "band.nc", engine="scipy")["rho"].values[-1]
+    assert band["peak_density"] == pytest.approx(rho.max(), rel=1e-12)
+    assert (band["front_width"], band["rear_width"]) == pytest.approx(band_widths(rho, 40.0))
+
+
+def _check_collective_fluctuations(stdout: str, cwd: Path) -> None:
+    """``dynsys collective vicsek ... --eta 1 --number-fluctuations``: uniform independent
+    headings make the particles random walkers, uncorrelated: zeta is the slope of the
+    binomial curve sqrt(N p (1 - p)) over the fitted sizes (0.49) within 4 error bars, and
+    the printed numbers are those of the frames in v.nc."""
+    from dynsys.collective import load, result_fluctuations
+
+    d = json.loads(stdout)
+    again = result_fluctuations(load(cwd / "v.nc"), seed=d["seed"])
+    assert (d["zeta"], d["zeta_error"]) == (again.zeta, again.zeta_error)
+    nf = d["number_fluctuations"]
+    mean = np.array(nf["mean"])[np.array(nf["fitted"])]
+    binomial = np.polyfit(np.log(mean), 0.5 * np.log(mean * (1 - mean / d["n"])), 1)[0]
+    assert abs(d["zeta"] - binomial) < 4 * d["zeta_error"] and d["zeta_error"] < 0.05
+
+
 CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
     # block id -> (check, slow)
     "README.md#0": (_check_readme_install, False),
@@ -161,6 +195,8 @@ CHECKS: dict[str, tuple[Callable[[str, Path], None], bool]] = {
     "docs/continuation-two-parameter.md#0": (_check_two_parameter, False),
     "docs/large-models.md#0": (_check_large_models, False),
     "docs/particle3d.md#0": (_check_particle3d, False),
+    "docs/continuum.md#0": (_check_continuum_band, False),
+    "docs/collective.md#1": (_check_collective_fluctuations, False),
 }
 
 
@@ -209,4 +245,3 @@ def test_readme_python_tour_runs_verbatim(tmp_path):
     period, stable = lines[-1].split()
     assert float(period) == pytest.approx(0.87655, abs=1e-4)
     assert stable == "False"
-

@@ -7,9 +7,13 @@ Example::
 
 writes the observables and snapshots (NetCDF, or Zarr for ``*.zarr``), reports
 progress on stderr, and with ``--json`` prints the final order parameters and kinetic
-energy as one JSON object.  Every value is checked before any work starts (and before
-any file or folder is created); invalid input exits with status 2 and a one-line
-message (through the ``dynsys`` group), a diverging run with status 1.
+energy as one JSON object.  ``--number-fluctuations`` adds the giant-number-fluctuation
+exponent of the frames of the second half of the run
+(:func:`dynsys.collective.fluctuations.result_fluctuations`): ``zeta``, ``zeta_error``
+(bootstrap over those frames) and the curve, ``number_fluctuations``.  Every value is
+checked before any work starts (and before any file or folder is created); invalid input
+exits with status 2 and a one-line message (through the ``dynsys`` group), a diverging run
+with status 1.
 
 Outputs are never lost or clobbered (:func:`dynsys.collective.results.run_to_file`):
 an existing ``--out`` is only replaced with ``--force``; a checkpoint
@@ -123,9 +127,12 @@ def _final_order(instance: Any, ds: CollectiveResult) -> tuple[float, float]:
 @click.option("--force", is_flag=True,
               help="Replace an existing --out (recompute even if it holds this run).")
 @click.option("--json", "as_json", is_flag=True, help="Print final results as JSON on stdout.")
+@click.option("--number-fluctuations", "fluctuations", is_flag=True,
+              help="Measure Delta N ~ <N>^zeta over the frames of the second half of the run "
+                   "(JSON: zeta, zeta_error).")
 def collective(model: str, n: int, rho: float, eta: float | None, params: dict[str, float | str],
                t: float, dt: float | None, seed: int, aspect: float, species: int | None,
-               frames: int, out: str, force: bool, as_json: bool) -> None:
+               frames: int, out: str, force: bool, as_json: bool, fluctuations: bool) -> None:
     """Simulate MODEL (model1, model2 or vicsek) and write the trajectory and observables.
 
     An existing --out is never replaced without --force.  While running,
@@ -149,6 +156,8 @@ def collective(model: str, n: int, rho: float, eta: float | None, params: dict[s
         raise click.BadParameter("applies to the vicsek model only", param_hint="--species")
     else:
         state = instance.random_state(n, rho, seed, aspect)
+    if fluctuations:
+        _check_fluctuations(state)
     options = {"dt": dt, "seed": seed, "frame_every": t / frames}
     digest = plan_digest(run_plan(instance, state, t, **options))
 
@@ -161,9 +170,32 @@ def collective(model: str, n: int, rho: float, eta: float | None, params: dict[s
                          report=lambda text: click.echo(text, err=True))
     except SimulationDiverged as exc:
         raise click.ClickException(str(exc)) from None
+    scaling = None
+    if fluctuations:
+        from dynsys.collective.fluctuations import result_fluctuations
+
+        scaling = result_fluctuations(ds, seed=seed)
     if as_json:
         phi, energy = _final_order(instance, ds)
         result = {"model": model, "n": n, "rho": rho, "t": t, "seed": seed,
                   "params": instance.to_dict(), "phi": phi, "phi_v": float(ds["phi_v"][-1]),
                   "kinetic_energy": energy, "out": out}
+        if scaling is not None:
+            result.update(zeta=scaling.zeta, zeta_error=scaling.zeta_error,
+                          number_fluctuations=scaling.to_dict())
         click.echo(dumps_json(result))
+    elif scaling is not None:
+        click.echo(f"zeta = {scaling.zeta:.4f} +- {scaling.zeta_error:.4f} "
+                   f"({scaling.error_method}, {scaling.snapshots} snapshots)")
+
+
+def _check_fluctuations(state: Any) -> None:
+    """Refuse ``--number-fluctuations`` before any work if its default fit would be empty."""
+    from dynsys.collective.fluctuations import plan_sizes
+
+    side, fitted = plan_sizes(state.box, state.n)
+    if fitted.sum() < 2:
+        raise click.BadParameter(
+            f"{state.n} particles give {int(fitted.sum())} box sizes with <N> >= 10 and at "
+            "most 1/16 of the box (two are needed): use more particles",
+            param_hint="--number-fluctuations")

@@ -50,6 +50,7 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 COMMANDS: dict[str, str] = {
     "classify": "dynsys.cli.classify:classify",
     "collective": "dynsys.cli.collective:collective",
+    "continuum": "dynsys.cli.continuum:continuum",
     "phase-diagram": "dynsys.cli.phase_diagram:phase_diagram",
     "models": "dynsys.cli.models:list_models",
     "show": "dynsys.cli.models:show",

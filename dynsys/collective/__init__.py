@@ -9,12 +9,19 @@ Models (frozen parameter dataclasses with the paper's defaults):
 Run them with :func:`simulate` (checkpointed, returns an :class:`xarray.Dataset`),
 change the density with :func:`density_ramp`, store either in a file without ever
 losing the run with :func:`run_to_file`, measure with the functions of
-:mod:`dynsys.collective.observables`, and draw with :mod:`dynsys.collective.plotting`.
+:mod:`dynsys.collective.observables` (giant number fluctuations:
+:mod:`dynsys.collective.fluctuations`), and draw with :mod:`dynsys.collective.plotting`.
 See ``docs/collective.md``.
 """
 
 from .box import Box
 from .deformable import SimulationDiverged, noise_amplitude
+from .fluctuations import (
+    FluctuationScaling,
+    field_fluctuations,
+    particle_fluctuations,
+    result_fluctuations,
+)
 from .model_i import ModelI
 from .model_ii import ModelII
 from .neighbours import CellList
@@ -45,6 +52,7 @@ __all__ = [
     "Box",
     "CellList",
     "CollectiveResult",
+    "FluctuationScaling",
     "ModelI",
     "ModelII",
     "ParticleState",
@@ -55,6 +63,7 @@ __all__ = [
     "band_speed",
     "clusters",
     "density_ramp",
+    "field_fluctuations",
     "find_bands",
     "hexatic_order",
     "is_laned",
@@ -66,8 +75,10 @@ __all__ = [
     "nematic_order",
     "noise_amplitude",
     "number_fluctuations",
+    "particle_fluctuations",
     "polar_order",
     "profiles",
+    "result_fluctuations",
     "reverse_band",
     "run_to_file",
     "save",

@@ -9,7 +9,9 @@
   travelling-wave ODE (a :func:`dynsys.ODE`), matched to a box and mean density by
   :func:`find_band`;
 * :mod:`dynsys.continuum.bands` — speed, flux, front and rear widths and profile distances
-  of bands, simulated or computed.
+  of bands, simulated or computed;
+* :mod:`dynsys.continuum.stability` — the linear stability of bands in the comoving frame
+  (:func:`band_stability`).
 
 See ``docs/continuum.md``.
 """
@@ -23,6 +25,7 @@ from .dispersion import (
     long_wave_expansion,
 )
 from .spectral import ContinuumDiverged, ContinuumRun, PeriodicBox, SpectralSolver, simulate
+from .stability import BandStability, band_stability, comoving_jacobian
 from .toner_tu import RHO, TonerTu
 from .traveling_wave import (
     Band,
@@ -36,6 +39,7 @@ from .traveling_wave import (
 __all__ = [
     "RHO",
     "Band",
+    "BandStability",
     "ContinuumDiverged",
     "ContinuumRun",
     "DispersionRelation",
@@ -43,9 +47,11 @@ __all__ = [
     "SpectralSolver",
     "TonerTu",
     "band_profile",
+    "band_stability",
     "band_speed",
     "band_widths",
     "banding_threshold",
+    "comoving_jacobian",
     "dispersion_matrix",
     "eigenmode_fields",
     "find_band",

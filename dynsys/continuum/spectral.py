@@ -46,6 +46,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from dynsys.continuum.toner_tu import TonerTu
+from dynsys.core.progress import advance
 
 __all__ = [
     "MAX_FIELD_POINTS",
@@ -55,6 +56,7 @@ __all__ = [
     "ContinuumRun",
     "PeriodicBox",
     "SpectralSolver",
+    "check_run",
     "simulate",
 ]
 
@@ -369,6 +371,34 @@ class ContinuumRun:
                           attrs=attrs)
 
 
+def check_run(box: PeriodicBox, t_end: Any, dt: Any, snapshots: Any) -> int:
+    r"""The number of steps of a :func:`simulate` run, after checking its sizes.
+
+    Raises
+    ------
+    ValueError
+        ``t_end`` or ``dt`` not finite and positive, more steps than :data:`MAX_STEPS`,
+        ``snapshots`` not an integer >= 2, or snapshots of more than
+        :data:`MAX_SNAPSHOT_BYTES`.  Nothing is allocated before these checks.
+    """
+    t_end, dt = float(t_end), float(dt)
+    if not (math.isfinite(t_end) and t_end > 0 and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"t_end and dt must be finite and > 0, got {t_end}, {dt}")
+    n_steps = math.ceil(t_end / dt - 1e-9)
+    if n_steps > MAX_STEPS:
+        raise ValueError(f"{n_steps} steps exceed the limit of {MAX_STEPS} "
+                         "(dynsys.continuum.spectral.MAX_STEPS)")
+    if isinstance(snapshots, bool) or not isinstance(snapshots, int | np.integer) \
+            or snapshots < 2:
+        raise ValueError(f"snapshots must be an integer >= 2, got {snapshots!r}")
+    n_bytes = snapshots * (1 + box.dim) * box.size * 8
+    if n_bytes > MAX_SNAPSHOT_BYTES:
+        raise ValueError(f"{snapshots} snapshots of {box.size} points take {n_bytes} bytes, "
+                         f"over the limit of {MAX_SNAPSHOT_BYTES} "
+                         "(dynsys.continuum.spectral.MAX_SNAPSHOT_BYTES)")
+    return n_steps
+
+
 def simulate(model: TonerTu, box: PeriodicBox, rho: np.ndarray, v: np.ndarray, t_end: float,
              dt: float, *, snapshots: int = 101, dealias: float = 2.0 / 3.0,
              seed: int | None = None) -> ContinuumRun:
@@ -395,22 +425,14 @@ def simulate(model: TonerTu, box: PeriodicBox, rho: np.ndarray, v: np.ndarray, t
         :data:`MAX_SNAPSHOT_BYTES`, invalid arguments.
     ContinuumDiverged
         If the fields become non-finite (the message names the time).
+
+    Notes
+    -----
+    The steps done are reported to :func:`dynsys.core.progress.advance` at every snapshot
+    (a bar is shown only inside :func:`dynsys.core.progress.task`).
     """
-    t_end, dt = float(t_end), float(dt)
-    if not (math.isfinite(t_end) and t_end > 0 and math.isfinite(dt) and dt > 0):
-        raise ValueError(f"t_end and dt must be finite and > 0, got {t_end}, {dt}")
-    n_steps = math.ceil(t_end / dt - 1e-9)
-    if n_steps > MAX_STEPS:
-        raise ValueError(f"{n_steps} steps exceed the limit of {MAX_STEPS} "
-                         "(dynsys.continuum.spectral.MAX_STEPS)")
-    if isinstance(snapshots, bool) or not isinstance(snapshots, int | np.integer) \
-            or snapshots < 2:
-        raise ValueError(f"snapshots must be an integer >= 2, got {snapshots!r}")
-    n_bytes = snapshots * (1 + box.dim) * box.size * 8
-    if n_bytes > MAX_SNAPSHOT_BYTES:
-        raise ValueError(f"{snapshots} snapshots of {box.size} points take {n_bytes} bytes, "
-                         f"over the limit of {MAX_SNAPSHOT_BYTES} "
-                         "(dynsys.continuum.spectral.MAX_SNAPSHOT_BYTES)")
+    n_steps = check_run(box, t_end, dt, snapshots)
+    t_end = float(t_end)
     solver = SpectralSolver(model, box, t_end / n_steps, dealias=dealias, seed=seed)
     u = solver.to_spectral(rho, v)
     save = np.unique(np.round(np.linspace(0, n_steps, snapshots)).astype(int))
@@ -426,6 +448,8 @@ def simulate(model: TonerTu, box: PeriodicBox, rho: np.ndarray, v: np.ndarray, t
                 raise ContinuumDiverged(f"the fields became non-finite before t = "
                                         f"{n * solver.dt:g}: reduce dt ({solver.dt:g})")
             j += 1
+            if n:
+                advance(int(n - save[j - 2]))  # the progress bar, if one is shown
         if n < n_steps:
             u = solver.step(u)
     seconds = perf_counter() - start
