@@ -15,11 +15,12 @@ import pytest
 
 from dynsys.analysis.attractors.classification import classify
 from dynsys.analysis.attractors.detection import DetectOptions
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
 from dynsys.analysis.lyapunov.kernels import gram_schmidt
 from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
 from dynsys.analysis.orbits.equilibria import find_equilibria, newton_batch
 from dynsys.analysis.orbits.periodic import find_periodic_orbit
-from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
+from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, principal_section
 from dynsys.core.limits import MAX_SPAN
 from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.events import Hyperplane

@@ -19,10 +19,11 @@ import xarray
 
 import dynsys
 from dynsys.analysis.attractors.classification import classify
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
 from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
 from dynsys.analysis.orbits.equilibria import NONE_FOUND, find_equilibria
 from dynsys.analysis.orbits.periodic import find_periodic_orbit
-from dynsys.analysis.orbits.poincare import PoincareMap, orbit_diagram
+from dynsys.analysis.orbits.poincare import PoincareMap
 from dynsys.collective import ModelI, simulate
 from dynsys.collective.results import CollectiveResult, load, save
 from dynsys.core.model import ODE

@@ -16,8 +16,8 @@ import pytest
 import xarray as xr
 
 from dynsys.core.outputs import OutputError
-from dynsys.sweeps.parameter_sweep import SweepError, read_header, sweep
-from dynsys.sweeps.tiles import FORMAT, TileStore, default_tile, read_tiles, tile_blocks
+from dynsys.sweeps.parameter_sweep import SweepError, read_header, read_tiles, sweep
+from dynsys.sweeps.tiles import FORMAT, TileStore, default_tile, tile_blocks
 
 pytest.importorskip("zarr")
 
@@ -327,7 +327,9 @@ def test_read_tiles_and_sweep_error_keep_their_old_import_paths():
     from dynsys.sweeps import parameter_sweep as sweeps
     from dynsys.sweeps import tiles
 
-    assert tiles.read_tiles is sweeps.read_tiles is dynsys.read_tiles
+    with pytest.warns(DeprecationWarning, match="has moved"):
+        old = tiles.read_tiles
+    assert old is sweeps.read_tiles is dynsys.read_tiles
     assert tiles.SweepError is sweeps.SweepError is dynsys.SweepError
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         _ = tiles.nope

@@ -13,7 +13,6 @@ from dynsys.analysis.attractors.classification import classify
 from dynsys.analysis.attractors.detection import detect
 from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
 from dynsys.analysis.orbits.periodic import find_periodic_orbit
-from dynsys.analysis.orbits.poincare import orbit_diagram as reexported
 from dynsys.integration.events import Hyperplane
 from dynsys.models.classic import logistic_map, rossler
 
@@ -79,6 +78,8 @@ def test_to_xarray_plot_and_reexport(logistic) -> None:
     axes = logistic.plot()
     assert len(axes) == 2
     np.testing.assert_array_equal(axes[1].lines[0].get_ydata(), logistic.lyapunov)
+    with pytest.warns(DeprecationWarning, match="has moved"):
+        from dynsys.analysis.orbits.poincare import orbit_diagram as reexported
     assert reexported is orbit_diagram
     json.dumps(logistic.to_dict(), allow_nan=False)
 

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from dynsys.analysis.attractors.orbit_diagram import orbit_diagram
 from dynsys.analysis.lyapunov.spectrum import lyapunov_spectrum
-from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, orbit_diagram, principal_section
+from dynsys.analysis.orbits.poincare import PoincareMap, map_orbit, principal_section
 from dynsys.core.model import ODE
 from dynsys.core.system import System
 from dynsys.integration.events import Hyperplane
