@@ -54,7 +54,7 @@ def test_there_are_the_notebooks_of_the_paper_the_model_layer_and_three_dimensio
     stems = [p.stem for p in NOTEBOOKS]
     assert stems == ["01_particle_model", "02_phase_diagram", "03_trajectories",
                      "04_quasi_periodic", "05_chaos", "06_collective", "07_teaching",
-                     "08_models_and_kernels", "09_three_dimensions"]
+                     "08_models_and_kernels", "09_three_dimensions", "10_continuum"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
