@@ -11,12 +11,15 @@
 * :mod:`dynsys.continuum.bands` — speed, flux, front and rear widths and profile distances
   of bands, simulated or computed;
 * :mod:`dynsys.continuum.stability` — the linear stability of bands in the comoving frame
-  (:func:`band_stability`).
+  (:func:`band_stability`);
+* :mod:`dynsys.continuum.collision` — two counter-propagating bands made to meet
+  (:func:`collide`).
 
 See ``docs/continuum.md``.
 """
 
 from .bands import band_speed, band_widths, flux_fit, fourier_shift, profile_distance
+from .collision import Collision, collide, count_bands, counter_propagating
 from .dispersion import (
     DispersionRelation,
     banding_threshold,
@@ -40,6 +43,7 @@ __all__ = [
     "RHO",
     "Band",
     "BandStability",
+    "Collision",
     "ContinuumDiverged",
     "ContinuumRun",
     "DispersionRelation",
@@ -51,7 +55,10 @@ __all__ = [
     "band_speed",
     "band_widths",
     "banding_threshold",
+    "collide",
     "comoving_jacobian",
+    "count_bands",
+    "counter_propagating",
     "dispersion_matrix",
     "eigenmode_fields",
     "find_band",
