@@ -46,7 +46,7 @@ says that it is compiling kernels.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -136,6 +136,17 @@ def _namer(name: str) -> Namer | None:
     return particle_state
 
 
+def _symmetry(name: str, model: Model) -> Any:
+    """The canonical form under the model's symmetry, for merging symmetric copies of an
+    attractor: for the 3D particle the rotation about its velocity
+    (:func:`dynsys.models.particle3d.reduced.comoving_symmetry`), else none."""
+    if name not in PARTICLE3D:
+        return None
+    from dynsys.models.particle3d.reduced import comoving_symmetry
+
+    return comoving_symmetry(spin=model.dim == 9)
+
+
 def _helix_report(out: dict, result: object, model: Model) -> None:
     """Add ``helix`` (radius, pitch, angular velocity, speeds, handedness) to each attractor
     of the 3D particle that moves on a helix or a circle
@@ -208,7 +219,7 @@ def classify(model: str | None, gamma: float | None, b3: float | None, extra: di
     stage(f"classify: {n_ics} initial conditions of {m.name}, a transient of {transient:g} "
           f"{what}, in one batch; then the attractors, their exponents and periods")
     result = run_classify(m, params, n_ics=n_ics, seed=seed, ic_box=box, transient=transient,
-                          namer=_namer(name), backend=backend)
+                          namer=_namer(name), backend=backend, symmetry=_symmetry(name, m))
     if as_json:
         out = result.to_dict()
         if name in PARTICLE3D:

@@ -282,3 +282,29 @@ def test_cli_particle3d_bad_input_is_one_line_and_exit_2(args):
     assert res.exit_code == 2
     lines = [ln for ln in res.output.splitlines() if ln.startswith("Error")]
     assert len(lines) == 1
+
+
+def test_rotated_copies_of_the_rotating_state_are_one_attractor():
+    """Without spin at gamma = 1.5 (between the closed-form thresholds 0.8333 and 2) every
+    initial condition reaches the rotating state, each at its own angle about v (a circle of
+    equilibria of the comoving chart). With the chart's canonical form (the adapted chart,
+    dynsys.models.particle3d.comoving_symmetry) the copies are one attractor with the whole
+    basin, and its canonical point is the closed-form rotating state to 1e-6."""
+    from dynsys.models.particle3d import (
+        IC_BOX_NO_SPIN,
+        comoving_symmetry,
+        particle3d_state,
+        rotating_state,
+        to_adapted,
+    )
+
+    m = reduced_particle3d("comoving", spin=False)
+    kw = dict(n_ics=6, ic_box=IC_BOX_NO_SPIN, transient=600.0, namer=particle3d_state)
+    plain = dynsys.classify(m, {"gamma": 1.5}, **kw)
+    merged = dynsys.classify(m, {"gamma": 1.5}, symmetry=comoving_symmetry(spin=False), **kw)
+    assert len(plain.attractors) > 1 and {a.state for a in plain.attractors} == {"rotating"}
+    (only,) = merged.attractors
+    assert only.state == "rotating" and only.basin_fraction == 1.0
+    canonical = to_adapted(np.asarray(only.attractor.samples[-1]), spin=False)
+    want = np.asarray(rotating_state({"gamma": 1.5}).point)
+    assert np.max(np.abs(canonical - want)) < 1e-6

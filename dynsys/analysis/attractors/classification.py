@@ -250,6 +250,7 @@ def classify(
     same_tol: float = 0.05,
     spectrum: Any = None,
     backend: str = "numba",
+    symmetry: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Classification:
     r"""Find the attractors reached from seeded initial conditions, with basin fractions and names.
 
@@ -285,6 +286,10 @@ def classify(
         ``solve_ivp``/:func:`scipy.optimize.root` (:mod:`dynsys.integration.scipy_drivers`), the
         independent check of the compiled engine; recorded in ``meta["backend"]``.  The naming
         hook is called as given.
+    symmetry
+        Canonical form of states under a symmetry of the model
+        (:func:`~dynsys.analysis.attractors.mappers.same_attractor`): attractors related by
+        the symmetry are reported as one, with their basins added.
 
     Returns
     -------
@@ -319,7 +324,8 @@ def classify(
     limits.check_count("initial conditions (ics)", ics.shape[0], limits.MAX_ICS, minimum=1)
     limits.check_work("classify", ics.shape[0], transient)
     mapper = AttractorMapper(model, p, transient=transient, proximity=False, options=opts,
-                             same_tol=same_tol, spectrum=spectrum, backend=backend)
+                             same_tol=same_tol, spectrum=spectrum, backend=backend,
+                             symmetry=symmetry)
     mapped = mapper.map(ics)
     reached = [a if a is not None else mapper.attractors[j]
                for a, j in zip(mapped.detected, mapped.labels)]  # per initial condition

@@ -41,7 +41,7 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -95,13 +95,25 @@ def check_ics(model: Model, ics: Any, what: str = "ics") -> np.ndarray:
     return y
 
 
-def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05) -> bool:
+def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05,
+                   symmetry: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
     """Did two trajectories reach the same attractor?
 
     Same type and period; equilibria within ``1e-5 (1 + |y|)``; otherwise the mean distance
     from each sample of one to the nearest sample of the other, relative to the extent of
     ``a``, is below ``tol`` both ways (the merging rule of :class:`AttractorMapper`).
+
+    ``symmetry`` maps states ``(m, dim)`` to a canonical representative of their orbit under
+    a symmetry group of the model (e.g. rotate a rotation-equivariant system so that one
+    vector points along a fixed axis): the two are then compared as canonical sets, so that
+    copies of one attractor related by the symmetry are the same (equilibria within
+    ``1e-5 (1 + |y|)`` as above; otherwise the extent is floored at ``1e-6 (1 + max|y|)``, as
+    a canonical set may collapse to a point), and an ``unknown`` trajectory whose samples
+    collapsed to a point counts as an equilibrium (one of a continuum of equilibria, which
+    a symmetry produces and Newton's method cannot refine).
     """
+    if symmetry is not None:
+        return _same_up_to_symmetry(a, b, tol, symmetry)
     if a.kind != b.kind or a.period_k != b.period_k:
         return False
     if a.kind in ("divergent", "unresolved"):
@@ -115,6 +127,36 @@ def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05) -> bool:
     da = cKDTree(sb).query(sa)[0].mean()
     db = cKDTree(sa).query(sb)[0].mean()
     return max(da, db) <= tol * extent
+
+
+def _collapsed(a: Attractor) -> bool:
+    """An ``unknown`` trajectory whose samples sit at one point: an equilibrium that Newton's
+    method could not refine (one of a continuum of equilibria, where the Jacobian is
+    singular along the continuum)."""
+    s = a.samples
+    return (a.kind == "unknown" and s.size > 0 and bool(np.all(np.isfinite(s)))
+            and float(np.max(np.ptp(s, axis=0))) <= 1e-6 * (1.0 + float(np.max(np.abs(s)))))
+
+
+def _same_up_to_symmetry(a: Attractor, b: Attractor, tol: float,
+                         symmetry: Callable[[np.ndarray], np.ndarray]) -> bool:
+    """:func:`same_attractor` on the canonical sets ``symmetry(cloud)``; a collapsed
+    ``unknown`` counts as an equilibrium (:func:`_collapsed`)."""
+    kind_a = "equilibrium" if _collapsed(a) else a.kind
+    kind_b = "equilibrium" if _collapsed(b) else b.kind
+    if kind_a != kind_b or a.period_k != b.period_k:
+        return False
+    if kind_a in ("divergent", "unresolved"):
+        return True
+    raw = attractor_cloud(a)
+    ca, cb = symmetry(raw), symmetry(attractor_cloud(b))
+    scale = max(float(np.max(np.ptp(raw, axis=0))),
+                1e-6 * (1.0 + float(np.max(np.abs(raw)))))
+    if kind_a == "equilibrium":
+        scale = max(scale, 1e-5 * (1.0 + float(np.max(np.abs(raw)))) / tol)
+    da = cKDTree(cb).query(ca)[0].mean()
+    db = cKDTree(ca).query(cb)[0].mean()
+    return bool(max(da, db) <= tol * scale)
 
 
 def attractor_cloud(a: Attractor) -> np.ndarray:
@@ -194,6 +236,9 @@ class AttractorMapper:
     backend
         ``"numba"`` (compiled) or, for flows, ``"scipy"`` (the reference drivers of
         :mod:`dynsys.integration.scipy_drivers`).
+    symmetry
+        Canonical form of states under a symmetry of the model (:func:`same_attractor`):
+        copies of an attractor related by the symmetry are merged into one.
 
     Attributes
     ----------
@@ -226,7 +271,8 @@ class AttractorMapper:
                  transient: float = 1000.0, proximity: bool = True, chunk: float | None = None,
                  n_check: int = 40, eps: float = 0.02, hit_fraction: float = 0.95,
                  n_confirm: int = 2, detect_batch: int = 4, options: DetectOptions | None = None,
-                 same_tol: float = 0.05, spectrum: Any = None, backend: str = "numba") -> None:
+                 same_tol: float = 0.05, spectrum: Any = None, backend: str = "numba",
+                 symmetry: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         self.params, self.options = model_inputs(model, params, options)
         self.model = model
         self.backend = check_backend(backend, model)
@@ -245,6 +291,9 @@ class AttractorMapper:
         self.detect_batch = limits.check_count("detect_batch", detect_batch, limits.MAX_ICS,
                                                minimum=1)
         self.same_tol = positive("same_tol", same_tol)
+        if symmetry is not None and not callable(symmetry):
+            raise TypeError(f"symmetry must be callable, got {type(symmetry).__name__}")
+        self.symmetry = symmetry
         self.proximity = bool(proximity)
         self.spectrum = spectrum
         self.n_detected = 0
@@ -262,7 +311,7 @@ class AttractorMapper:
         """The label of ``attractor``: a known one it matches (:func:`same_attractor`), or a
         new one, added to those known."""
         for j, b in enumerate(self._attractors):
-            if same_attractor(b, attractor, self.same_tol):
+            if same_attractor(b, attractor, self.same_tol, self.symmetry):
                 return j
         self._attractors.append(attractor)
         ok = attractor.kind not in NOT_A_SET

@@ -36,6 +36,7 @@ from .realspace import plot_trajectory3d, realspace_trajectory3d
 from .reduced import (
     chart_equations,
     comoving_from_cartesian,
+    comoving_symmetry,
     frame_rates,
     reduced_particle3d,
     to_adapted,
@@ -69,6 +70,7 @@ __all__ = [
     "chart_equations",
     "closed_forms3d",
     "comoving_from_cartesian",
+    "comoving_symmetry",
     "deformable_particle3d",
     "frame_rates",
     "helical_state",

@@ -67,6 +67,8 @@ References
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from functools import cache
 from typing import Literal
 
@@ -86,6 +88,7 @@ __all__ = [
     "Chart",
     "chart_equations",
     "comoving_from_cartesian",
+    "comoving_symmetry",
     "frame_rates",
     "reduced_particle3d",
     "to_adapted",
@@ -338,3 +341,27 @@ def to_adapted(comoving_state: np.ndarray, *, spin: bool = True) -> np.ndarray:
         w1, w2, w3 = y[..., 6], y[..., 7], y[..., 8]
         cols += [w1, c * w2 + sn * w3, -sn * w2 + c * w3]
     return np.stack(cols, axis=-1)
+
+
+def comoving_symmetry(spin: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+    r"""The canonical form of comoving-chart states under the chart's residual symmetry.
+
+    The comoving frame keeps :math:`\mathbf e_1` along :math:`\mathbf v`; rotating it about
+    :math:`\mathbf e_1` maps solutions to solutions, so every attractor off the axis comes with
+    a circle of rotated copies (a rotating state is a circle of equilibria).  The canonical
+    representative of a state is the state turned so that :math:`(S'_{12}, S'_{13})` lies along
+    :math:`+\mathbf e_2`, i.e. its adapted-chart coordinates (:func:`to_adapted`).  Passed as
+    ``symmetry=`` to :func:`dynsys.classify`, it merges the rotated copies into one attractor;
+    mirror images (helices of opposite handedness) stay apart.
+
+    Parameters
+    ----------
+    spin
+        Whether the states carry the spin (9 components) or not (6).
+
+    Returns
+    -------
+    callable
+        ``(..., 9 | 6) -> (..., 8 | 5)``.
+    """
+    return functools.partial(to_adapted, spin=bool(spin))

@@ -130,3 +130,30 @@ def test_bad_input_is_refused_before_any_work(bistable) -> None:
         mapper.map(np.array([[np.nan]]))
     with pytest.raises(ValueError, match="shape"):
         mapper.map(np.zeros((3, 2)))
+
+
+def test_symmetric_copies_merge_under_the_canonical_form():
+    """x' = x(1 - r²), y' = y(1 - r²): the unit circle is a circle of equilibria, each initial
+    condition settles on its own point of it (the radial direction attracts, the angle is
+    frozen). Rotations are a symmetry; with the canonical form (r, 0) every trajectory reaches
+    one attractor, at r = 1 exactly (the fixed point of r' = r(1 - r²)); without it, as many
+    attractors as distinct angles."""
+    import dynsys
+
+    m = dynsys.ODE("ring", ["x", "y"], ["x*(1 - x**2 - y**2)", "y*(1 - x**2 - y**2)"], {})
+    angles = np.linspace(0.3, 5.9, 5)
+    ics = np.stack([0.5 * np.cos(angles), 0.5 * np.sin(angles)], axis=1)
+
+    def canonical(y):
+        y = np.asarray(y, dtype=float)
+        return np.stack([np.hypot(y[..., 0], y[..., 1]), np.zeros(y.shape[:-1])], axis=-1)
+
+    plain = dynsys.classify(m, ics=ics, transient=60.0)
+    merged = dynsys.classify(m, ics=ics, transient=60.0, symmetry=canonical)
+    assert len(plain.attractors) == 5
+    (only,) = merged.attractors
+    assert only.basin_fraction == 1.0
+    point = only.attractor.point
+    assert np.hypot(point[0], point[1]) == pytest.approx(1.0, abs=1e-6)
+    with pytest.raises(TypeError, match="symmetry must be callable"):
+        dynsys.classify(m, ics=ics, transient=60.0, symmetry="rotations")
