@@ -30,10 +30,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from dynsys.analysis.attractors.detection import Attractor, DetectOptions
-from dynsys.analysis.attractors.mappers import AttractorMapper, attractor_cloud, check_ics
+from dynsys.analysis.attractors.mappers import (
+    AttractorMapper,
+    attractor_cloud,
+    check_ics,
+    set_distance,
+)
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.results import Result, flat_attrs, jsonable, make_meta, new_axis
@@ -48,20 +52,6 @@ __all__ = ["BasinFractions", "Basins", "attractor_cloud", "basin_fractions",
 
 #: Largest grid of :func:`basins_of_attraction` (points per side).
 MAX_BASIN_SIDE = 4096
-
-
-def set_distance(a: np.ndarray, b: np.ndarray) -> float:
-    r"""Symmetric mean nearest-neighbour distance between two sampled sets.
-
-    .. math:: d(A, B) = \max\Bigl(\tfrac{1}{|A|}\sum_{x\in A}\min_{y\in B}\lVert x-y\rVert,\;
-              \tfrac{1}{|B|}\sum_{y\in B}\min_{x\in A}\lVert x-y\rVert\Bigr)
-
-    Zero for the same set; for two points their distance.  Less sensitive to a few outlying
-    samples than the Hausdorff distance (which takes the maxima instead of the means).
-    """
-    a = np.atleast_2d(np.asarray(a, dtype=float))
-    b = np.atleast_2d(np.asarray(b, dtype=float))
-    return float(max(cKDTree(b).query(a)[0].mean(), cKDTree(a).query(b)[0].mean()))
 
 
 @dataclass(frozen=True)

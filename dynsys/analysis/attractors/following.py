@@ -14,7 +14,7 @@ from value to value (global continuation in the sense of Attractors.jl's
    fresh states that land on a known attractor are recognised cheaply, the rest go through
    full detection.
 3. **Matching.** The attractors at :math:`p_i` are matched one-to-one to the attractors
-   already tracked by the set distance :func:`~dynsys.analysis.attractors.basins.set_distance`
+   already tracked by the set distance :func:`~dynsys.analysis.attractors.mappers.set_distance`
    between their sampled sets (the optimal assignment minimising the total distance,
    :func:`scipy.optimize.linear_sum_assignment`), first to those present at
    :math:`p_{i-1}`, then to those that vanished earlier (compared with their last sampled
@@ -42,10 +42,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dynsys import _moved
-from dynsys.analysis.attractors.basins import basin_fractions, set_distance
+from dynsys.analysis.attractors.basins import basin_fractions
 from dynsys.analysis.attractors.classification import Namer, generic_name
 from dynsys.analysis.attractors.detection import Attractor, DetectOptions, detect
-from dynsys.analysis.attractors.mappers import attractor_cloud
+from dynsys.analysis.attractors.mappers import attractor_cloud, set_distance
 from dynsys.core import limits
 from dynsys.core.model import Model
 from dynsys.core.progress import advance

@@ -56,7 +56,7 @@ from dynsys.integration.drivers import integrate, iterate
 from dynsys.integration.inputs import check_backend, check_iterations, check_span, positive
 
 __all__ = ["AttractorMapper", "MappedICs", "attractor_cloud", "check_ics", "model_inputs",
-           "same_attractor"]
+           "same_attractor", "set_distance"]
 
 #: kinds of :class:`~dynsys.analysis.attractors.detection.Attractor` that are not a set in
 #: state space (nothing to recognise a trajectory by)
@@ -95,6 +95,20 @@ def check_ics(model: Model, ics: Any, what: str = "ics") -> np.ndarray:
     return y
 
 
+def set_distance(a: np.ndarray, b: np.ndarray) -> float:
+    r"""Symmetric mean nearest-neighbour distance between two sampled sets.
+
+    .. math:: d(A, B) = \max\Bigl(\tfrac{1}{|A|}\sum_{x\in A}\min_{y\in B}\lVert x-y\rVert,\;
+              \tfrac{1}{|B|}\sum_{y\in B}\min_{x\in A}\lVert x-y\rVert\Bigr)
+
+    Zero for the same set; for two points their distance.  Less sensitive to a few outlying
+    samples than the Hausdorff distance (which takes the maxima instead of the means).
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    return float(max(cKDTree(b).query(a)[0].mean(), cKDTree(a).query(b)[0].mean()))
+
+
 def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05,
                    symmetry: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
     """Did two trajectories reach the same attractor?
@@ -124,9 +138,7 @@ def same_attractor(a: Attractor, b: Attractor, tol: float = 0.05,
         return bool(np.all(d <= 1e-5 * (1 + np.abs(a.equilibrium.point))))
     sa, sb = a.samples, b.samples
     extent = max(float(np.max(np.ptp(sa, axis=0))), 1e-12)
-    da = cKDTree(sb).query(sa)[0].mean()
-    db = cKDTree(sa).query(sb)[0].mean()
-    return max(da, db) <= tol * extent
+    return set_distance(sa, sb) <= tol * extent
 
 
 def _collapsed(a: Attractor) -> bool:
@@ -154,9 +166,7 @@ def _same_up_to_symmetry(a: Attractor, b: Attractor, tol: float,
                 1e-6 * (1.0 + float(np.max(np.abs(raw)))))
     if kind_a == "equilibrium":
         scale = max(scale, 1e-5 * (1.0 + float(np.max(np.abs(raw)))) / tol)
-    da = cKDTree(cb).query(ca)[0].mean()
-    db = cKDTree(ca).query(cb)[0].mean()
-    return bool(max(da, db) <= tol * scale)
+    return set_distance(ca, cb) <= tol * scale
 
 
 def attractor_cloud(a: Attractor) -> np.ndarray:
