@@ -78,6 +78,64 @@ def _solve_inplace(a: np.ndarray, b: np.ndarray, rel_tol: float) -> bool:  # pra
     return True
 
 
+
+@numba.njit(cache=True)
+def _bordered_newton(a: np.ndarray, r: np.ndarray, hu: np.ndarray, h: np.ndarray,
+                     row: np.ndarray, row_res: float, v: np.ndarray) -> float:  # pragma: no cover
+    r"""One Newton step on the bordered system of pseudo-arclength continuation.
+
+    Solves :math:`egin{pmatrix} H_u \ r^{\mathsf T}\end{pmatrix}\delta =
+    egin{pmatrix} H \ r\cdot v - c\end{pmatrix}` (``row_res`` the last entry) in the
+    work arrays ``a`` ``(m+1, m+1)`` and ``r`` ``(m+1,)`` and updates :math:`v \leftarrow
+    v - \delta`.  Returns :math:`\max|\delta| / (1 + \max|v|)`, or ``-1.0`` when the bordered
+    matrix is singular (:func:`_solve_inplace` with an exactly zero pivot) or not finite.
+    """
+    m = h.shape[0]
+    for i in range(m):
+        for j in range(m + 1):
+            a[i, j] = hu[i, j]
+        r[i] = h[i]
+    for j in range(m + 1):
+        a[m, j] = row[j]
+    r[m] = row_res
+    if not _solve_inplace(a, r, 0.0):
+        return -1.0
+    dmax = 0.0
+    vmax = 0.0
+    for i in range(m + 1):
+        v[i] -= r[i]
+        dmax = max(dmax, abs(r[i]))
+        vmax = max(vmax, abs(v[i]))
+    return dmax / (1.0 + vmax)
+
+
+@numba.njit(cache=True)
+def _bordered_tangent(a: np.ndarray, hu: np.ndarray, row: np.ndarray,
+                      t: np.ndarray) -> bool:  # pragma: no cover
+    r"""The unit tangent :math:`t \propto egin{pmatrix} H_u \ r^{\mathsf T}\end{pmatrix}^{-1}
+    e_{m+1}` (``r`` the previous tangent, so that :math:`t\cdot r > 0`), written to ``t``;
+    ``False`` when the bordered matrix is singular (``a`` is the work array)."""
+    m = hu.shape[0]
+    for i in range(m):
+        for j in range(m + 1):
+            a[i, j] = hu[i, j]
+    for j in range(m + 1):
+        a[m, j] = row[j]
+        t[j] = 0.0
+    t[m] = 1.0
+    if not _solve_inplace(a, t, 0.0):
+        return False
+    nrm = 0.0
+    for j in range(m + 1):
+        nrm += t[j] * t[j]
+    nrm = math.sqrt(nrm)
+    if not nrm > 0.0:
+        return False
+    for j in range(m + 1):
+        t[j] /= nrm
+    return True
+
+
 @numba.njit(**INLINE)
 def _gram_schmidt(Y, n, log_r):  # pragma: no cover - compiled
     r"""Orthonormalise in place the ``n × n`` matrix stored row-major in ``Y[n:n+n*n]``

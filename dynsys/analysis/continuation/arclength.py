@@ -356,8 +356,8 @@ def _corrector_step(prob: ScaledProblem, fast: _CorrectorFn | None, vk: np.ndarr
                     ) -> tuple[bool, Any, int, Any, Any, float, str]:
     """One pseudo-arclength step of length ``ds`` from ``(vk, tk)``: predictor
     (:func:`_predictor`, with the previous point ``v_prev``), Newton corrector (the compiled
-    ``fast`` one when given, with its own tangent predictor), tangent and the consistency
-    checks.
+    ``fast`` one when given, which may start from that prediction or its own), tangent and the
+    consistency checks.
 
     Returns ``(ok, v, iterations, H_u(v), t, cos(turn), cause)``; ``cause`` says why a step
     was not ``ok`` (``"newton"`` when the corrector failed).
@@ -365,7 +365,8 @@ def _corrector_step(prob: ScaledProblem, fast: _CorrectorFn | None, vk: np.ndarr
     jn, cause = None, ""
     base = tk @ vk
     if fast is not None:
-        v_new, its, jn_fast, t_new = fast(vk, tk, ds, prob.tol, prob.max_iter)
+        v_new, its, jn_fast, t_new = fast(vk, tk, ds, prob.tol, prob.max_iter,
+                                          _predictor(vk, tk, ds, v_prev))
         ok = v_new is not None
         if ok:
             jn = jn_fast
@@ -483,9 +484,10 @@ def trace(residual: _ResidualFn | ContinuationProblem, *args: Any,
         :class:`ArclengthOptions` (defaults if ``None``).
     corrector
         Optional fast path for the main step (e.g. compiled):
-        ``corrector(u_k, t_k, ds, newton_tol, newton_max_iter) -> (u, iterations, H_u(u),
-        t)`` doing the predictor, the same Newton corrector and the bordered tangent solve;
-        ``u = None`` when Newton failed, ``t = None`` when the tangent solve was singular.
+        ``corrector(u_k, t_k, ds, newton_tol, newton_max_iter, u_pred) -> (u, iterations,
+        H_u(u), t)`` doing the same Newton corrector, from the tracer's prediction ``u_pred``
+        (:func:`_predictor`) or its own, and the bordered tangent solve; ``u = None`` when
+        Newton failed, ``t = None`` when the tangent solve was singular.
         Used only with ``theta == 1``; event location and bound placement stay in Python.
     branch_test
         Index of the test that is the branch-point determinant

@@ -20,7 +20,7 @@ from scipy import sparse
 
 from dynsys.analysis.continuation.arclength import trace
 from dynsys.analysis.continuation.curve import MAX_POINTS, ArclengthOptions, Curve, Event
-from dynsys.analysis.continuation.cycle_tests import multiplier_tests
+from dynsys.analysis.continuation.cycle_tests import CyclePoint, multiplier_tests
 from dynsys.analysis.continuation.problem import ContinuationProblem
 from dynsys.analysis.orbits.collocation import Collocation
 
@@ -40,7 +40,7 @@ class Legs:
         self.adaptations = 0
         self._of: dict[bytes, Collocation] = {}
         self._problems = [first]
-        self.memo: dict[bytes, np.ndarray] = {}
+        self.memo: dict[bytes, CyclePoint] = {}
         self.curve: Curve | None = None
         self.n, self.size, self.p, self.phase = first.n, first.size, first.p, first.phase
         self.model, self.param = first.model, first.param
@@ -72,7 +72,7 @@ class Legs:
 
 def _trace_leg(col: Collocation, u0: np.ndarray, direction: int, tangent: np.ndarray | None,
                bounds: list, options: ArclengthOptions, tests: bool,
-               memo: dict[bytes, np.ndarray]) -> Curve:
+               memo: dict[bytes, CyclePoint]) -> Curve:
     """One leg of :func:`trace` on the collocation problem, in the arclength coordinates
     :math:`w = u / s` of :meth:`~dynsys.analysis.orbits.collocation.Collocation.norm_scale`,
     every bordered solve by

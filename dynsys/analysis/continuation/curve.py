@@ -61,7 +61,7 @@ _ResidualFn = Callable[[np.ndarray], np.ndarray]
 _TestFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-_CorrectorFn = Callable[[np.ndarray, np.ndarray, float, float, int],
+_CorrectorFn = Callable[[np.ndarray, np.ndarray, float, float, int, np.ndarray],
                         tuple[np.ndarray | None, int, np.ndarray | None, np.ndarray | None]]
 
 

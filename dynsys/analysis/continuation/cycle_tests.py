@@ -13,13 +13,20 @@ Bifurcation Theory*, 3rd ed. (Springer, 2004), sec. 10.3.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from dynsys.analysis.orbits.floquet import product_multipliers
 
-__all__ = ["cycle_multipliers", "multiplier_tests"]
+__all__ = ["CyclePoint", "cycle_multipliers", "multiplier_tests"]
+
+
+class CyclePoint(NamedTuple):
+    """What a cycle branch keeps of the evaluation at one of its points."""
+
+    multipliers: np.ndarray  #: Floquet multipliers, by decreasing modulus
+    amplitude: float  #: max - min of the first state over the cycle
 
 
 def _nontrivial(mu: np.ndarray) -> tuple[np.ndarray, int]:
@@ -43,12 +50,13 @@ def _tests(mu: np.ndarray, tangent: np.ndarray) -> np.ndarray:
     return np.array([tangent[-1], pd, ns.real if nt.size > 1 else 1.0])
 
 
-def multiplier_tests(evaluate: Callable[[np.ndarray], Any], memo: dict[bytes, np.ndarray],
+def multiplier_tests(evaluate: Callable[[np.ndarray], Any], memo: dict[bytes, CyclePoint],
                      tests: bool) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """The test functions of a cycle branch at the unknowns ``u`` with tangent ``t``
     (:func:`_tests`; without ``tests`` the fold test alone, which finds the end at a Hopf
-    point), the multipliers from ``evaluate(u).blocks`` kept in ``memo`` by ``u``; NaN where
-    the discretisation could not be evaluated."""
+    point), the multipliers from ``evaluate(u).blocks`` and its ``amplitude`` kept in
+    ``memo`` by ``u`` (:class:`CyclePoint`); NaN where the discretisation could not be
+    evaluated."""
 
     def test_fn(u: np.ndarray, t: np.ndarray) -> np.ndarray:
         ev = evaluate(u)
@@ -58,7 +66,7 @@ def multiplier_tests(evaluate: Callable[[np.ndarray], Any], memo: dict[bytes, np
             mu = cycle_multipliers(list(ev.blocks))
         except ValueError:
             return np.full(3 if tests else 1, np.nan)
-        memo[u.tobytes()] = mu
+        memo[u.tobytes()] = CyclePoint(mu, float(ev.amplitude))
         return _tests(mu, t) if tests else np.array([t[-1]])
 
     return test_fn

@@ -65,6 +65,7 @@ References
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -82,6 +83,7 @@ from dynsys.analysis.continuation.curve import (
     Event,
 )
 from dynsys.analysis.continuation.cycle_tests import (
+    CyclePoint,
     _nontrivial,
     cycle_multipliers,
     multiplier_tests,
@@ -378,11 +380,16 @@ def _halves(sh: Discretisation, u: np.ndarray) -> tuple[np.ndarray, np.ndarray] 
 
 
 # ---------------------------------------------------------------- post-processing
-def _amplitude(sh: Discretisation | Legs, u: np.ndarray) -> float:
-    """Max - min of the first state over a period (201 samples) of the cycle at ``u``."""
+def _amplitude(sh: Discretisation | Legs, memo: dict[bytes, CyclePoint], u: np.ndarray
+               ) -> float:
+    """Max - min of the first state over a period (201 samples) of the cycle at ``u``: kept
+    in ``memo`` when the tests were evaluated there, else evaluated."""
+    kept = memo.get(np.ascontiguousarray(u).tobytes())
+    if kept is not None:
+        return kept.amplitude
     if isinstance(sh, Legs):
         return sh.at(u).amplitude(u)
-    return sh.state_range(u[:sh.n], float(u[-2]), sh.params_at(u))
+    return sh.evaluate(u).amplitude
 
 
 def _special_point(sh: MultipleShooting | Legs, typ: str, index: int, u: np.ndarray,
@@ -583,10 +590,16 @@ def continue_cycle(
 def _small_blas() -> Any:
     """One BLAS thread while continuing: the dense systems are small (``nm + 2`` unknowns) and
     a multi-threaded OpenBLAS on a loaded machine makes a 130x130 solve 15-400 times slower
-    (measured: 0.3 ms single-threaded, 5-130 ms with 2 threads and other jobs running)."""
-    from threadpoolctl import threadpool_limits
+    (measured: 0.3 ms single-threaded, 5-130 ms with 2 threads and other jobs running).
+    The controller is made once: finding the libraries costs 0.4 ms a call."""
+    return _blas_controller().limit(limits=1, user_api="blas")
 
-    return threadpool_limits(1, user_api="blas")
+
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, stop_v: float,
@@ -649,7 +662,7 @@ def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, s
     # same for any number of segments.
     scale = np.ones(sh.size)
     scale[:sh.n * sh.m] = math.sqrt(sh.m)
-    memo: dict[bytes, np.ndarray] = {}
+    memo: dict[bytes, CyclePoint] = {}
 
     def res_w(w: np.ndarray) -> np.ndarray:
         return sh.residual(w * scale)
@@ -666,7 +679,8 @@ def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, s
         t = t * scale
         return t / np.linalg.norm(t, axis=-1, keepdims=True)
 
-    curve_w: Curve = trace(ContinuationProblem(res_w, jac_w, tests=test_fn), u0 / scale,
+    problem = ContinuationProblem(res_w, jac_w, tests=test_fn, corrector=sh.corrector(scale))
+    curve_w: Curve = trace(problem, u0 / scale,
                            direction=direction,
                            tangent=None if tangent is None else tangent / scale, bounds=bounds,
                            locate=True, options=options)
@@ -676,7 +690,8 @@ def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, s
     return _branch(system, sh, curve, param, memo, info, options, tests)
 
 
-def _truncate_at_hopf(sh: MultipleShooting | Legs, curve: Curve) -> tuple[Curve, Any]:
+def _truncate_at_hopf(sh: MultipleShooting | Legs, curve: Curve,
+                      memo: dict[bytes, CyclePoint]) -> tuple[Curve, Any]:
     """Cut the curve where the cycles shrink to an equilibrium (another Hopf point).
 
     There the branch passes through zero amplitude and retraces itself (phase-shifted): the
@@ -691,9 +706,9 @@ def _truncate_at_hopf(sh: MultipleShooting | Legs, curve: Curve) -> tuple[Curve,
         upto = curve.u[: e.index + 1]
         for i, u in enumerate(upto):
             if i not in amps:
-                amps[i] = _amplitude(sh, u)
+                amps[i] = _amplitude(sh, memo, u)
         amp_max = max(amps[i] for i in range(e.index + 1))
-        a = _amplitude(sh, e.u)
+        a = _amplitude(sh, memo, e.u)
         if amp_max > 0 and a < 1e-3 * amp_max:
             k = e.index + 1
             u = np.vstack([curve.u[:k], e.u])
@@ -708,10 +723,10 @@ def _truncate_at_hopf(sh: MultipleShooting | Legs, curve: Curve) -> tuple[Curve,
 
 
 def _branch(model: Model, sh: MultipleShooting | Legs, curve: Curve, param: str,
-            memo: dict[bytes, np.ndarray], info: dict, options: ArclengthOptions,
+            memo: dict[bytes, CyclePoint], info: dict, options: ArclengthOptions,
             tests: bool) -> Branch:
     n = sh.n
-    curve, hopf_end = _truncate_at_hopf(sh, curve)
+    curve, hopf_end = _truncate_at_hopf(sh, curve, memo)
     N = curve.u.shape[0]
     states = curve.u[:, :n].copy()
     periods = curve.u[:, -2].copy()
@@ -720,14 +735,16 @@ def _branch(model: Model, sh: MultipleShooting | Legs, curve: Curve, param: str,
     stable = np.empty(N, dtype=bool)
     amp = np.empty(N)
     for i, u in enumerate(curve.u):
-        mu = memo.get(np.ascontiguousarray(u).tobytes())
-        if mu is None:
+        kept = memo.get(np.ascontiguousarray(u).tobytes())
+        if kept is None:
             ev = sh.evaluate(u)
             mu = cycle_multipliers(list(ev.blocks)) if ev.blocks else np.full(n, np.nan + 0j)
+        else:
+            mu = kept.multipliers
         eig[i] = mu
         nt, _ = _nontrivial(mu)
         stable[i] = bool(np.all(np.abs(nt) < 1.0))
-        amp[i] = _amplitude(sh, u)
+        amp[i] = _amplitude(sh, memo, u)
     sps: list[SpecialPoint] = []
     if tests:
         for e in curve.events:

@@ -87,7 +87,7 @@ from dynsys.analysis.continuation.problem import ContinuationProblem
 from dynsys.core import sparse_linear
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE
 from dynsys.core.jit import Address, fast_entry
-from dynsys.core.linalg import _solve_inplace
+from dynsys.core.linalg import _bordered_newton, _bordered_tangent
 from dynsys.core.model import Model
 from dynsys.core.system import Params
 
@@ -184,22 +184,10 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
             break
         if it > max_iter:
             return -1
-        for i in range(m):
-            for j in range(m + 1):
-                a[i, j] = hu[i, j]
-            r[i] = h[i]
-        for j in range(m + 1):
-            a[m, j] = tk[j]
-        r[m] = row
-        if not _solve_inplace(a, r, 0.0):
+        step = _bordered_newton(a, r, hu, h, tk, row, v)
+        if step < 0.0:
             return -1
-        dmax = 0.0
-        vmax = 0.0
-        for i in range(m + 1):
-            v[i] -= r[i]
-            dmax = max(dmax, abs(r[i]))
-            vmax = max(vmax, abs(v[i]))
-        if dmax <= 1e-14 * (1.0 + vmax):
+        if step <= 1e-14:
             hmax = _eval_h_norm(rhs, jac, dfdp, v, p, ip, is_map, h, hu, jb, db)
             if hmax < 0.0:
                 return -1
@@ -209,23 +197,8 @@ def _arclength_step(rhs, jac, dfdp, vk, tk, ds, p, ip, is_map, tol, max_iter, v,
             return -1
     if its < 0:
         return -1
-    for i in range(m):
-        for j in range(m + 1):
-            a[i, j] = hu[i, j]
-    for j in range(m + 1):
-        a[m, j] = tk[j]
-        t[j] = 0.0
-    t[m] = 1.0
-    if not _solve_inplace(a, t, 0.0):
+    if not _bordered_tangent(a, hu, tk, t):
         return -2
-    nrm = 0.0
-    for j in range(m + 1):
-        nrm += t[j] * t[j]
-    nrm = np.sqrt(nrm)
-    if not nrm > 0.0:
-        return -2
-    for j in range(m + 1):
-        t[j] /= nrm
     return its
 
 
@@ -360,13 +333,14 @@ class EquilibriumProblem:
                      self._db)
         self._h, self._hu, self._at = h, hu, u.copy()
 
-    def step(self, vk: np.ndarray, tk: np.ndarray, ds: float, tol: float, max_iter: int
+    def step(self, vk: np.ndarray, tk: np.ndarray, ds: float, tol: float, max_iter: int,
+             v_pred: np.ndarray | None = None
              ) -> tuple[np.ndarray | None, int, np.ndarray | None, np.ndarray | None]:
         """One compiled predictor-corrector step (the ``corrector`` hook of
         :func:`~dynsys.analysis.continuation.arclength.trace`): ``(v, iterations, H_u(v),
         tangent)``, or ``(None, iterations, None, None)`` when Newton failed; the tangent is
-        ``None`` when
-        its bordered system is singular (trace then projects the previous one)."""
+        ``None`` when its bordered system is singular (trace then projects the previous one).
+        Newton starts from the tangent predictor ``vk + ds tk`` (``v_pred`` is not used)."""
         n = self.n
         v, t = np.empty(n + 1), np.empty(n + 1)
         hu, h = np.empty((n, n + 1)), np.empty(n)

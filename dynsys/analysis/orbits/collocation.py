@@ -241,13 +241,23 @@ class CollocationEvaluation:
     one ``u``; the transfer matrices (``blocks``) are computed on first access."""
 
     def __init__(self, owner: Collocation | None, residual: np.ndarray, jacobian: object,
-                 vals: np.ndarray | None, status: int, message: str) -> None:
+                 vals: np.ndarray | None, status: int, message: str,
+                 u: np.ndarray | None = None) -> None:
         self.residual = residual  #: ``(n(Nm + 1) + 1,)``; NaN when not finite
         self.jacobian = jacobian  #: :class:`scipy.sparse.csc_matrix`, ``(size - 1, size)``
         self.status = status  #: ``0`` success, ``< 0`` non-finite values
         self.message = message
         self._owner = owner
         self._vals = vals
+        self._u = None if u is None else u.copy()
+
+    @cached_property
+    def amplitude(self) -> float:
+        """Max - min of the first state over the cycle (:meth:`Collocation.amplitude`); NaN
+        if the evaluation failed."""
+        if self.status < 0 or self._owner is None or self._u is None:
+            return math.nan
+        return self._owner.amplitude(self._u)
 
     @cached_property
     def blocks(self) -> tuple[np.ndarray, ...]:
@@ -430,7 +440,7 @@ class Collocation:
             res[:] = np.nan
             return CollocationEvaluation(None, res, self._matrix(data), None, -1,
                                          "non-finite values")
-        return CollocationEvaluation(self, res, self._matrix(data), vals, SUCCESS, "ok")
+        return CollocationEvaluation(self, res, self._matrix(data), vals, SUCCESS, "ok", u)
 
     def _matrix(self, data: np.ndarray) -> sparse.csc_matrix:
         return sparse.csc_matrix((data, self._indices, self._indptr),
@@ -501,7 +511,7 @@ class Collocation:
     def amplitude(self, u: np.ndarray, samples: int = 201, component: int = 0) -> float:
         r""":math:`\max_k x_c(\tau_k) - \min_k x_c(\tau_k)` over ``samples`` equally spaced
         :math:`\tau_k \in [0, 1]` of the collocation polynomial (the sampling of
-        :meth:`~dynsys.analysis.orbits.shooting.MultipleShooting.state_range`)."""
+        :attr:`~dynsys.analysis.orbits.shooting.Evaluation.amplitude`)."""
         y = self.interpolate(u, np.linspace(0.0, 1.0, samples))[:, component]
         return float(np.max(y) - np.min(y))
 

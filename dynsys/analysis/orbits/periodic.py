@@ -222,7 +222,8 @@ def _variational_step(model: Model, Y: np.ndarray, span: float, p: np.ndarray,
             raise ValueError("the compiled variational equations run on backend='numba' only")
         y_end = np.empty((1, Y.size))
         _segments(kernel, float(span), integ["rtol"], integ["atol"], math.inf,
-                  limits.DEFAULT_MAX_STEPS, Y[None, :], p, np.empty(0), y_end, status)
+                  limits.DEFAULT_MAX_STEPS, Y[None, :], p, np.empty(0), y_end, status, 0,
+                  np.empty((1, 0)))
         y_end = y_end[0]
     return y_end, int(status[0]), STATUS_MESSAGES.get(int(status[0]), "failure")
 

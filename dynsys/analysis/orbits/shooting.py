@@ -39,6 +39,12 @@ segment :math:`i` is :math:`[\,\Phi_i \mid -I\,]` in the columns of
 :math:`w_i` in the :math:`p` column; the Floquet multipliers are the eigenvalues of
 :math:`\Phi_{m}\cdots\Phi_1` (:mod:`dynsys.analysis.orbits.floquet`).
 
+The corrector of a continuation step runs compiled as a whole (:meth:`MultipleShooting.corrector`,
+:func:`_correct`): Newton's method on the bordered system and the tangent solve, every residual
+one :func:`_shoot` call, nothing in Python between the iterations.  The dense output of the
+segments samples the first state at :data:`AMPLITUDE_SAMPLES` times of the period, so the
+amplitude of the cycle (:attr:`Evaluation.amplitude`) costs no integration of its own.
+
 With :math:`m = 1` this is single shooting.  Several segments keep the integration
 intervals short, which bounds the growth of errors along unstable orbits (each
 :math:`\Phi_i` stays moderate) and widens Newton's basin [1]_ [2]_.
@@ -66,7 +72,7 @@ from numba import types
 
 from dynsys.core.compile import MAT_TYPE, RHS_TYPE, RUNTIME_TANGENT_MIN_DIM
 from dynsys.core.jit import A1, A2, A3, I1, JIT, Address, f8, fast_entry, i8
-from dynsys.core.limits import DEFAULT_MAX_STEPS
+from dynsys.core.linalg import _bordered_newton, _bordered_tangent
 from dynsys.core.model import Model, State
 from dynsys.integration.drivers import _integrate_core
 from dynsys.integration.steps import DOPRI5, STATUS_MESSAGES, SUCCESS
@@ -87,20 +93,26 @@ MAX_SEGMENTS = 1000
 #: :attr:`~dynsys.core.compile.CompiledModel.sensitivity` instead of the generated
 #: :func:`sensitivity_model` (``notes/scale.md``, "Periodic orbits")
 SENSITIVITY_RUNTIME_MIN_DIM = RUNTIME_TANGENT_MIN_DIM
+#: Samples of the first state over one period behind :attr:`Evaluation.amplitude` (at least;
+#: ``m`` segments are sampled at ``ceil((AMPLITUDE_SAMPLES - 1) / m) + 1`` equally spaced
+#: times each, the same times when ``m`` divides ``AMPLITUDE_SAMPLES - 1``)
+AMPLITUDE_SAMPLES = 201
 
 
 # ----------------------------------------------------------------- compiled
-@numba.njit(types.void(RHS_TYPE, f8, f8, f8, f8, i8, A2, A1, A1, A2, I1), **JIT)
-def _segments(f, tau, rtol, atol, hmax, max_steps, y0, p, t_dummy, y_end,
-              status):  # pragma: no cover - compiled
-    """Integrate every row of ``y0`` over ``[0, tau]`` (DOPRI5, no output, no events)."""
+@numba.njit(types.void(RHS_TYPE, f8, f8, f8, f8, i8, A2, A1, A1, A2, I1, i8, A2), **JIT)
+def _segments(f, tau, rtol, atol, hmax, max_steps, y0, p, t_eval, y_end, status, comp,
+              samples):  # pragma: no cover - compiled
+    """Integrate every row of ``y0`` over ``[0, tau]`` (DOPRI5, no events); component
+    ``comp`` of row ``i`` at the times ``t_eval`` (dense output; may be empty) goes to
+    ``samples[i]``."""
     m, n_all = y0.shape
     ev_n = np.zeros((0, n_all))
     ev_obs = np.zeros(0, dtype=np.int64)
     ev_c = np.zeros(0)
     ev_dir = np.zeros(0, dtype=np.int64)
     ev_term = np.zeros(0, dtype=np.int64)
-    out_y = np.empty((0, n_all))
+    out_y = np.empty((t_eval.size, n_all))
     ev_t = np.empty((0, 1))
     ev_y = np.empty((0, 1, n_all))
     ev_cnt = np.zeros(0, dtype=np.int64)
@@ -108,20 +120,25 @@ def _segments(f, tau, rtol, atol, hmax, max_steps, y0, p, t_dummy, y_end,
     info_f = np.zeros(2)
     yend = np.empty(n_all)
     for i in range(m):
-        _integrate_core(f, f, 0, DOPRI5, 0.0, tau, y0[i], p, t_dummy, 0.0, rtol, atol, 0.0,
+        out_y[:, comp] = np.nan
+        _integrate_core(f, f, 0, DOPRI5, 0.0, tau, y0[i], p, t_eval, 0.0, rtol, atol, 0.0,
                         hmax, max_steps, math.inf, ev_n, ev_obs, ev_c, ev_dir, ev_term, 1,
                         out_y, ev_t, ev_y, ev_cnt, yend, info_i, info_f)
         y_end[i, :] = yend
         status[i] = info_i[0]
+        for k in range(t_eval.size):
+            samples[i, k] = out_y[k, comp]
 
 
 _SHOOT_SIG = types.boolean(RHS_TYPE, RHS_TYPE, MAT_TYPE, MAT_TYPE, A1, A1, A1, i8, i8,
-                           types.boolean, A1, f8, f8, i8, A2, A2, I1, A1, A2, A3, A1, A1, A2, A2)
+                           types.boolean, A1, f8, f8, i8, A2, A2, I1, A1, A2, A3, A1, A1, A2, A2,
+                           A1, A2, A1)
 
 
 @numba.njit(_SHOOT_SIG, **JIT)
 def _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol, max_steps, y0,
-           y_end, status, res, hu, blocks, xb, fb, jb, db):  # pragma: no cover - compiled
+           y_end, status, res, hu, blocks, xb, fb, jb, db, t_samp, samples,
+           extent):  # pragma: no cover - compiled
     r""":math:`H(u)`, :math:`H_u(u)` and the blocks :math:`\Phi_i` in one compiled call.
 
     Sets the continued parameter ``u[-1]`` into ``p`` (the model's parameters) and ``kp`` (the
@@ -129,8 +146,11 @@ def _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol, 
     initial :math:`[\Phi \mid w] = [I \mid 0]`), integrates the segments
     (:func:`_segments`) and assembles ``res``, ``hu`` (every entry written) and ``blocks``
     (``runtime``: the run-time kernel's layout).  ``xb``, ``fb``, ``jb``, ``db`` are work
-    arrays of the model kernels' shapes.  Returns whether ``res`` and ``hu`` are finite; the
-    integrator's statuses are in ``status``.
+    arrays of the model kernels' shapes.  The first state is sampled at the times
+    ``t_samp`` (``(K,)``, overwritten: ``K`` equally spaced times of ``[0, T/m]``) of every
+    segment into ``samples`` (``(m, K)``) and ``extent[0]`` is its max - min (NaN if a sample
+    is missing).  Returns whether ``res`` and ``hu`` are finite; the integrator's statuses are
+    in ``status``.
     """
     m, n_all = y0.shape
     n = xb.shape[0]
@@ -141,7 +161,20 @@ def _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol, 
     for i in range(m):
         for a in range(n):
             y0[i, a] = u[i * n + a]
-    _segments(f, T / m, rtol, atol, math.inf, max_steps, y0, kp, np.empty(0), y_end, status)
+    n_t = t_samp.size
+    for k in range(n_t):
+        t_samp[k] = (T / m) * (k / (n_t - 1)) if n_t > 1 else 0.0  # the last one is T/m
+    _segments(f, T / m, rtol, atol, math.inf, max_steps, y0, kp, t_samp, y_end, status, 0,
+              samples)
+    lo, hi = math.inf, -math.inf
+    for i in range(m):
+        for k in range(n_t):
+            x = samples[i, k]
+            if not math.isfinite(x):
+                lo = math.nan
+            lo = min(lo, x)
+            hi = max(hi, x)
+    extent[0] = hi - lo if n_t > 0 and math.isfinite(lo) and math.isfinite(hi) else math.nan
     hu[:, :] = 0.0
     for i in range(m):
         k = (i + 1) % m
@@ -182,6 +215,85 @@ def _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol, 
             if not math.isfinite(hu[r, c]):
                 return False
     return True
+
+
+@numba.njit(**JIT)
+def _shot_norm(w, scale, count, f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol,
+               atol, max_steps, y0, y_end, status, res, hu, blocks, xb, fb, jb, db, t_samp,
+               samples, extent, jw):  # pragma: no cover - compiled
+    r""":func:`_shoot` at ``u = D w`` and ``jw = H_u D``; returns :math:`\max|H|`, or ``-1.0``
+    when a segment failed or a value is not finite."""
+    size = w.shape[0]
+    for c in range(size):
+        u[c] = w[c] * scale[c]
+    count[0] += 1
+    finite = _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol,
+                    max_steps, y0, y_end, status, res, hu, blocks, xb, fb, jb, db, t_samp,
+                    samples, extent)
+    if not finite:
+        return -1.0
+    for i in range(status.size):
+        if status[i] < 0:
+            return -1.0
+    hmax = 0.0
+    for i in range(size - 1):
+        hmax = max(hmax, abs(res[i]))
+        for c in range(size):
+            jw[i, c] = hu[i, c] * scale[c]
+    return hmax
+
+
+_CORRECT_SIG = types.int64(A1, A1, f8, A1, f8, i8, A1, A2, A2, A1, I1, *_SHOOT_SIG.args)
+
+
+@numba.njit(_CORRECT_SIG, **JIT)
+def _correct(w, row, target, scale, tol, max_iter, t, jw, a, r, count, f, rhs, jac, dfdp, u, p,
+             kp, j, phase, runtime, periods, rtol, atol, max_steps, y0, y_end, status, res, hu,
+             blocks, xb, fb, jb, db, t_samp, samples, extent):  # pragma: no cover - compiled
+    r"""Newton's method on :math:`H(Dw) = 0`, :math:`r\cdot w = c` from ``w`` (overwritten by
+    the point), then the unit tangent ``t`` of the curve there: one pseudo-arclength
+    corrector step of the shooting problem in the scaled unknowns :math:`w = D^{-1}u`,
+    :math:`D = {\rm diag}(` ``scale`` :math:`)`, compiled.
+
+    The iteration of ``ScaledProblem.correct`` and of the equilibria's compiled step
+    (:func:`~dynsys.core.linalg._bordered_newton`, :func:`~dynsys.core.linalg._bordered_tangent`),
+    each residual a :func:`_shoot` call (``count[0]`` counts them); on return ``u``, ``res``,
+    ``hu``, ``blocks``, ``y_end``, ``status`` and ``extent`` are those of the last point
+    shot and ``jw`` is :math:`H_u D`.  Returns the Newton iterations (``>= 0``), ``-1`` when
+    Newton failed, ``-2`` when the tangent solve is singular (the point and ``jw`` valid).
+    """
+    size = w.shape[0]
+    its = -1
+    for it in range(1, max_iter + 2):
+        hmax = _shot_norm(w, scale, count, f, rhs, jac, dfdp, u, p, kp, j, phase, runtime,
+                          periods, rtol, atol, max_steps, y0, y_end, status, res, hu, blocks,
+                          xb, fb, jb, db, t_samp, samples, extent, jw)
+        if hmax < 0.0:
+            return -1
+        rr = -target
+        for c in range(size):
+            rr += row[c] * w[c]
+        if hmax <= tol and abs(rr) <= tol:
+            its = it - 1
+            break
+        if it > max_iter:
+            return -1
+        step = _bordered_newton(a, r, jw, res, row, rr, w)
+        if step < 0.0:
+            return -1
+        if step <= 1e-14:
+            hmax = _shot_norm(w, scale, count, f, rhs, jac, dfdp, u, p, kp, j, phase, runtime,
+                              periods, rtol, atol, max_steps, y0, y_end, status, res, hu,
+                              blocks, xb, fb, jb, db, t_samp, samples, extent, jw)
+            if 0.0 <= hmax <= max(tol, 1e-3 * math.sqrt(tol)):
+                its = it
+                break
+            return -1
+    if its < 0:
+        return -1
+    if not _bordered_tangent(a, jw, row, t):
+        return -2
+    return its
 
 
 # ------------------------------------------------------- sensitivity model
@@ -231,10 +343,16 @@ def last_few(cache: OrderedDict, u: np.ndarray, evaluate: Callable[[np.ndarray],
         cache.move_to_end(key)
         return hit
     ev = evaluate(u)
+    keep(cache, key, ev, size)
+    return ev
+
+
+def keep(cache: OrderedDict, key: bytes, ev: Any, size: int = 8) -> None:
+    """Remember ``ev`` under ``key`` (``u.tobytes()``) in the :func:`last_few` ``cache``."""
     cache[key] = ev
+    cache.move_to_end(key)
     if len(cache) > size:
         cache.popitem(last=False)
-    return ev
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,6 +365,9 @@ class Evaluation:
     ends: np.ndarray  #: ``(m, n)`` segment end states φ_τ(x_i)
     status: int  #: the integrator's worst status (``>= 0`` success)
     message: str
+    #: max - min of the first state over the cycle (:attr:`MultipleShooting.samples`; NaN
+    #: when an integration failed)
+    amplitude: float = math.nan
 
 
 class MultipleShooting:
@@ -312,12 +433,10 @@ class MultipleShooting:
         self._pw = self.p.copy()
         self._kpw = self._kernel_params(self.p)
         self._work = (np.empty(n), np.empty(n), np.empty((n, n)), np.empty((n, self.p.size)))
-        self._trajectory = fast_entry(_integrate_core)
-        try:
-            self._orbit_kernels = (Address(int(self._cm.rhs.address)),
-                                   Address(int(self._cm.obs.address)))
-        except AttributeError:  # pragma: no cover - kernels that are not numba cfuncs
-            self._orbit_kernels = (self._cm.rhs, self._cm.obs)
+        #: samples of the first state per segment (:data:`AMPLITUDE_SAMPLES`)
+        self.samples = -(-(AMPLITUDE_SAMPLES - 1) // self.m) + 1
+        self._t_samp = np.empty(self.samples)
+        self._samples = np.empty((self.m, self.samples))
 
     @property
     def size(self) -> int:
@@ -373,39 +492,60 @@ class MultipleShooting:
         res = np.empty(size - 1)
         jac = np.empty((size - 1, size))
         blocks = np.empty((m, n, n))
+        extent = np.empty(1)
         finite = self._shoot(*self._kernels, u, self._pw, self._kpw, self.j, self.phase,
                              self.runtime, self.periods, self.rtol, self.atol, self.max_steps,
-                             self._y0, y_end, status, res, jac, blocks, *self._work)
+                             self._y0, y_end, status, res, jac, blocks, *self._work,
+                             self._t_samp, self._samples, extent)
+        return self._evaluation(finite, status, res, jac, blocks, y_end, float(extent[0]))
+
+    def _evaluation(self, finite: bool, status: np.ndarray, res: np.ndarray, jac: np.ndarray,
+                    blocks: np.ndarray, y_end: np.ndarray, amplitude: float) -> Evaluation:
         worst = int(status.min())
-        ends = y_end[:, :n]
+        ends = y_end[:, :self.n]
         if worst < 0 or not finite:
             res[:] = np.nan
             msg = STATUS_MESSAGES.get(worst, "non-finite values") if worst < 0 else \
                 "non-finite values"
             return Evaluation(res, jac, tuple(blocks), ends, min(worst, -1),
                               f"segment integration failed: {msg}")
-        return Evaluation(res, jac, tuple(blocks), ends, SUCCESS, "ok")
+        return Evaluation(res, jac, tuple(blocks), ends, SUCCESS, "ok", amplitude)
 
-    def state_range(self, x0: np.ndarray, T: float, p: np.ndarray, samples: int = 201,
-                    component: int = 0) -> float:
-        r""":math:`\max_k y_c(t_k) - \min_k y_c(t_k)` over ``samples`` equally spaced times
-        :math:`t_k \in [0, T]` of the orbit of the model from ``x0`` at parameters ``p``: the
-        same DOPRI5 integration (``rtol``, ``atol``, default step settings) as
-        :func:`dynsys.integration.drivers.integrate`, called directly; NaN if it fails."""
-        n = self.n
-        out = np.full((samples, n), np.nan)
-        info_i = np.zeros(4, dtype=np.int64)
-        empty_i = np.zeros(0, dtype=np.int64)
-        self._trajectory(*self._orbit_kernels, self._cm.n_obs, DOPRI5, 0.0, float(T),
-                         np.array(x0, dtype=float), np.ascontiguousarray(p, dtype=float),
-                         np.linspace(0.0, float(T), samples), 0.0, self.rtol, self.atol, 0.0,
-                         math.inf, DEFAULT_MAX_STEPS, math.inf, np.zeros((0, n)), empty_i,
-                         np.zeros(0), empty_i, empty_i, 4, out, np.empty((0, 1)),
-                         np.empty((0, 1, n)), empty_i, np.empty(n), info_i, np.zeros(2))
-        if info_i[0] < 0:
-            return float("nan")
-        y = out[:, component]
-        return float(np.nanmax(y) - np.nanmin(y))
+    def corrector(self, scale: np.ndarray) -> Callable[..., tuple]:
+        r"""The compiled corrector step (:func:`_correct`) in the unknowns :math:`w = u /`
+        ``scale``: the ``corrector`` hook of
+        :func:`~dynsys.analysis.continuation.arclength.trace`,
+        ``step(w_k, t_k, ds, tol, max_iter, w_pred) -> (w, iterations, H_w, t)`` with Newton
+        started from the tracer's predictor ``w_pred``; the evaluation at the point is kept
+        as if :meth:`evaluate` had made it (and counted in :attr:`n_evaluations`)."""
+        scale = np.ascontiguousarray(scale, dtype=float)
+        size = self.size
+        a, r = np.empty((size, size)), np.empty(size)
+        entry = fast_entry(_correct)
+
+        def step(wk: np.ndarray, tk: np.ndarray, ds: float, tol: float, max_iter: int,
+                 w_pred: np.ndarray) -> tuple:
+            w = np.array(w_pred, dtype=float)
+            tk = np.ascontiguousarray(tk, dtype=float)
+            t, jw = np.empty(size), np.empty((size - 1, size))
+            u, y_end = np.empty(size), np.empty_like(self._y0)
+            status = np.zeros(self.m, dtype=np.int64)
+            res, jac = np.empty(size - 1), np.empty((size - 1, size))
+            blocks, extent = np.empty((self.m, self.n, self.n)), np.empty(1)
+            count = np.zeros(1, dtype=np.int64)
+            its = entry(w, tk, float(tk @ wk + ds), scale, float(tol), int(max_iter), t, jw, a,
+                        r, count, *self._kernels, u, self._pw, self._kpw, self.j, self.phase,
+                        self.runtime, self.periods, self.rtol, self.atol, self.max_steps,
+                        self._y0, y_end, status, res, jac, blocks, *self._work, self._t_samp,
+                        self._samples, extent)
+            self.n_evaluations += int(count[0])
+            if its == -1:
+                return None, max_iter, None, None
+            ev = self._evaluation(True, status, res, jac, blocks, y_end, float(extent[0]))
+            keep(self._cache, u.tobytes(), ev)
+            return w, int(its), jw, (t if its >= 0 else None)
+
+        return step
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         """:math:`H(u)` (NaN when an integration failed)."""
@@ -444,7 +584,7 @@ class MultipleShooting:
             y_end = np.empty_like(y0)
             status = np.zeros(1, dtype=np.int64)
             _segments(self._f, T / m, self.rtol, self.atol, math.inf, self.max_steps, y0,
-                      self._kernel_params(pv), np.empty(0), y_end, status)
+                      self._kernel_params(pv), np.empty(0), y_end, status, 0, np.empty((1, 0)))
             if status[0] < 0:
                 raise ValueError(f"the initial orbit could not be integrated: "
                                  f"{STATUS_MESSAGES.get(int(status[0]), 'failure')}")

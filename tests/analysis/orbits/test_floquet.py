@@ -188,17 +188,33 @@ def test_a_1e6_conditioned_product_keeps_every_digit_the_formed_product_does_not
     assert naive > 1e-11
 
 
-def test_state_range_is_the_integrated_orbit_range():
-    """MultipleShooting.state_range (the cycle amplitude) is max - min of the first state of
-    integrate() over 201 samples of [0, T], the same integration called directly."""
+def test_shooting_amplitude_is_the_range_of_the_segments():
+    r"""Evaluation.amplitude (the cycle amplitude of continue_cycle) is max - min of the first
+    state over the segments, from their dense output.  On the cycle of the Hopf normal form at
+    p = 0.25 (radius 1/2, x = cos t / 2, period 2 pi; the segment starts on it) it is the
+    diameter 1: the samples contain t = 0 and t = T/2, where x is extremal, and the DOPRI5
+    error at rtol 1e-10 is below 1e-9.  Off the cycle (starts that do not join up) it equals
+    the range of integrate() from each segment start sampled at the same times, which steps
+    the 2-state system, not the shooting's 8-state one: tolerance 1e-8 (both rtol 1e-10)."""
     from dynsys.integration.drivers import integrate
 
     model = ODE("sr_nf", ["x", "y"], ["p*x - y - x*(x**2+y**2)", "x + p*y - y*(x**2+y**2)"],
                 {"p": 0.25})
     p = model.param_vector(None)
-    sh = MultipleShooting(model, "p", p, 2, 0, rtol=1e-10, atol=1e-12)
-    x0, T = np.array([0.3, 0.1]), 5.0
-    tr = integrate(model, x0, (0.0, T), p, t_eval=np.linspace(0.0, T, 201), rtol=1e-10,
-                   atol=1e-12)
-    y = tr.y[0, :, 0]
-    assert sh.state_range(x0, T, p) == float(y.max() - y.min())
+    sh = MultipleShooting(model, "p", p, 4, 0, rtol=1e-10, atol=1e-12)
+    T = 2 * np.pi
+    angles = np.arange(4) * T / 4
+    on = np.r_[np.column_stack([0.5 * np.cos(angles), 0.5 * np.sin(angles)]).ravel(), T, 0.25]
+    ev = sh.evaluate(on)
+    assert np.max(np.abs(ev.residual)) < 1e-9
+    assert ev.amplitude == pytest.approx(1.0, abs=1e-9)
+    starts = np.array([[0.3, 0.1], [0.0, 0.6], [-0.7, 0.0], [0.1, -0.2]])
+    off = np.r_[starts.ravel(), 5.0, 0.25]
+    ys = []
+    for x0 in starts:
+        tr = integrate(model, x0, (0.0, 1.25), p, t_eval=np.linspace(0.0, 1.25, sh.samples),
+                       rtol=1e-10, atol=1e-12)
+        ys.append(tr.y[0, :, 0])
+    ys = np.concatenate(ys)
+    assert sh.samples == 51
+    assert sh.evaluate(off).amplitude == pytest.approx(float(ys.max() - ys.min()), abs=1e-8)
