@@ -29,7 +29,7 @@ rho = 24.7368 down to ``stop`` = 13.9266, next to the homoclinic orbit (rho = 13
 the large multiplier reaches 2e8 and the period grows without bound (``max_period = 20``):
 
 * ``lorenz dynsys cold`` / ``warm``: default options (``ds_max = 0.2``, 4 segments), first
-  call in the process and best of 5; ``lorenz dynsys ds_max=D warm``: the same branch with
+  call in the process and best of 7; ``lorenz dynsys ds_max=D warm``: the same branch with
   larger steps (fewer points, each converged to the same tolerances);
 * ``lorenz dynsys collocation warm``: the same branch with ``method="collocation"`` (40
   intervals, degree 4, mesh adapted every 10 points), best of 5; ``max_dperiod_vs_m4``: the
@@ -52,6 +52,7 @@ the large multiplier reaches 2e8 and the period grows without bound (``max_perio
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import subprocess
 import time
@@ -111,10 +112,18 @@ LORENZ_STOP = 13.9266
 
 
 def _lorenz_branch(m, hp, options=None, method="shooting"):
-    t = time.perf_counter()
-    b = continue_cycle(m, hp, "rho", LORENZ_STOP, max_period=20.0, options=options,
-                       method=method)
-    return time.perf_counter() - t, b
+    """``(wall s, branch)``, timed as :mod:`timeit` does: after a garbage collection, with
+    the collector off during the call (the PyDSTool rows are timed the same way), so that a
+    full collection of the model's SymPy objects does not land in some runs only."""
+    gc.collect()
+    gc.disable()
+    try:
+        t = time.perf_counter()
+        b = continue_cycle(m, hp, "rho", LORENZ_STOP, max_period=20.0, options=options,
+                           method=method)
+        return time.perf_counter() - t, b
+    finally:
+        gc.enable()
 
 
 def _shooting_dperiod(m, b, samples=8):
@@ -208,7 +217,7 @@ def _lorenz_rows(args):
         opts = None if dmax is None else ArclengthOptions(ds=1e-2, ds_max=dmax, newton_tol=1e-9,
                                                           max_points=500)
         best = None
-        for _ in range(5):
+        for _ in range(7):
             w, b = _lorenz_branch(m, hp, opts)
             best = w if best is None else min(best, w)
         rows.append({"impl": "lorenz dynsys warm" + ("" if dmax is None else f" ds_max={dmax}"),

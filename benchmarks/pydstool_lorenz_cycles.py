@@ -26,6 +26,7 @@ detection on.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -65,9 +66,12 @@ def main() -> None:
                              StepSize=0.1, MaxStepSize=0.5, MinStepSize=1e-5,
                              LocBifPoints="all", SaveEigen=True, SolutionMeasures="max",
                              verbosity=0))
+        gc.collect()
+        gc.disable()  # timed as bench_cycles.py times dynsys (timeit's convention)
         t = time.perf_counter()
         pc[name].backward()
         wall = time.perf_counter() - t
+        gc.enable()
         sol = pc[name].sol
         rho, period = np.asarray(sol["rho"], float), np.asarray(sol["_T"], float)
         if rho.size > 1 and abs(rho[0] - rho[-1]) > 0 and period[0] > period[-1]:

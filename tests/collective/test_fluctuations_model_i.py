@@ -9,6 +9,7 @@ must give (docs/collective.md, "Model I" table).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from dynsys.collective import ModelI, simulate
 from dynsys.collective.fluctuations import FluctuationScaling, result_fluctuations
@@ -39,3 +40,31 @@ def test_model_i_disordered_phase_follows_the_binomial_slope() -> None:
     assert res.snapshots == 7 and res.error_method == "bootstrap over snapshots"
     assert 0 < res.zeta_error < 0.05
     assert abs(res.zeta - _binomial_zeta(res, 512)) < 4 * res.zeta_error
+
+
+@pytest.mark.slow
+def test_model_i_ordered_phase_has_giant_number_fluctuations() -> None:
+    r"""Model I ordered from disorder, N = 8192, rho = 0.0625 (L = 362), eta = 0.6 (paper
+    noise convention): polar order Phi_v passes 0.5 near t = 2200 and is 0.92-0.94 from
+    t = 3000 on; after t = 4500, 51 frames 20 apart (docs/collective.md, "Model I").
+
+    References: (i) the binomial slope of N independent uniform points over the same boxes
+    (0.494), which a phase without long-range density correlations gives (the disordered
+    test above): the ordered zeta must exceed it by more than 10 bootstrap error bars;
+    (ii) zeta = 0.8 of the Vicsek model's ordered phase (Chate et al., PRE 77, 046113
+    (2008)) and of Toner and Tu's theory in 2D: within 0.05, the spread of the Vicsek
+    fits over box ranges here (0.808-0.821, docs/collective.md).  Measured (another noise
+    sequence): 0.792 +- 0.007 over 14.1 <= l <= 79.2, the local slope 0.80-0.82 for
+    25 <= l <= 80; with N = 2048 the fit range ends at l = 40, where the slope is still
+    rising (0.61 +- 0.01)."""
+    model = ModelI(eta=0.6)
+    state = model.random_state(8192, 0.0625, 3)
+    simulate(model, state, 4500.0, seed=3)
+    ds = simulate(model, state, 1000.0, seed=4, frame_every=20.0)
+    assert float(ds["phi_v"].values.min()) > 0.9
+    res = result_fluctuations(ds, t_min=0.0)
+    assert res.snapshots == 51
+    binomial = _binomial_zeta(res, 8192)
+    assert abs(binomial - 0.494) < 0.01
+    assert res.zeta - binomial > 10 * res.zeta_error
+    assert abs(res.zeta - 0.8) < 0.05

@@ -65,7 +65,6 @@ References
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -590,16 +589,10 @@ def continue_cycle(
 def _small_blas() -> Any:
     """One BLAS thread while continuing: the dense systems are small (``nm + 2`` unknowns) and
     a multi-threaded OpenBLAS on a loaded machine makes a 130x130 solve 15-400 times slower
-    (measured: 0.3 ms single-threaded, 5-130 ms with 2 threads and other jobs running).
-    The controller is made once: finding the libraries costs 0.4 ms a call."""
-    return _blas_controller().limit(limits=1, user_api="blas")
+    (measured: 0.3 ms single-threaded, 5-130 ms with 2 threads and other jobs running)."""
+    from threadpoolctl import threadpool_limits
 
-
-@functools.lru_cache(maxsize=1)
-def _blas_controller() -> Any:
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
+    return threadpool_limits(1, user_api="blas")
 
 
 def _continue(system: Model, source: SpecialPoint | PeriodicOrbit, param: str, stop_v: float,
