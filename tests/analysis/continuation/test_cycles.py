@@ -13,6 +13,7 @@ from dynsys.analysis.continuation.curve import NEWTON_FAILED, ArclengthOptions
 from dynsys.analysis.continuation.cycles import continue_cycle
 from dynsys.analysis.continuation.equilibria import continue_equilibrium
 from dynsys.analysis.orbits.periodic import PeriodicOrbit, find_periodic_orbit
+from dynsys.analysis.orbits.shooting import MultipleShooting
 from dynsys.core.model import ODE, Map
 from dynsys.integration.drivers import integrate
 from dynsys.models.classic import lorenz, rossler
@@ -112,12 +113,37 @@ def test_lorenz_subcritical_cycle_is_unstable_and_exists_below_the_hopf_point(lo
 def test_lorenz_multiplier_product_closed_form(lorenz_branch):
     """Liouville: prod mu = exp(int div f dt) = exp(-(sigma + 1 + beta) T) for Lorenz, down to
     1e-17 at the end of the branch: the periodic QR keeps the tiny multiplier to 1e-6 relative
-    (the formed monodromy product would not: its large multiplier is ~260)."""
+    (the formed monodromy product would not: its large multiplier is 454)."""
     b = lorenz_branch
     prod = np.prod(b.eigenvalues, axis=1)
     exact = np.exp(-(10 + 1 + 8 / 3) * b.period)
     assert exact.min() < 1e-15
     assert np.max(np.abs(prod - exact) / exact) < 1e-6
+
+
+def test_lorenz_amplitude_equals_forty_segment_shooting(lorenz_branch):
+    """The branch's amplitude (max - min of x over the 4 segments' dense output) at its most
+    unstable cycle (largest multiplier 454) equals that of a separate 40-segment shooting
+    Newton at the same rho with rtol 1e-12: two discretisations whose integration errors
+    (rtol 1e-10, each segment's growth at most 454**(1/4) = 4.6) stay below 1e-9; tolerance
+    1e-8 (measured 2.3e-11).  One integration over the period from x0 at rtol 1e-10, which
+    this amplitude replaced, is off by 2.0e-6 here."""
+    b = lorenz_branch
+    m = lorenz()
+    i = int(np.argmax(np.max(np.abs(b.eigenvalues), axis=1)))
+    assert 400 < np.max(np.abs(b.eigenvalues[i])) < 500
+    rho = float(b.param_values[i])
+    sh = MultipleShooting(m, "rho", m.param_vector({**b.fixed, "rho": rho}), 40,
+                          b.meta["phase_component"], rtol=1e-12, atol=1e-13)
+    u = sh.initial_unknowns(b.states[i], float(b.period[i]), rho)
+    row = np.zeros(sh.size)
+    row[-1] = 1.0
+    for _ in range(6):
+        ev = sh.evaluate(u)
+        u = u - np.linalg.solve(np.vstack([ev.jacobian, row]), np.append(ev.residual, 0.0))
+    ev = sh.evaluate(u)
+    assert np.max(np.abs(ev.residual)) < 1e-11
+    assert b.amplitude[i] == pytest.approx(ev.amplitude, abs=1e-8)
 
 
 def test_fold_of_cycles_in_the_bautin_normal_form():
