@@ -48,15 +48,16 @@ def test_model_i_ordered_phase_has_giant_number_fluctuations() -> None:
     noise convention): polar order Phi_v passes 0.5 near t = 2200 and is 0.92-0.94 from
     t = 3000 on; after t = 4500, 51 frames 20 apart (docs/collective.md, "Model I").
 
-    References: (i) the binomial slope of N independent uniform points over the same boxes
-    (0.494), which a phase without long-range density correlations gives (the disordered
-    test above): the ordered zeta must exceed it by more than 10 bootstrap error bars;
-    (ii) zeta = 0.8 of the Vicsek model's ordered phase (Chate et al., PRE 77, 046113
-    (2008)) and of Toner and Tu's theory in 2D: within 0.05, the spread of the Vicsek
-    fits over box ranges here (0.808-0.821, docs/collective.md).  Measured (another noise
-    sequence): 0.792 +- 0.007 over 14.1 <= l <= 79.2, the local slope 0.80-0.82 for
-    25 <= l <= 80; with N = 2048 the fit range ends at l = 40, where the slope is still
-    rising (0.61 +- 0.01)."""
+    Measured over four windows of t = 1000 after ordering (other noise sequences): 0.792,
+    0.733, 0.779, 0.738 over 14.1 <= l <= 79.2, mean 0.761 and spread 0.030; the bootstrap
+    errors of one window (0.003-0.007) are ten times smaller, the frames being correlated, so
+    the spread is the error bar.  References: (i) the binomial slope of N independent uniform
+    points over the same boxes (0.494), which a phase without long-range density
+    correlations gives (the disordered test above): zeta must exceed it by more than five
+    spreads (0.15); (ii) zeta = 0.8 of the Vicsek model's ordered phase (Chate et al., PRE
+    77, 046113 (2008)) and of Toner and Tu's theory in 2D: within 0.12, which holds for the
+    window mean +- 2.7 spreads.  With N = 2048 the fit range ends at l = 40, where the local
+    slope is still rising (0.61 +- 0.01)."""
     model = ModelI(eta=0.6)
     state = model.random_state(8192, 0.0625, 3)
     simulate(model, state, 4500.0, seed=3)
@@ -66,5 +67,5 @@ def test_model_i_ordered_phase_has_giant_number_fluctuations() -> None:
     assert res.snapshots == 51
     binomial = _binomial_zeta(res, 8192)
     assert abs(binomial - 0.494) < 0.01
-    assert res.zeta - binomial > 10 * res.zeta_error
-    assert abs(res.zeta - 0.8) < 0.05
+    assert res.zeta - binomial > 0.15
+    assert abs(res.zeta - 0.8) < 0.12
