@@ -55,9 +55,8 @@ def test_model_i_ordered_phase_has_giant_number_fluctuations() -> None:
     points over the same boxes (0.494), which a phase without long-range density
     correlations gives (the disordered test above): zeta must exceed it by more than five
     spreads (0.15); (ii) zeta = 0.8 of the Vicsek model's ordered phase (Chate et al., PRE
-    77, 046113 (2008)) and of Toner and Tu's theory in 2D: within 0.12, which holds for the
-    window mean +- 2.7 spreads.  With N = 2048 the fit range ends at l = 40, where the local
-    slope is still rising (0.61 +- 0.01)."""
+    77, 046113 (2008)): within 0.12, which holds for the window mean +- 2.7 spreads.  With
+    N = 2048 the fit range ends at l = 40, where the local slope is still rising (0.61)."""
     model = ModelI(eta=0.6)
     state = model.random_state(8192, 0.0625, 3)
     simulate(model, state, 4500.0, seed=3)
