@@ -10,7 +10,9 @@ progress on stderr, and with ``--json`` prints the final order parameters and ki
 energy as one JSON object.  ``--number-fluctuations`` adds the giant-number-fluctuation
 exponent of the frames of the second half of the run
 (:func:`dynsys.collective.fluctuations.result_fluctuations`): ``zeta``, ``zeta_error``
-(bootstrap over those frames) and the curve, ``number_fluctuations``.  Every value is
+(bootstrap over those frames), ``zeta_block_error`` (batch means over 4 blocks of them, the
+error to quote when it is the larger: the frames are then correlated) and the curve,
+``number_fluctuations``.  Every value is
 checked before any work starts (and before any file or folder is created); invalid input
 exits with status 2 and a one-line message (through the ``dynsys`` group), a diverging run
 with status 1.
@@ -26,6 +28,7 @@ same time is refused.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -182,11 +185,14 @@ def collective(model: str, n: int, rho: float, eta: float | None, params: dict[s
                   "kinetic_energy": energy, "out": out}
         if scaling is not None:
             result.update(zeta=scaling.zeta, zeta_error=scaling.zeta_error,
+                          zeta_block_error=scaling.to_dict()["zeta_block_error"],
                           number_fluctuations=scaling.to_dict())
         click.echo(dumps_json(result))
     elif scaling is not None:
+        blocks = ("" if math.isnan(scaling.zeta_block_error)
+                  else f"; +- {scaling.zeta_block_error:.4f} over blocks of snapshots")
         click.echo(f"zeta = {scaling.zeta:.4f} +- {scaling.zeta_error:.4f} "
-                   f"({scaling.error_method}, {scaling.snapshots} snapshots)")
+                   f"({scaling.error_method}, {scaling.snapshots} snapshots{blocks})")
 
 
 def _check_fluctuations(state: Any) -> None:

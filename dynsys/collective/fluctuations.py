@@ -40,9 +40,14 @@ Error bar
 ``zeta_error`` is the standard deviation of :math:`\zeta` over bootstrap resamples of the
 *snapshots* (drawn with replacement, the whole fit repeated), which treats the snapshots as
 independent: space them by more than the correlation time of the large-scale density.
-``zeta_fit_error``, the standard error of the least-squares slope, measures only how
-straight the curve is.  With a single snapshot only the latter exists, and ``zeta_error`` is
-it (``error_method`` says which).
+``zeta_block_error`` does not assume that: the snapshots, in their order, are cut into
+:data:`BLOCKS` contiguous blocks, :math:`\zeta_b` is fitted on each, and the error of the mean
+is :math:`s_b/\sqrt{B}` (batch means; :math:`s_b` the blocks' standard deviation), valid once a
+block is longer than the correlation time.  Where it exceeds ``zeta_error`` the snapshots
+are correlated and it is the error bar to quote (in the ordered phase of model I, frames 20
+apart: 0.016 against 0.003).  ``zeta_fit_error``, the standard error of the least-squares
+slope, measures only how straight the curve is.  With a single snapshot only the latter
+exists, and ``zeta_error`` is it (``error_method`` says which).
 
 Finite box
 ----------
@@ -91,6 +96,8 @@ DEFAULT_CELLS = 128
 MAX_FLUCTUATION_CELLS = 1 << 22
 #: Bootstrap resamples of the snapshots.
 BOOTSTRAP = 400
+#: Contiguous blocks of snapshots behind ``zeta_block_error`` (at least two snapshots each).
+BLOCKS = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,6 +118,9 @@ class FluctuationScaling:
         Error bar of :math:`\zeta` (``error_method``).
     zeta_fit_error
         Standard error of the least-squares slope.
+    zeta_block_error
+        Batch-means error over :data:`BLOCKS` contiguous blocks of snapshots (module text);
+        NaN with fewer than ``2 * BLOCKS`` snapshots.
     error_method
         ``"bootstrap over snapshots"`` or ``"fit standard error"`` (one snapshot).
     snapshots
@@ -130,11 +140,14 @@ class FluctuationScaling:
     error_method: str
     snapshots: int
     fraction: np.ndarray
+    zeta_block_error: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values (lists and floats) for JSON."""
         return {"zeta": self.zeta, "zeta_error": self.zeta_error,
                 "zeta_fit_error": self.zeta_fit_error, "error_method": self.error_method,
+                "zeta_block_error": (None if math.isnan(self.zeta_block_error)
+                                     else self.zeta_block_error),
                 "snapshots": self.snapshots, "side": self.side.tolist(),
                 "mean": self.mean.tolist(), "std": self.std.tolist(),
                 "fitted": self.fitted.tolist()}
@@ -305,9 +318,20 @@ def fluctuation_scaling(mass: np.ndarray, lengths: tuple[float, float], *,
         error, method = float(np.std(draws, ddof=1)), "bootstrap over snapshots"
     else:
         error, method = fit_err, "fit standard error"
+    block_error = math.nan
+    if n_snap >= 2 * BLOCKS:
+        edges = np.linspace(0, n_snap, BLOCKS + 1).round().astype(int)
+        zetas = []
+        for b in range(BLOCKS):
+            m1, sd = moments(np.arange(edges[b], edges[b + 1]))
+            with np.errstate(divide="ignore"):
+                zetas.append(_slope(np.log(m1[fitted]), np.log(sd[fitted]))[0])
+        if np.all(np.isfinite(zetas)):
+            block_error = float(np.std(zetas, ddof=1) / math.sqrt(BLOCKS))
     return FluctuationScaling(side=side, mean=mean, std=std, fitted=fitted, zeta=zeta,
                               intercept=intercept, zeta_error=error, zeta_fit_error=fit_err,
-                              error_method=method, snapshots=n_snap, fraction=fraction)
+                              error_method=method, snapshots=n_snap, fraction=fraction,
+                              zeta_block_error=block_error)
 
 
 def _lengths(box: Any) -> tuple[float, float]:

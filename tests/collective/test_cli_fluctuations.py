@@ -33,6 +33,7 @@ def test_json_has_zeta_of_the_written_frames(tmp_path):
     p = mean / 2048
     binomial = np.polyfit(np.log(mean), 0.5 * np.log(mean * (1 - p)), 1)[0]
     assert 0 < d["zeta_error"] < 0.05
+    assert d["zeta_block_error"] == d["number_fluctuations"]["zeta_block_error"] > 0
     assert abs(d["zeta"] - binomial) < 4 * d["zeta_error"]
 
 
@@ -40,7 +41,8 @@ def test_text_output_names_the_error_method(tmp_path):
     res = CliRunner().invoke(main, ARGS + ["--out", str(tmp_path / "v.nc"),
                                            "--number-fluctuations"])
     assert res.exit_code == 0, res.output
-    assert "(bootstrap over snapshots, 11 snapshots)" in res.stdout
+    assert "(bootstrap over snapshots, 11 snapshots; +- " in res.stdout
+    assert res.stdout.rstrip().endswith(" over blocks of snapshots)")
     assert res.stdout.startswith("zeta = ")
 
 

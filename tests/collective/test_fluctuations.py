@@ -215,3 +215,33 @@ def test_vicsek_ordered_phase_zeta_at_l_128(ordered_vicsek_frames):
     small = particle_fluctuations(frames, box, max_fraction=1.0 / 64.0)
     assert res.zeta == pytest.approx(0.74, abs=0.02) and res.zeta_error < 0.01
     assert small.zeta == pytest.approx(0.78, abs=0.02)
+
+
+def test_block_error_sees_correlated_snapshots_that_the_bootstrap_does_not():
+    r"""``zeta_block_error`` (batch means over 4 contiguous blocks of snapshots) against the
+    bootstrap on Poisson points, where the true error is known by construction.  Each of 8
+    independent snapshots repeated 4 times (32 frames, consecutive ones identical): the
+    bootstrap counts 32 independent frames and reports about half the error of the 8
+    (0.0031 against 0.0062 on average over the 4 seeds), the blocks (2 independent snapshots
+    each) report the error of the 8 (0.0071).  32 independent snapshots: both estimate the
+    same error (block 0.0028, bootstrap 0.0037).  One block spread has 3 degrees of freedom
+    (relative spread 0.42), the average over 4 seeds about 0.2: bounds at about 2.5 times
+    that around the expected ratios 2, 1 and 1 (s_b's mean is biased low by c4 = 0.92)."""
+    dup_boot, dup_block, uniq_boot, ind_boot, ind_block = [], [], [], [], []
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        uniq = rng.random((8, 20000, 2)) * 100.0
+        ru = particle_fluctuations(uniq, (100.0, 100.0))
+        rd = particle_fluctuations(np.repeat(uniq, 4, axis=0), (100.0, 100.0))
+        ri = particle_fluctuations(rng.random((32, 20000, 2)) * 100.0, (100.0, 100.0))
+        dup_boot.append(rd.zeta_error)
+        dup_block.append(rd.zeta_block_error)
+        uniq_boot.append(ru.zeta_error)
+        ind_boot.append(ri.zeta_error)
+        ind_block.append(ri.zeta_block_error)
+    assert np.mean(dup_block) / np.mean(dup_boot) > 1.5
+    assert 0.6 < np.mean(dup_block) / np.mean(uniq_boot) < 1.7
+    assert 0.5 < np.mean(ind_block) / np.mean(ind_boot) < 1.5
+    assert rd.to_dict()["zeta_block_error"] == rd.zeta_block_error
+    seven = particle_fluctuations(uniq[:7], (100.0, 100.0))  # fewer than 2 per block
+    assert math.isnan(seven.zeta_block_error) and seven.to_dict()["zeta_block_error"] is None
