@@ -184,9 +184,10 @@ def collective(model: str, n: int, rho: float, eta: float | None, params: dict[s
                   "params": instance.to_dict(), "phi": phi, "phi_v": float(ds["phi_v"][-1]),
                   "kinetic_energy": energy, "out": out}
         if scaling is not None:
+            curve = scaling.to_dict()
             result.update(zeta=scaling.zeta, zeta_error=scaling.zeta_error,
-                          zeta_block_error=scaling.to_dict()["zeta_block_error"],
-                          number_fluctuations=scaling.to_dict())
+                          zeta_block_error=curve["zeta_block_error"],
+                          number_fluctuations=curve)
         click.echo(dumps_json(result))
     elif scaling is not None:
         blocks = ("" if math.isnan(scaling.zeta_block_error)

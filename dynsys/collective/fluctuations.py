@@ -307,13 +307,16 @@ def fluctuation_scaling(mass: np.ndarray, lengths: tuple[float, float], *,
         raise ValueError("a fitted box size has zero mean or zero fluctuations")
     lx, ly = np.log(mean[fitted]), np.log(std[fitted])
     zeta, intercept, fit_err = _slope(lx, ly)
+
+    def zeta_of(rows: np.ndarray) -> float:
+        r""":math:`\zeta` of the snapshots ``rows`` over the fitted sizes."""
+        m1, sd = moments(rows)
+        with np.errstate(divide="ignore"):
+            return _slope(np.log(m1[fitted]), np.log(sd[fitted]))[0]
+
     if n_snap >= 2 and bootstrap > 0:
         rng = np.random.default_rng(seed)
-        draws = np.empty(bootstrap)
-        for b in range(bootstrap):
-            m1, sd = moments(rng.integers(0, n_snap, n_snap))
-            with np.errstate(divide="ignore"):
-                draws[b] = _slope(np.log(m1[fitted]), np.log(sd[fitted]))[0]
+        draws = np.array([zeta_of(rng.integers(0, n_snap, n_snap)) for _ in range(bootstrap)])
         draws = draws[np.isfinite(draws)]
         error, method = float(np.std(draws, ddof=1)), "bootstrap over snapshots"
     else:
@@ -321,11 +324,7 @@ def fluctuation_scaling(mass: np.ndarray, lengths: tuple[float, float], *,
     block_error = math.nan
     if n_snap >= 2 * BLOCKS:
         edges = np.linspace(0, n_snap, BLOCKS + 1).round().astype(int)
-        zetas = []
-        for b in range(BLOCKS):
-            m1, sd = moments(np.arange(edges[b], edges[b + 1]))
-            with np.errstate(divide="ignore"):
-                zetas.append(_slope(np.log(m1[fitted]), np.log(sd[fitted]))[0])
+        zetas = [zeta_of(np.arange(edges[b], edges[b + 1])) for b in range(BLOCKS)]
         if np.all(np.isfinite(zetas)):
             block_error = float(np.std(zetas, ddof=1) / math.sqrt(BLOCKS))
     return FluctuationScaling(side=side, mean=mean, std=std, fitted=fitted, zeta=zeta,

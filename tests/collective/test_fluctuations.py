@@ -164,7 +164,7 @@ def test_bad_input_is_refused():
         particle_fluctuations(np.zeros((1, 3, 2)), (1.0, 1.0), cells=2)
 
 
-def test_vicsek_ordered_fluctuations_are_giant_and_disordered_ones_normal():
+def test_vicsek_ordered_fluctuations_are_giant_and_disordered_ones_normal(vicsek_frames):
     r"""Vicsek, angular noise, rho = 2, v0 = 0.5, N = 2048 (L = 32), started aligned: at
     eta = 0.25 (polar order 0.8) zeta = 0.78 (measured), at eta = 1 (uniform headings: random
     walkers, independent of each other) zeta is the binomial slope (0.49 at these sizes).
@@ -173,15 +173,8 @@ def test_vicsek_ordered_fluctuations_are_giant_and_disordered_ones_normal():
     error bars around the binomial slope."""
     out = {}
     for eta in (0.25, 1.0):
-        model = Vicsek(eta=eta)
-        state = model.random_state(2048, 2.0, 3)
-        state.theta[:] = 0.0
-        model.advance(state, 300, 1.0, 3)
-        frames = []
-        for _ in range(16):
-            model.advance(state, 25, 1.0, 3)
-            frames.append(state.r.copy())
-        out[eta] = particle_fluctuations(np.array(frames), state.box)
+        frames, box = vicsek_frames(Vicsek(eta=eta), 2048, 3, 300, 16, 25)
+        out[eta] = particle_fluctuations(frames, box)
     assert out[0.25].zeta > 0.7 and out[0.25].zeta_error < 0.03
     disordered = out[1.0]
     assert abs(disordered.zeta - _binomial_zeta(disordered, 2048)) < 4 * disordered.zeta_error

@@ -732,12 +732,11 @@ def _branch(model: Model, sh: MultipleShooting | Legs, curve: Curve, param: str,
         if kept is None:
             ev = sh.evaluate(u)
             mu = cycle_multipliers(list(ev.blocks)) if ev.blocks else np.full(n, np.nan + 0j)
-        else:
-            mu = kept.multipliers
-        eig[i] = mu
-        nt, _ = _nontrivial(mu)
+            kept = CyclePoint(mu, float(ev.amplitude))
+        eig[i] = kept.multipliers
+        nt, _ = _nontrivial(kept.multipliers)
         stable[i] = bool(np.all(np.abs(nt) < 1.0))
-        amp[i] = _amplitude(sh, memo, u)
+        amp[i] = kept.amplitude
     sps: list[SpecialPoint] = []
     if tests:
         for e in curve.events:

@@ -166,15 +166,9 @@ def _shoot(f, rhs, jac, dfdp, u, p, kp, j, phase, runtime, periods, rtol, atol, 
         t_samp[k] = (T / m) * (k / (n_t - 1)) if n_t > 1 else 0.0  # the last one is T/m
     _segments(f, T / m, rtol, atol, math.inf, max_steps, y0, kp, t_samp, y_end, status, 0,
               samples)
-    lo, hi = math.inf, -math.inf
-    for i in range(m):
-        for k in range(n_t):
-            x = samples[i, k]
-            if not math.isfinite(x):
-                lo = math.nan
-            lo = min(lo, x)
-            hi = max(hi, x)
-    extent[0] = hi - lo if n_t > 0 and math.isfinite(lo) and math.isfinite(hi) else math.nan
+    extent[0] = math.nan
+    if n_t > 0 and np.all(np.isfinite(samples)):
+        extent[0] = samples.max() - samples.min()
     hu[:, :] = 0.0
     for i in range(m):
         k = (i + 1) % m
